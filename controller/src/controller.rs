@@ -1,0 +1,100 @@
+//! The sampled controller: the law once per control period, with η_r held as
+//! controller state and advanced by forward Euler over the measured interval
+//! (consistent with the plant's zero-order hold of the torque).
+
+use crate::law::{Law, LawOutput, LawStatus};
+use balbot_interfaces::{RobotState, Waveform};
+use nalgebra::Vector2;
+
+/// Controller state between samples. `step` is allocation-free and pure in
+/// (self, state, t): no clock, no I/O.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Controller {
+    law: Law,
+    reference: Waveform,
+    eta_r: Vector2<f64>,
+    eta_r_dot: Vector2<f64>,
+    t_prev_s: f64,
+    initialised: bool,
+}
+
+impl Controller {
+    pub fn new(law: Law, reference: Waveform) -> Self {
+        Self { law, reference, eta_r: Vector2::zeros(), eta_r_dot: Vector2::zeros(), t_prev_s: 0.0, initialised: false }
+    }
+
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    /// η_r [rad/s] after the last step.
+    pub fn eta_r(&self) -> Vector2<f64> {
+        self.eta_r
+    }
+
+    /// Forget η_r: the next valid state re-initialises it (after a plant
+    /// restart or a gap in the samples).
+    pub fn reset(&mut self) {
+        self.initialised = false;
+        self.eta_r_dot = Vector2::zeros();
+    }
+
+    /// One control period: the state measured at plant time `t_s`.
+    pub fn step(&mut self, state: &RobotState, t_s: f64) -> LawOutput {
+        if !(state.is_finite() && t_s.is_finite()) {
+            return LawOutput { status: LawStatus::NonFiniteInput, ..LawOutput::default() };
+        }
+        if !self.initialised {
+            // η_r(0) = η(0): a symmetric mismatch would decay as e^(−K_m t),
+            // an asymmetric one would leave a permanent turn.
+            self.eta_r = state.eta;
+            self.eta_r_dot = Vector2::zeros();
+            self.t_prev_s = t_s;
+            self.initialised = true;
+        } else if t_s > self.t_prev_s {
+            self.eta_r += self.eta_r_dot * (t_s - self.t_prev_s);
+            self.t_prev_s = t_s;
+        }
+        let out = self.law.evaluate(state, &self.eta_r, &self.reference.sample(t_s));
+        self.eta_r_dot = out.eta_r_dot;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use balbot_interfaces::{Actuation, Gains, Model, RobotParams};
+
+    fn controller() -> Controller {
+        let law = Law::new(Model::new(RobotParams::nxtway_gs()), Actuation::Body, Actuation::Body, Gains::PAPER);
+        Controller::new(law, Waveform::Constant { value: 0.1 })
+    }
+
+    #[test]
+    fn eta_r_starts_at_eta_and_integrates_its_derivative() {
+        let mut c = controller();
+        let mut s = RobotState::default();
+        s.eta = Vector2::new(1.0, -1.0);
+        let out0 = c.step(&s, 2.0);
+        assert_eq!(c.eta_r(), s.eta);
+        assert_eq!(out0.e_eta_rad_s, Vector2::zeros());
+        c.step(&s, 2.001);
+        assert!((c.eta_r() - (s.eta + out0.eta_r_dot * (2.001 - 2.0))).norm() < 1e-15);
+    }
+
+    #[test]
+    fn non_finite_time_or_state_is_rejected_without_corrupting_eta_r() {
+        let mut c = controller();
+        let s = RobotState::default();
+        c.step(&s, 0.0);
+        let before = c.eta_r();
+        assert_eq!(c.step(&s, f64::NAN).status, LawStatus::NonFiniteInput);
+        let mut bad = s;
+        bad.eta[0] = f64::NAN;
+        let out = c.step(&bad, 0.001);
+        assert_eq!(out.status, LawStatus::NonFiniteInput);
+        assert_eq!(out.tau_nm, Vector2::zeros());
+        assert_eq!(c.eta_r(), before);
+    }
+}

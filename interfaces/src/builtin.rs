@@ -1,0 +1,24 @@
+//! Built-in scenarios, embedded from `interfaces/scenarios/*.toml` so that
+//! the files stay readable examples for users writing their own.
+
+const BUILTINS: &[(&str, &str)] = &[
+    ("balance-body", include_str!("../scenarios/balance-body.toml")),
+    ("paper-fig2", include_str!("../scenarios/paper-fig2.toml")),
+    ("paper-fig3", include_str!("../scenarios/paper-fig3.toml")),
+    ("paper-fig2-body", include_str!("../scenarios/paper-fig2-body.toml")),
+    ("paper-fig3-body", include_str!("../scenarios/paper-fig3-body.toml")),
+    ("paper-row-on-body", include_str!("../scenarios/paper-row-on-body.toml")),
+    ("cyberpod-fig3-body", include_str!("../scenarios/cyberpod-fig3-body.toml")),
+    ("open-loop-yaw", include_str!("../scenarios/open-loop-yaw.toml")),
+];
+
+/// The scenario `balbot run` uses when none is named.
+pub const DEFAULT_SCENARIO: &str = "balance-body";
+
+pub fn names() -> Vec<&'static str> {
+    BUILTINS.iter().map(|(name, _)| *name).collect()
+}
+
+pub fn scenario_text(name: &str) -> Option<&'static str> {
+    BUILTINS.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
+}

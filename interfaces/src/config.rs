@@ -1,0 +1,87 @@
+//! Loading TOML configuration with errors that name the origin and the key.
+//!
+//! Every config file balbot reads (robots, scenarios) goes through
+//! [`parse_toml`], so a user always sees `file: key `a.b`: reason`.
+
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::Path;
+
+/// A configuration problem, located by origin (a file path or a built-in
+/// name) and by the dotted key path inside it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ConfigError {
+    /// The file path, or `built-in <name>`.
+    pub origin: String,
+    /// The dotted key path (`controller.k_p`); empty for whole-file errors.
+    pub key: String,
+    /// What was wrong.
+    pub reason: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}: {}", self.origin, self.reason)
+        } else {
+            write!(f, "{}: key `{}`: {}", self.origin, self.key, self.reason)
+        }
+    }
+}
+
+impl ConfigError {
+    pub fn new(origin: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self { origin: origin.into(), key: key.into(), reason: reason.into() }
+    }
+
+    /// Prefix the key with a parent table (`robot` + `m_b_kg`).
+    pub fn under(mut self, parent: &str) -> Self {
+        self.key = if self.key.is_empty() { parent.to_string() } else { format!("{parent}.{}", self.key) };
+        self
+    }
+}
+
+/// Parse `text` as TOML into `T`, locating any error by key path and line.
+pub fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, ConfigError> {
+    let deserializer = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize(deserializer).map_err(|err| {
+        let path = err.path().to_string();
+        let inner = err.into_inner();
+        let mut reason = inner.message().to_string();
+        if let Some(span) = inner.span() {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            reason = format!("{reason} (line {line})");
+        }
+        // serde_path_to_error reports "." for the document root.
+        let key = if path == "." { String::new() } else { path };
+        ConfigError::new(origin, key, reason)
+    })
+}
+
+/// Read and parse a TOML file.
+pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError::new(&origin, "", format!("cannot read file: {e}")))?;
+    parse_toml(&text, &origin)
+}
+
+/// Check a value is finite and strictly positive.
+pub fn positive(origin: &str, key: &str, value: f64) -> Result<(), ConfigError> {
+    if !value.is_finite() {
+        return Err(ConfigError::new(origin, key, format!("must be finite, got {value}")));
+    }
+    if value <= 0.0 {
+        return Err(ConfigError::new(origin, key, format!("must be > 0, got {value}")));
+    }
+    Ok(())
+}
+
+/// Check a value is finite.
+pub fn finite(origin: &str, key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::new(origin, key, format!("must be finite, got {value}")))
+    }
+}

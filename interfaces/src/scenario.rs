@@ -1,0 +1,364 @@
+//! Scenarios: a robot, an initial state, a controller (or open-loop torques),
+//! timing — one TOML file each, built-ins in `interfaces/scenarios/`.
+
+use crate::builtin;
+use crate::config::{finite, parse_toml, positive, ConfigError};
+use crate::gains::Gains;
+use crate::model::Actuation;
+use crate::params::{RobotParams, PRESET_NAMES};
+use crate::state::RobotState;
+use crate::waveform::Waveform;
+use nalgebra::{Vector2, Vector6};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// How the law and the plant meet in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlMode {
+    /// Law once per control period, torque held (zero-order hold): how the two
+    /// processes and any real drive run.
+    #[default]
+    Sampled,
+    /// Law at every integrator stage, η_r integrated with the state (the paper's
+    /// Simulink set-up). Offline simulator only.
+    Continuous,
+}
+
+/// Which torque-free row the controller's kinematic level uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RowChoice {
+    /// The row of the plant's own actuation form (exact tracking).
+    #[default]
+    Matched,
+    /// Always the paper's α row (biased on a body-form robot).
+    Paper,
+    /// Always the body form's angular-momentum row.
+    Body,
+}
+
+/// Where the robot's parameters come from: exactly one of the two.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSource {
+    /// A built-in robot name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// A robot TOML file, relative to the scenario file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    pub actuation: Actuation,
+    /// Clip torques at the robot's drive limits (off: ideal drives, as the paper).
+    #[serde(default)]
+    pub saturate: bool,
+    /// Ground friction coefficient; overrides the robot's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_mu: Option<f64>,
+}
+
+/// Initial state; every field defaults to zero (upright, at rest, at the origin).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialState {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub theta_rad: f64,
+    pub phi1_rad: f64,
+    pub phi2_rad: f64,
+    pub alpha_rad: f64,
+    pub eta1_rad_s: f64,
+    pub eta2_rad_s: f64,
+    pub alpha_dot_rad_s: f64,
+}
+
+impl InitialState {
+    pub fn to_state(&self) -> RobotState {
+        RobotState {
+            q: Vector6::new(self.x_m, self.y_m, self.theta_rad, self.phi1_rad, self.phi2_rad, self.alpha_rad),
+            eta: Vector2::new(self.eta1_rad_s, self.eta2_rad_s),
+            alpha_dot: self.alpha_dot_rad_s,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    pub gains: Gains,
+    #[serde(default)]
+    pub row: RowChoice,
+    /// α_d(t) [rad].
+    pub reference: Waveform,
+}
+
+/// Controller off: wheel torques as functions of time [N·m].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoopSpec {
+    pub tau1: Waveform,
+    pub tau2: Waveform,
+}
+
+/// A scenario file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration_s: f64,
+    pub control_period_s: f64,
+    /// Integrator steps per control period.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    #[serde(default)]
+    pub mode: ControlMode,
+    pub robot: RobotSource,
+    pub plant: PlantSpec,
+    #[serde(default)]
+    pub initial: InitialState,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub open_loop: Option<OpenLoopSpec>,
+}
+
+/// RK4 sub-steps per control period unless a scenario says otherwise.
+pub const DEFAULT_SUBSTEPS: u32 = 4;
+const MAX_SUBSTEPS: u32 = 10_000;
+
+fn default_substeps() -> u32 {
+    DEFAULT_SUBSTEPS
+}
+
+/// A validated scenario with its robot resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub spec: ScenarioSpec,
+    pub robot: RobotParams,
+    /// File path or `built-in <name>`, for messages.
+    pub origin: String,
+}
+
+impl Scenario {
+    /// Parse and validate; robot files resolve relative to `base_dir`.
+    pub fn from_toml_str(text: &str, origin: &str, base_dir: Option<&Path>) -> Result<Self, ConfigError> {
+        let spec: ScenarioSpec = parse_toml(text, origin)?;
+        Self::from_spec(spec, origin, base_dir)
+    }
+
+    pub fn from_spec(spec: ScenarioSpec, origin: &str, base_dir: Option<&Path>) -> Result<Self, ConfigError> {
+        let robot = resolve_robot(&spec.robot, origin, base_dir)?;
+        let scenario = Self { spec, robot, origin: origin.to_string() };
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::new(&origin, "", format!("cannot read file: {e}")))?;
+        Self::from_toml_str(&text, &origin, path.parent())
+    }
+
+    pub fn builtin(name: &str) -> Option<Result<Self, ConfigError>> {
+        builtin::scenario_text(name).map(|text| Self::from_toml_str(text, &format!("built-in {name}"), None))
+    }
+
+    /// A built-in name, or else a path to a file.
+    pub fn load(name_or_path: &str) -> Result<Self, ConfigError> {
+        if let Some(scenario) = Self::builtin(name_or_path) {
+            return scenario;
+        }
+        let path = Path::new(name_or_path);
+        if !path.exists() {
+            return Err(ConfigError::new(
+                name_or_path,
+                "",
+                format!("no such file, and not a built-in scenario (built-ins: {})", builtin::names().join(", ")),
+            ));
+        }
+        Self::from_file(path)
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        let o = self.origin.as_str();
+        let s = &self.spec;
+        positive(o, "duration_s", s.duration_s)?;
+        positive(o, "control_period_s", s.control_period_s)?;
+        if s.control_period_s > s.duration_s {
+            return Err(ConfigError::new(o, "control_period_s", "must not exceed duration_s"));
+        }
+        if s.duration_s / s.control_period_s > 1e9 {
+            return Err(ConfigError::new(o, "duration_s", "more than 1e9 control periods"));
+        }
+        if s.substeps == 0 || s.substeps > MAX_SUBSTEPS {
+            return Err(ConfigError::new(o, "substeps", format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.substeps)));
+        }
+        if let Some(mu) = s.plant.friction_mu {
+            positive(o, "plant.friction_mu", mu)?;
+        }
+        let i = &s.initial;
+        for (key, value) in [
+            ("initial.x_m", i.x_m),
+            ("initial.y_m", i.y_m),
+            ("initial.theta_rad", i.theta_rad),
+            ("initial.phi1_rad", i.phi1_rad),
+            ("initial.phi2_rad", i.phi2_rad),
+            ("initial.alpha_rad", i.alpha_rad),
+            ("initial.eta1_rad_s", i.eta1_rad_s),
+            ("initial.eta2_rad_s", i.eta2_rad_s),
+            ("initial.alpha_dot_rad_s", i.alpha_dot_rad_s),
+        ] {
+            finite(o, key, value)?;
+        }
+        match (&s.controller, &s.open_loop) {
+            (Some(c), None) => {
+                c.gains.validate(o, "controller.gains")?;
+                c.reference.validate(o, "controller.reference")?;
+            }
+            (None, Some(ol)) => {
+                ol.tau1.validate(o, "open_loop.tau1")?;
+                ol.tau2.validate(o, "open_loop.tau2")?;
+                if s.mode == ControlMode::Continuous {
+                    // Harmless, but continuous mode means "law at every stage".
+                    return Err(ConfigError::new(o, "mode", "open-loop scenarios run sampled"));
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::new(o, "open_loop", "a scenario has either [controller] or [open_loop], not both"))
+            }
+            (None, None) => return Err(ConfigError::new(o, "controller", "missing: give [controller] or [open_loop]")),
+        }
+        Ok(())
+    }
+
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    pub fn actuation(&self) -> Actuation {
+        self.spec.plant.actuation
+    }
+
+    pub fn initial_state(&self) -> RobotState {
+        self.spec.initial.to_state()
+    }
+
+    /// The row the controller uses, resolved against the plant's form.
+    pub fn row_form(&self) -> Actuation {
+        match self.spec.controller.as_ref().map(|c| c.row).unwrap_or_default() {
+            RowChoice::Matched => self.actuation(),
+            RowChoice::Paper => Actuation::Paper,
+            RowChoice::Body => Actuation::Body,
+        }
+    }
+
+    /// Friction coefficient in force: the scenario's, else the robot's.
+    pub fn friction_mu(&self) -> Option<f64> {
+        self.spec.plant.friction_mu.or(self.robot.friction_mu)
+    }
+
+    /// Number of control periods in the run.
+    pub fn ticks(&self) -> u64 {
+        (self.spec.duration_s / self.spec.control_period_s).round() as u64
+    }
+
+    /// The same scenario with another duration (validated again).
+    pub fn with_duration(mut self, duration_s: f64) -> Result<Self, ConfigError> {
+        self.spec.duration_s = duration_s;
+        self.validate().map_err(|e| ConfigError { origin: "--duration".into(), ..e })?;
+        Ok(self)
+    }
+
+    /// The same scenario at another control period (validated again).
+    pub fn with_period(mut self, control_period_s: f64) -> Result<Self, ConfigError> {
+        self.spec.control_period_s = control_period_s;
+        self.validate().map_err(|e| ConfigError { origin: "--rate".into(), ..e })?;
+        Ok(self)
+    }
+}
+
+fn resolve_robot(source: &RobotSource, origin: &str, base_dir: Option<&Path>) -> Result<RobotParams, ConfigError> {
+    match (&source.preset, &source.file) {
+        (Some(name), None) => RobotParams::preset(name).ok_or_else(|| {
+            ConfigError::new(origin, "robot.preset", format!("unknown robot `{name}` (presets: {})", PRESET_NAMES.join(", ")))
+        }),
+        (None, Some(file)) => {
+            let path = match base_dir {
+                Some(dir) if file.is_relative() => dir.join(file),
+                _ => file.clone(),
+            };
+            RobotParams::from_file(&path)
+        }
+        _ => Err(ConfigError::new(origin, "robot", "give exactly one of `preset` or `file`")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+duration_s = 1.0
+control_period_s = 0.001
+robot = { preset = "nxtway-gs" }
+plant = { actuation = "body" }
+[controller]
+gains = { k_m = [50.0, 50.0], k_p = 100.0, k_d = 50.0 }
+reference = { kind = "constant", value = 0.0 }
+"#;
+
+    #[test]
+    fn minimal_parses_with_defaults() {
+        let s = Scenario::from_toml_str(MINIMAL, "t.toml", None).unwrap();
+        assert_eq!(s.spec.substeps, DEFAULT_SUBSTEPS);
+        assert_eq!(s.spec.mode, ControlMode::Sampled);
+        assert_eq!(s.row_form(), Actuation::Body);
+        assert_eq!(s.ticks(), 1000);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let cases = [
+            (MINIMAL.replace("k_p = 100.0", "k_p = -1.0"), "controller.gains.k_p"),
+            (MINIMAL.replace("duration_s = 1.0", "duration_s = 0.0"), "duration_s"),
+            (MINIMAL.replace("\"nxtway-gs\"", "\"nope\""), "robot.preset"),
+            (MINIMAL.replace("[controller]", "[open_loop]\ntau1 = { kind = \"constant\", value = 0.0 }\ntau2 = { kind = \"constant\", value = 0.0 }\n[controller]"), "open_loop"),
+        ];
+        for (text, key) in cases {
+            let err = Scenario::from_toml_str(&text, "s.toml", None).unwrap_err();
+            assert_eq!(err.key, key, "{err}");
+            assert!(err.to_string().starts_with("s.toml: "), "{err}");
+        }
+    }
+
+    #[test]
+    fn unknown_key_in_nested_table_is_located() {
+        let text = MINIMAL.replace("k_d = 50.0", "k_d = 50.0, k_i = 1.0");
+        let err = Scenario::from_toml_str(&text, "s.toml", None).unwrap_err();
+        assert!(err.key.contains("controller.gains"), "{err}");
+        assert!(err.reason.contains("k_i"), "{err}");
+    }
+
+    #[test]
+    fn malformed_toml_gives_a_line() {
+        let err = Scenario::from_toml_str("name = \"x\"\nduration_s = = 1\n", "bad.toml", None).unwrap_err();
+        assert!(err.reason.contains("line 2"), "{err}");
+    }
+
+    #[test]
+    fn every_builtin_loads() {
+        for name in builtin::names() {
+            let s = Scenario::builtin(name).unwrap().unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(s.name(), name);
+        }
+    }
+}
