@@ -3,7 +3,7 @@
 //! (consistent with the plant's zero-order hold of the torque).
 
 use crate::law::{Law, LawOutput, LawStatus};
-use balbot_interfaces::{RobotState, Waveform};
+use balbot_interfaces::{Model, RobotState, Scenario, Waveform};
 use nalgebra::Vector2;
 
 /// Controller state between samples. `step` is allocation-free and pure in
@@ -21,6 +21,17 @@ pub struct Controller {
 impl Controller {
     pub fn new(law: Law, reference: Waveform) -> Self {
         Self { law, reference, eta_r: Vector2::zeros(), eta_r_dot: Vector2::zeros(), t_prev_s: 0.0, initialised: false }
+    }
+
+    /// The scenario's controller, or None for an open-loop scenario.
+    pub fn for_scenario(scenario: &Scenario) -> Option<Self> {
+        let spec = scenario.spec.controller.as_ref()?;
+        let law = Law::new(Model::new(scenario.robot), scenario.actuation(), scenario.row_form(), spec.gains);
+        Some(Self::new(law, spec.reference))
+    }
+
+    pub fn reference(&self) -> &Waveform {
+        &self.reference
     }
 
     pub fn law(&self) -> &Law {
@@ -74,8 +85,7 @@ mod tests {
     #[test]
     fn eta_r_starts_at_eta_and_integrates_its_derivative() {
         let mut c = controller();
-        let mut s = RobotState::default();
-        s.eta = Vector2::new(1.0, -1.0);
+        let s = RobotState { eta: Vector2::new(1.0, -1.0), ..Default::default() };
         let out0 = c.step(&s, 2.0);
         assert_eq!(c.eta_r(), s.eta);
         assert_eq!(out0.e_eta_rad_s, Vector2::zeros());

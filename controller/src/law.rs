@@ -109,7 +109,8 @@ impl Law {
         // Kinematic level.
         let row = self.model.torque_free_row_from(self.row_form, &m, &f);
         let authority = row.m21[0] + row.m21[1];
-        if !(authority.abs() > MIN_AUTHORITY_RATIO * self.upright_authority) {
+        // M21 depends on α alone, which is finite here, so the comparison is total.
+        if authority.abs() <= MIN_AUTHORITY_RATIO * self.upright_authority {
             out.status = LawStatus::Singular;
             return out;
         }
@@ -125,9 +126,15 @@ impl Law {
         // Torque: unknowns (τ1, τ2, α̈).
         let b = self.plant_form.input_matrix();
         let a = Matrix3::new(
-            b[(0, 0)], b[(0, 1)], -m[(0, 2)],
-            b[(1, 0)], b[(1, 1)], -m[(1, 2)],
-            b[(2, 0)], b[(2, 1)], -m[(2, 2)],
+            b[(0, 0)],
+            b[(0, 1)],
+            -m[(0, 2)],
+            b[(1, 0)],
+            b[(1, 1)],
+            -m[(1, 2)],
+            b[(2, 0)],
+            b[(2, 1)],
+            -m[(2, 2)],
         );
         let rhs = m.fixed_columns::<2>(0) * u + f;
         let Some(x) = a.lu().solve(&rhs) else {
@@ -214,7 +221,8 @@ mod tests {
         let p = RobotParams::nxtway_gs();
         let m0 = p.m_b_kg + 2.0 * p.m_w_kg;
         let alpha = (-(2.0 * p.i_wa_kg_m2 + m0 * p.r_m * p.r_m) / (p.m_b_kg * p.l_m * p.r_m)).acos();
-        let out = law(Actuation::Body, Actuation::Body).evaluate(&tilted(alpha), &Vector2::zeros(), &WaveSample::default());
+        let out =
+            law(Actuation::Body, Actuation::Body).evaluate(&tilted(alpha), &Vector2::zeros(), &WaveSample::default());
         assert_eq!(out.status, LawStatus::Singular, "alpha = {alpha}");
         assert_eq!(out.tau_nm, Vector2::zeros());
     }

@@ -40,13 +40,11 @@ pub fn contact_forces(model: &Model, state: &RobotState, tau: &Vector2<f64>, acc
     let tdd = model.yaw_rate(&accel.eta_dot);
     let add = accel.alpha_ddot;
 
-    let traction = [
-        (tau[0] - p.i_wa_kg_m2 * accel.eta_dot[0]) / r,
-        (tau[1] - p.i_wa_kg_m2 * accel.eta_dot[1]) / r,
-    ];
+    let traction = [(tau[0] - p.i_wa_kg_m2 * accel.eta_dot[0]) / r, (tau[1] - p.i_wa_kg_m2 * accel.eta_dot[1]) / r];
     let lateral = m0 * v * td + mbl * (tdd * s + 2.0 * ad * td * c);
     let normal_sum = m0 * p.g_m_s2 - mbl * (add * s + ad * ad * c);
-    let roll_moment = model.k_i_kg_m2 * (ad * td * (2.0 * state.alpha()).cos() + 0.5 * tdd * (2.0 * state.alpha()).sin())
+    let roll_moment = model.k_i_kg_m2
+        * (ad * td * (2.0 * state.alpha()).cos() + 0.5 * tdd * (2.0 * state.alpha()).sin())
         + model.i_p_kg_m2 * ad * td
         + 2.0 * p.i_wa_kg_m2 * v * td / r
         + mbl * r * (2.0 * ad * td * c + tdd * s)

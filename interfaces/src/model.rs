@@ -157,12 +157,7 @@ impl Model {
     }
 
     /// d/dt of the full state: kinematics q̇ = G(q)η plus the dynamics.
-    pub fn state_derivative(
-        &self,
-        form: Actuation,
-        state: &RobotState,
-        tau: &Vector2<f64>,
-    ) -> SVector<f64, STATE_DIM> {
+    pub fn state_derivative(&self, form: Actuation, state: &RobotState, tau: &Vector2<f64>) -> SVector<f64, STATE_DIM> {
         let a = self.accel(form, state, tau);
         let v = self.forward_speed(&state.eta);
         let theta = state.q[q_index::THETA];

@@ -105,6 +105,13 @@ pub struct OpenLoopSpec {
     pub tau2: Waveform,
 }
 
+impl OpenLoopSpec {
+    /// Wheel torques at time `t_s` [N·m].
+    pub fn torque_nm(&self, t_s: f64) -> Vector2<f64> {
+        Vector2::new(self.tau1.sample(t_s).value, self.tau2.sample(t_s).value)
+    }
+}
+
 /// A scenario file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -232,7 +239,11 @@ impl Scenario {
                 }
             }
             (Some(_), Some(_)) => {
-                return Err(ConfigError::new(o, "open_loop", "a scenario has either [controller] or [open_loop], not both"))
+                return Err(ConfigError::new(
+                    o,
+                    "open_loop",
+                    "a scenario has either [controller] or [open_loop], not both",
+                ))
             }
             (None, None) => return Err(ConfigError::new(o, "controller", "missing: give [controller] or [open_loop]")),
         }
@@ -288,7 +299,11 @@ impl Scenario {
 fn resolve_robot(source: &RobotSource, origin: &str, base_dir: Option<&Path>) -> Result<RobotParams, ConfigError> {
     match (&source.preset, &source.file) {
         (Some(name), None) => RobotParams::preset(name).ok_or_else(|| {
-            ConfigError::new(origin, "robot.preset", format!("unknown robot `{name}` (presets: {})", PRESET_NAMES.join(", ")))
+            ConfigError::new(
+                origin,
+                "robot.preset",
+                format!("unknown robot `{name}` (presets: {})", PRESET_NAMES.join(", ")),
+            )
         }),
         (None, Some(file)) => {
             let path = match base_dir {

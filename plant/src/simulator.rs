@@ -1,0 +1,88 @@
+//! The robot simulator: the full nonholonomic model advanced one control
+//! period at a time with the torque held constant (zero-order hold), as a
+//! real drive applies a setpoint until the next one arrives.
+
+use crate::drive::{Applied, Drive};
+use crate::integrator::rk4_span;
+use balbot_interfaces::{Actuation, Model, RobotState, Scenario};
+use nalgebra::Vector2;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Simulator {
+    model: Model,
+    form: Actuation,
+    drive: Drive,
+    state: RobotState,
+    period_s: f64,
+    substeps: u32,
+    tick: u64,
+}
+
+impl Simulator {
+    pub fn new(model: Model, form: Actuation, drive: Drive, initial: RobotState, period_s: f64, substeps: u32) -> Self {
+        Self { model, form, drive, state: initial, period_s, substeps: substeps.max(1), tick: 0 }
+    }
+
+    /// The scenario's robot at its initial state.
+    pub fn for_scenario(scenario: &Scenario) -> Self {
+        Self::new(
+            Model::new(scenario.robot),
+            scenario.actuation(),
+            Drive::for_scenario(scenario),
+            scenario.initial_state(),
+            scenario.spec.control_period_s,
+            scenario.spec.substeps,
+        )
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn form(&self) -> Actuation {
+        self.form
+    }
+
+    pub fn drive(&self) -> &Drive {
+        &self.drive
+    }
+
+    pub fn state(&self) -> &RobotState {
+        &self.state
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// Control periods advanced so far.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Plant time [s], tick × period (no accumulated rounding).
+    pub fn t_s(&self) -> f64 {
+        self.tick as f64 * self.period_s
+    }
+
+    /// What the drives deliver for `command` in the current state.
+    pub fn limit(&self, command: &Vector2<f64>) -> Applied {
+        self.drive.apply(&self.state, command)
+    }
+
+    /// Advance one period with `tau_nm` held (already through [`Self::limit`]).
+    pub fn advance(&mut self, tau_nm: &Vector2<f64>) {
+        let (model, form, tau) = (&self.model, self.form, *tau_nm);
+        let mut f = |_t: f64, y: &_| model.state_derivative(form, &RobotState::from_vector(y), &tau);
+        let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), self.period_s, self.substeps);
+        self.state = RobotState::from_vector(&y);
+        self.tick += 1;
+    }
+
+    /// Limit then advance: the plant's whole reaction to one command.
+    pub fn step(&mut self, command: &Vector2<f64>) -> Applied {
+        let applied = self.limit(command);
+        self.advance(&applied.tau_nm);
+        applied
+    }
+}

@@ -1,0 +1,107 @@
+//! The tracking summary of a run: how well the law tracked and whether the
+//! motion was physically possible for the robot's drives and the ground.
+
+use crate::trajectory::TrajectoryRow;
+use balbot_interfaces::Scenario;
+use serde::Serialize;
+use std::fmt;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub rows: usize,
+    pub duration_s: f64,
+    pub final_alpha_rad: f64,
+    /// |α − α_d| at the end and at worst [rad] (closed loop only).
+    pub final_abs_e_alpha_rad: Option<f64>,
+    pub max_abs_e_alpha_rad: Option<f64>,
+    /// max_i |η_i − η_ir| at the end and at worst [rad/s].
+    pub final_abs_e_eta_rad_s: Option<f64>,
+    pub max_abs_e_eta_rad_s: Option<f64>,
+    pub peak_abs_tau_nm: f64,
+    /// max_i |η_i − α̇|, motor speed relative to the body [rad/s].
+    pub peak_wheel_speed_rad_s: f64,
+    pub peak_forward_speed_m_s: f64,
+    pub peak_mu_required: f64,
+    pub min_normal_force_n: f64,
+    /// None: the robot has no such limit.
+    pub within_torque_limit: Option<bool>,
+    pub within_speed_limit: Option<bool>,
+    pub within_friction: Option<bool>,
+    pub wheel_lift_off: bool,
+}
+
+impl Summary {
+    pub fn of(scenario: &Scenario, rows: &[TrajectoryRow]) -> Self {
+        let closed = rows.first().is_some_and(|r| r.e_alpha.is_some());
+        let e_eta = |r: &TrajectoryRow| r.e_eta1.unwrap_or(0.0).abs().max(r.e_eta2.unwrap_or(0.0).abs());
+        let e_alpha = |r: &TrajectoryRow| r.e_alpha.unwrap_or(0.0).abs();
+        let max = |f: &dyn Fn(&TrajectoryRow) -> f64| rows.iter().map(f).fold(0.0, f64::max);
+        let last = rows.last().copied().unwrap_or_default();
+        let r = scenario.robot.r_m;
+        let peak_tau = max(&|x| x.tau1.abs().max(x.tau2.abs()));
+        let peak_speed = max(&|x| (x.eta1 - x.alpha_dot).abs().max((x.eta2 - x.alpha_dot).abs()));
+        let peak_mu = max(&|x| x.mu_required);
+        let min_normal = rows.iter().map(|x| x.normal1.min(x.normal2)).fold(f64::INFINITY, f64::min);
+        let drive = scenario.robot.drive.unwrap_or_default();
+        Self {
+            scenario: scenario.name().to_string(),
+            rows: rows.len(),
+            duration_s: last.t,
+            final_alpha_rad: last.alpha,
+            final_abs_e_alpha_rad: closed.then(|| e_alpha(&last)),
+            max_abs_e_alpha_rad: closed.then(|| max(&e_alpha)),
+            final_abs_e_eta_rad_s: closed.then(|| e_eta(&last)),
+            max_abs_e_eta_rad_s: closed.then(|| max(&e_eta)),
+            peak_abs_tau_nm: peak_tau,
+            peak_wheel_speed_rad_s: peak_speed,
+            peak_forward_speed_m_s: max(&|x| (r * (x.eta1 + x.eta2) / 2.0).abs()),
+            peak_mu_required: peak_mu,
+            min_normal_force_n: min_normal,
+            within_torque_limit: drive.max_torque_nm.map(|m| peak_tau <= m * (1.0 + 1e-12)),
+            within_speed_limit: drive.max_wheel_speed_rad_s.map(|m| peak_speed <= m),
+            within_friction: scenario.friction_mu().map(|mu| peak_mu <= mu),
+            wheel_lift_off: min_normal <= 0.0,
+        }
+    }
+
+    /// All checks that apply passed.
+    pub fn feasible(&self) -> bool {
+        !self.wheel_lift_off
+            && self.within_torque_limit != Some(false)
+            && self.within_speed_limit != Some(false)
+            && self.within_friction != Some(false)
+    }
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or("-".to_string(), |v| format!("{v:.6e} {unit}"))
+}
+
+fn check(v: Option<bool>) -> &'static str {
+    match v {
+        Some(true) => "yes",
+        Some(false) => "NO",
+        None => "n/a (no limit given)",
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "tracking summary: {} ({} rows, {:.3} s)", self.scenario, self.rows, self.duration_s)?;
+        writeln!(f, "  final alpha            {:.6e} rad", self.final_alpha_rad)?;
+        writeln!(f, "  final |e_alpha|        {}", opt(self.final_abs_e_alpha_rad, "rad"))?;
+        writeln!(f, "  max   |e_alpha|        {}", opt(self.max_abs_e_alpha_rad, "rad"))?;
+        writeln!(f, "  final |e_eta|          {}", opt(self.final_abs_e_eta_rad_s, "rad/s"))?;
+        writeln!(f, "  max   |e_eta|          {}", opt(self.max_abs_e_eta_rad_s, "rad/s"))?;
+        writeln!(f, "  peak |tau|             {:.6e} N m", self.peak_abs_tau_nm)?;
+        writeln!(f, "  peak wheel speed       {:.6e} rad/s (relative to body)", self.peak_wheel_speed_rad_s)?;
+        writeln!(f, "  peak forward speed     {:.6e} m/s", self.peak_forward_speed_m_s)?;
+        writeln!(f, "  peak mu required       {:.6e}", self.peak_mu_required)?;
+        writeln!(f, "  min normal force       {:.6e} N", self.min_normal_force_n)?;
+        writeln!(f, "  within torque limit    {}", check(self.within_torque_limit))?;
+        writeln!(f, "  within speed limit     {}", check(self.within_speed_limit))?;
+        writeln!(f, "  within friction        {}", check(self.within_friction))?;
+        write!(f, "  wheel lift-off         {}", if self.wheel_lift_off { "YES" } else { "no" })
+    }
+}

@@ -1,0 +1,96 @@
+//! One row per control period of what the robot did, and its CSV form
+//! (`trajectory.csv`, SI units), shared by `balbot sim` and `balbot run`.
+
+use balbot_interfaces::{contact_forces, Actuation, Model, RobotState};
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What the controller reported with a torque (absent in open loop).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControlTrace {
+    pub alpha_d_rad: f64,
+    pub e_alpha_rad: f64,
+    pub e_eta_rad_s: [f64; 2],
+}
+
+/// A trajectory row. Column names are the CSV header.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrajectoryRow {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub phi1: f64,
+    pub phi2: f64,
+    pub alpha: f64,
+    pub eta1: f64,
+    pub eta2: f64,
+    pub alpha_dot: f64,
+    /// Torque applied over [t, t + period) [N·m].
+    pub tau1: f64,
+    pub tau2: f64,
+    pub alpha_d: Option<f64>,
+    pub e_alpha: Option<f64>,
+    pub e_eta1: Option<f64>,
+    pub e_eta2: Option<f64>,
+    pub traction1: f64,
+    pub traction2: f64,
+    pub normal1: f64,
+    pub normal2: f64,
+    pub lateral_sum: f64,
+    pub mu_required: f64,
+}
+
+impl TrajectoryRow {
+    /// The row at time `t_s`, with the contact forces the applied torque implies.
+    pub fn new(
+        model: &Model,
+        form: Actuation,
+        t_s: f64,
+        state: &RobotState,
+        tau_nm: &Vector2<f64>,
+        trace: Option<ControlTrace>,
+    ) -> Self {
+        let accel = model.accel(form, state, tau_nm);
+        let c = contact_forces(model, state, tau_nm, &accel);
+        let q = &state.q;
+        Self {
+            t: t_s,
+            x: q[0],
+            y: q[1],
+            theta: q[2],
+            phi1: q[3],
+            phi2: q[4],
+            alpha: q[5],
+            eta1: state.eta[0],
+            eta2: state.eta[1],
+            alpha_dot: state.alpha_dot,
+            tau1: tau_nm[0],
+            tau2: tau_nm[1],
+            alpha_d: trace.map(|t| t.alpha_d_rad),
+            e_alpha: trace.map(|t| t.e_alpha_rad),
+            e_eta1: trace.map(|t| t.e_eta_rad_s[0]),
+            e_eta2: trace.map(|t| t.e_eta_rad_s[1]),
+            traction1: c.traction_n[0],
+            traction2: c.traction_n[1],
+            normal1: c.normal_n[0],
+            normal2: c.normal_n[1],
+            lateral_sum: c.lateral_sum_n,
+            mu_required: c.mu_required,
+        }
+    }
+}
+
+pub fn write_csv(path: &Path, rows: &[TrajectoryRow]) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_path(path)?;
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+pub fn read_csv(path: &Path) -> Result<Vec<TrajectoryRow>, csv::Error> {
+    csv::Reader::from_path(path)?.deserialize().collect()
+}

@@ -1,0 +1,5 @@
+//! balbot's command line as a library, so integration tests can drive the
+//! offline simulator directly and the binaries as processes.
+
+pub mod offline;
+pub mod plot;

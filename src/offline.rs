@@ -1,0 +1,106 @@
+//! The offline simulator behind `balbot sim`: plant and law in one process,
+//! faster than real time.
+//!
+//! *Sampled* mode is exactly what the two processes do (the law once per
+//! control period, zero-order hold). *Continuous* mode evaluates the law at
+//! every integrator stage and integrates η_r with the state, as the paper's
+//! Simulink model ran.
+
+use balbot_controller::{Controller, Law, LawOutput};
+use balbot_interfaces::state::STATE_DIM;
+use balbot_interfaces::{ControlMode, Model, RobotState, Scenario};
+use balbot_plant::integrator::rk4_span;
+use balbot_plant::{ControlTrace, Drive, Simulator, TrajectoryRow};
+use nalgebra::{SVector, Vector2};
+
+/// Robot state plus η_r, integrated together in continuous mode.
+const AUGMENTED_DIM: usize = STATE_DIM + 2;
+
+pub fn trace(out: &LawOutput) -> ControlTrace {
+    ControlTrace {
+        alpha_d_rad: out.alpha_d_rad,
+        e_alpha_rad: out.e_alpha_rad,
+        e_eta_rad_s: [out.e_eta_rad_s[0], out.e_eta_rad_s[1]],
+    }
+}
+
+/// Run a scenario; one row per control period, t = 0 to the duration inclusive.
+pub fn simulate(scenario: &Scenario) -> Vec<TrajectoryRow> {
+    match scenario.spec.mode {
+        ControlMode::Sampled => sampled(scenario),
+        ControlMode::Continuous => continuous(scenario),
+    }
+}
+
+fn sampled(scenario: &Scenario) -> Vec<TrajectoryRow> {
+    let mut sim = Simulator::for_scenario(scenario);
+    let mut controller = Controller::for_scenario(scenario);
+    let open_loop = scenario.spec.open_loop.clone();
+    let ticks = scenario.ticks();
+    let mut rows = Vec::with_capacity(ticks as usize + 1);
+    for k in 0..=ticks {
+        let t = sim.t_s();
+        let state = *sim.state();
+        let (command, trace) = match (&mut controller, &open_loop) {
+            (Some(c), _) => {
+                let out = c.step(&state, t);
+                (out.tau_nm, Some(trace(&out)))
+            }
+            (None, Some(ol)) => (ol.torque_nm(t), None),
+            (None, None) => (Vector2::zeros(), None),
+        };
+        let applied = sim.limit(&command);
+        rows.push(TrajectoryRow::new(sim.model(), sim.form(), t, &state, &applied.tau_nm, trace));
+        if k < ticks {
+            sim.advance(&applied.tau_nm);
+        }
+    }
+    rows
+}
+
+fn split(y: &SVector<f64, AUGMENTED_DIM>) -> (RobotState, Vector2<f64>) {
+    let state = RobotState::from_vector(&y.fixed_rows::<STATE_DIM>(0).into_owned());
+    (state, Vector2::new(y[STATE_DIM], y[STATE_DIM + 1]))
+}
+
+fn continuous(scenario: &Scenario) -> Vec<TrajectoryRow> {
+    let spec = scenario.spec.controller.as_ref().expect("validated: continuous scenarios have a controller");
+    let model = Model::new(scenario.robot);
+    let form = scenario.actuation();
+    let law = Law::new(model, form, scenario.row_form(), spec.gains);
+    let reference = spec.reference;
+    let drive = Drive::for_scenario(scenario);
+    let period = scenario.spec.control_period_s;
+    let ticks = scenario.ticks();
+
+    let initial = scenario.initial_state();
+    let mut y = SVector::<f64, AUGMENTED_DIM>::zeros();
+    y.fixed_rows_mut::<STATE_DIM>(0).copy_from(&initial.to_vector());
+    // η_r(0) = η(0).
+    y[STATE_DIM] = initial.eta[0];
+    y[STATE_DIM + 1] = initial.eta[1];
+
+    let mut f = |t: f64, y: &SVector<f64, AUGMENTED_DIM>| {
+        let (state, eta_r) = split(y);
+        let out = law.evaluate(&state, &eta_r, &reference.sample(t));
+        let tau = drive.apply(&state, &out.tau_nm).tau_nm;
+        let mut dy = SVector::<f64, AUGMENTED_DIM>::zeros();
+        dy.fixed_rows_mut::<STATE_DIM>(0).copy_from(&model.state_derivative(form, &state, &tau));
+        dy[STATE_DIM] = out.eta_r_dot[0];
+        dy[STATE_DIM + 1] = out.eta_r_dot[1];
+        dy
+    };
+
+    let mut rows = Vec::with_capacity(ticks as usize + 1);
+    for k in 0..=ticks {
+        let t = k as f64 * period;
+        let (state, eta_r) = split(&y);
+        let out = law.evaluate(&state, &eta_r, &reference.sample(t));
+        let tau = drive.apply(&state, &out.tau_nm).tau_nm;
+        rows.push(TrajectoryRow::new(&model, form, t, &state, &tau, Some(trace(&out))));
+        if k < ticks {
+            y = rk4_span(&mut f, t, &y, period, scenario.spec.substeps);
+        }
+    }
+    rows
+}

@@ -1,0 +1,110 @@
+//! The closed loop against its closed-form solution: with the form-matched
+//! torque-free row and η_r(0) = η(0), e_α obeys ë + K_d ė + K_p e = 0.
+
+use balbot::offline::simulate;
+use balbot_controller::analytic::tilt_error;
+use balbot_interfaces::{ControlMode, Scenario};
+use balbot_plant::TrajectoryRow;
+
+fn builtin(name: &str) -> Scenario {
+    Scenario::builtin(name).unwrap().unwrap()
+}
+
+fn analytic(scenario: &Scenario, t: f64) -> f64 {
+    let c = scenario.spec.controller.as_ref().unwrap();
+    let r0 = c.reference.sample(0.0);
+    let s0 = scenario.initial_state();
+    tilt_error(c.gains.k_p, c.gains.k_d, s0.alpha() - r0.value, s0.alpha_dot - r0.d1, t)
+}
+
+fn row_at(rows: &[TrajectoryRow], t: f64) -> &TrajectoryRow {
+    rows.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs())).unwrap()
+}
+
+#[test]
+fn continuous_mode_follows_the_analytic_tilt_error_on_both_forms() {
+    for name in ["paper-fig2", "paper-fig2-body"] {
+        let scenario = builtin(name);
+        assert_eq!(scenario.spec.mode, ControlMode::Continuous);
+        let rows = simulate(&scenario);
+        for t in [0.5, 1.0, 2.0, 5.0] {
+            let row = row_at(&rows, t);
+            assert!((row.t - t).abs() < 1e-12);
+            let want = analytic(&scenario, t);
+            let got = row.e_alpha.unwrap();
+            println!("{name}: e_alpha({t}) = {got:.9e}, analytic {want:.9e}, diff {:.2e}", got - want);
+            assert!((got - want).abs() < 1e-6, "{name} t = {t}: {got} vs {want}");
+        }
+        let max_e_eta = rows.iter().map(|r| r.e_eta1.unwrap().abs().max(r.e_eta2.unwrap().abs())).fold(0.0, f64::max);
+        println!("{name}: max |e_eta| = {max_e_eta:.2e}");
+        assert!(max_e_eta < 1e-9, "{name}: max |e_eta| {max_e_eta:e}");
+    }
+}
+
+/// Max |e_α − analytic| over 0..=5 s with the law sampled at `period_s`.
+fn sampled_error(name: &str, period_s: f64) -> f64 {
+    let mut spec = builtin(name).spec;
+    spec.mode = ControlMode::Sampled;
+    spec.control_period_s = period_s;
+    spec.duration_s = 5.0;
+    let scenario = Scenario::from_spec(spec, name, None).unwrap();
+    simulate(&scenario).iter().map(|r| (r.e_alpha.unwrap() - analytic(&scenario, r.t)).abs()).fold(0.0, f64::max)
+}
+
+/// Zero-order hold and Euler-advanced η_r are first order in the period.
+#[test]
+fn sampled_mode_error_shrinks_linearly_with_the_period() {
+    for name in ["paper-fig2", "paper-fig2-body"] {
+        let errors: Vec<f64> = [1e-3, 5e-4, 2.5e-4].iter().map(|&p| sampled_error(name, p)).collect();
+        println!(
+            "{name}: sampled max |e_alpha - analytic| over 5 s: 1 ms {:.3e}, 0.5 ms {:.3e}, 0.25 ms {:.3e}; ratios {:.3}, {:.3}",
+            errors[0],
+            errors[1],
+            errors[2],
+            errors[0] / errors[1],
+            errors[1] / errors[2]
+        );
+        assert!(errors[0] > 1e-6, "sampling should show: {errors:?}");
+        for w in errors.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((1.8..2.2).contains(&ratio), "{name}: ratio {ratio} in {errors:?}");
+        }
+    }
+}
+
+/// The paper's α row on a body-form robot (α_d = π/3, NXTway-GS): stable,
+/// upright, but α settles at ≈ 0.732 rad (41.9°), 0.315 rad short. The
+/// steady state solves the body's torque-free row with the paper row's
+/// demand: s = m_b g l sin α / (2 I_wa + m0 r² + m_b l r cos α) and
+/// K_p e_α = (m_b l r cos α · s − m_b g l sin α) / I_p.
+#[test]
+fn paper_row_on_body_form_is_stable_but_biased() {
+    let scenario = builtin("paper-row-on-body");
+    let rows = simulate(&scenario);
+    assert!(rows.iter().all(|r| r.alpha.abs() < std::f64::consts::FRAC_PI_2), "fell over");
+    let last = rows.last().unwrap();
+    println!(
+        "paper row on body form: final alpha {:.4} rad ({:.2} deg), e_alpha {:.4}",
+        last.alpha,
+        last.alpha.to_degrees(),
+        last.e_alpha.unwrap()
+    );
+    assert!((last.alpha - 0.7318).abs() < 2e-3, "final alpha {}", last.alpha);
+    // Settled: the last second barely moves.
+    let a_9 = row_at(&rows, 9.0).alpha;
+    assert!((last.alpha - a_9).abs() < 1e-4, "not settled: {a_9} → {}", last.alpha);
+    // The form-matched row on the same robot has no bias.
+    let matched = simulate(&builtin("paper-fig2-body"));
+    assert!(matched.last().unwrap().e_alpha.unwrap().abs() < 1e-8);
+}
+
+/// The same law, sampled, keeps the default scenario's robot upright and
+/// tracking within a milliradian.
+#[test]
+fn default_scenario_tracks_in_sampled_mode() {
+    let scenario = builtin("balance-body");
+    assert_eq!(scenario.spec.mode, ControlMode::Sampled);
+    let rows = simulate(&scenario);
+    let worst = rows.iter().map(|r| r.e_alpha.unwrap().abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-3, "max |e_alpha| {worst}");
+}

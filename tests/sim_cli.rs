@@ -1,0 +1,120 @@
+//! `balbot sim` and `balbot scenarios` as a user runs them: the real binary,
+//! real files, real bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn balbot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_balbot")).args(args).output().expect("balbot runs")
+}
+
+const REQUIRED_COLUMNS: [&str; 21] = [
+    "t",
+    "x",
+    "y",
+    "theta",
+    "phi1",
+    "phi2",
+    "alpha",
+    "eta1",
+    "eta2",
+    "alpha_dot",
+    "tau1",
+    "tau2",
+    "alpha_d",
+    "e_alpha",
+    "e_eta1",
+    "e_eta2",
+    "traction1",
+    "traction2",
+    "normal1",
+    "normal2",
+    "mu_required",
+];
+
+#[test]
+fn sim_writes_trajectory_plots_and_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fig3");
+    let o = balbot(&["sim", "paper-fig3", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("tracking summary: paper-fig3"), "{stdout}");
+
+    let mut reader = csv::Reader::from_path(out.join("trajectory.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    for col in REQUIRED_COLUMNS {
+        assert!(header.iter().any(|h| h == col), "missing column {col} in {header:?}");
+    }
+    let rows: Vec<balbot_plant::TrajectoryRow> = reader.deserialize().collect::<Result<_, _>>().unwrap();
+    assert_eq!(rows.len(), 60_001, "one row per 1 ms period over 60 s, both ends");
+    assert!((rows[1].t - 0.001).abs() < 1e-15);
+    let last = rows.last().unwrap();
+    assert!((last.alpha_d.unwrap() - 0.05 * (6.0f64).sin()).abs() < 1e-12);
+
+    for png in ["e_alpha.png", "e_eta1.png"] {
+        let bytes = std::fs::read(out.join(png)).unwrap();
+        assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{png}");
+    }
+    let summary: toml::Value = toml::from_str(&std::fs::read_to_string(out.join("summary.toml")).unwrap()).unwrap();
+    for key in
+        ["final_abs_e_alpha_rad", "max_abs_e_eta_rad_s", "peak_abs_tau_nm", "peak_mu_required", "min_normal_force_n"]
+    {
+        assert!(summary.get(key).is_some(), "summary.toml lacks {key}");
+    }
+}
+
+#[test]
+fn scenarios_lists_every_builtin() {
+    let o = balbot(&["scenarios"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for name in balbot_interfaces::builtin::names() {
+        assert!(text.contains(name), "{name} missing from\n{text}");
+    }
+}
+
+fn expect_error(file: &Path, must_contain: &[&str]) {
+    let o = balbot(&["sim", file.to_str().unwrap(), "--out", file.with_extension("out").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "should fail: {}", String::from_utf8_lossy(&o.stdout));
+    let err = String::from_utf8_lossy(&o.stderr);
+    for needle in must_contain {
+        assert!(err.contains(needle), "stderr lacks {needle:?}:\n{err}");
+    }
+    assert!(!file.with_extension("out").exists(), "nothing written for a bad scenario");
+}
+
+#[test]
+fn bad_scenario_and_robot_files_name_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = balbot_interfaces::builtin::scenario_text("balance-body").unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+
+    let p = write("unknown.toml", &good.replace("k_p = 100.0", "k_p = 100.0, k_q = 1.0"));
+    expect_error(&p, &["unknown.toml", "controller.gains", "k_q"]);
+
+    let p = write("missing.toml", &good.replace("duration_s = 10.0\n", ""));
+    expect_error(&p, &["missing.toml", "duration_s"]);
+
+    let p = write("malformed.toml", &good.replace("duration_s = 10.0", "duration_s = = 10.0"));
+    expect_error(&p, &["malformed.toml", "line"]);
+
+    let p = write("zero-gain.toml", &good.replace("k_d = 50.0", "k_d = 0.0"));
+    expect_error(&p, &["zero-gain.toml", "controller.gains.k_d", "> 0"]);
+
+    // A robot file with a negative mass, referenced from a scenario.
+    let mut robot = toml::to_string(&balbot_interfaces::RobotParams::nxtway_gs()).unwrap();
+    robot = robot.replace("m_b_kg = 0.6", "m_b_kg = -0.6");
+    write("robot.toml", &robot);
+    let p = write(
+        "uses-robot.toml",
+        &good.replace("robot = { preset = \"nxtway-gs\" }", "robot = { file = \"robot.toml\" }"),
+    );
+    expect_error(&p, &["robot.toml", "m_b_kg", "> 0"]);
+
+    expect_error(&dir.path().join("absent.toml"), &["absent.toml", "not a built-in"]);
+}
