@@ -1,7 +1,9 @@
 //! `balbot`: the user's command line.
 
 use anyhow::{Context, Result};
-use balbot::{offline, plot};
+use balbot::launch::{launch, LaunchSpec};
+use balbot::{offline, plot, report};
+use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
 use balbot_interfaces::{builtin, Scenario};
 use balbot_plant::{trajectory, Summary};
 use clap::{Parser, Subcommand};
@@ -24,9 +26,48 @@ enum Command {
         #[arg(long, default_value = "out/sim")]
         out: PathBuf,
     },
+    /// Run plant and controller as two processes over iceoryx2, in real time.
+    Run(RunArgs),
     /// List the built-in scenarios.
     Scenarios,
 }
+
+#[derive(clap::Args)]
+struct RunArgs {
+    /// A built-in scenario name or a TOML file.
+    #[arg(default_value = builtin::DEFAULT_SCENARIO)]
+    scenario: String,
+    /// Tick rate [Hz] (overrides the scenario's control period).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Run length [s] (overrides the scenario's duration).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// How both processes wait for each other: event or spin.
+    #[arg(long, default_value = "event")]
+    wait: WaitMode,
+    /// The plant waits for every answer: no clock, no deadline.
+    #[arg(long)]
+    lockstep: bool,
+    /// Answer deadline as a share of the period.
+    #[arg(long, default_value_t = 0.5)]
+    deadline_frac: f64,
+    /// Where to write trajectory.csv, the .hgrm histograms and report.txt.
+    #[arg(long, default_value = "out/run")]
+    out: PathBuf,
+    /// Real-time set-up: SCHED_FIFO priority 80, plant on CPU 0, controller on CPU 1.
+    #[arg(long)]
+    rt: bool,
+    /// SCHED_FIFO priority of both loops (implies nothing else).
+    #[arg(long)]
+    priority: Option<u8>,
+    /// Robot instance (services under balbot/<instance>/).
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    instance: String,
+}
+
+/// `--rt`: SCHED_FIFO priority for both loops.
+const RT_PRIORITY: u8 = 80;
 
 fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
@@ -41,6 +82,7 @@ fn main() -> std::process::ExitCode {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, out } => sim(&scenario, &out),
+        Command::Run(args) => run_two_processes(args),
         Command::Scenarios => {
             for name in builtin::names() {
                 let s = Scenario::builtin(name).expect("listed").with_context(|| format!("built-in {name}"))?;
@@ -68,5 +110,42 @@ fn sim(name: &str, out: &Path) -> Result<()> {
     }
     println!("{summary}");
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn run_two_processes(args: RunArgs) -> Result<()> {
+    // Validate everything before any process or shared memory exists.
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(rate) = args.rate {
+        if !(rate.is_finite() && rate > 0.0) {
+            anyhow::bail!("--rate must be a positive number of Hz, got {rate}");
+        }
+        scenario = scenario.with_period(1.0 / rate)?;
+    }
+    if let Some(d) = args.duration {
+        scenario = scenario.with_duration(d)?;
+    }
+    if scenario.spec.controller.is_none() {
+        anyhow::bail!("{}: open-loop scenario: `balbot run` needs a controller (use `balbot sim`)", scenario.origin);
+    }
+    balbot_interfaces::services::ServiceNames::new(&args.instance)?;
+    let spec = LaunchSpec {
+        scenario: args.scenario.clone(),
+        instance: args.instance,
+        rate_hz: args.rate,
+        duration_s: args.duration,
+        wait: args.wait,
+        lockstep: args.lockstep,
+        deadline_frac: args.deadline_frac,
+        out: args.out.clone(),
+        priority: args.priority.or(args.rt.then_some(RT_PRIORITY)),
+        plant_cpu: args.rt.then_some(0),
+        controller_cpu: args.rt.then_some(1),
+    };
+    launch(&spec)?;
+    let text = report::build(&scenario, &args.out)?;
+    std::fs::write(args.out.join(report::REPORT_TXT), &text).context("writing report.txt")?;
+    println!("{text}");
+    println!("wrote {}", args.out.display());
     Ok(())
 }

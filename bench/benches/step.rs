@@ -42,5 +42,10 @@ fn plant_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, controller_step, plant_step);
+/// The clock every latency figure is read from.
+fn clock(c: &mut Criterion) {
+    c.bench_function("clock_gettime(CLOCK_MONOTONIC)", |b| b.iter(balbot_interfaces::clock::monotonic_ns));
+}
+
+criterion_group!(benches, controller_step, plant_step, clock);
 criterion_main!(benches);

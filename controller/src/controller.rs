@@ -38,6 +38,11 @@ impl Controller {
         &self.law
     }
 
+    /// η_r is set (a valid state was seen since the last reset).
+    pub fn is_initialised(&self) -> bool {
+        self.initialised
+    }
+
     /// η_r [rad/s] after the last step.
     pub fn eta_r(&self) -> Vector2<f64> {
         self.eta_r

@@ -1,9 +1,13 @@
-//! balbot's controller: the Mazur–Kędzierski balancing law and the sampled
-//! controller that runs it once per control period.
+//! balbot's controller: the Mazur–Kędzierski balancing law, the sampled
+//! controller that runs it once per control period, and the process loop
+//! that serves it over iceoryx2.
 
 pub mod analytic;
+pub mod cli;
 pub mod controller;
 pub mod law;
+pub mod output;
+pub mod process;
 
 pub use controller::Controller;
 pub use law::{Law, LawOutput, LawStatus};

@@ -1,15 +1,22 @@
 //! The contract both balbot processes share: robot parameters, the robot
-//! model, scenarios, and (for the two-process loop) wire types and service names.
+//! model, scenarios, wire types and service names — and the runtime pieces
+//! both processes need alike (the clock, latency histograms, real-time set-up).
 
+pub mod alloc_audit;
 pub mod builtin;
+pub mod clock;
 pub mod config;
 pub mod contact;
 pub mod gains;
+pub mod latency;
 pub mod model;
 pub mod params;
+pub mod realtime;
 pub mod scenario;
+pub mod services;
 pub mod state;
 pub mod waveform;
+pub mod wire;
 
 pub use config::ConfigError;
 pub use contact::{contact_forces, ContactForces};

@@ -202,6 +202,13 @@ impl Scenario {
         if s.control_period_s > s.duration_s {
             return Err(ConfigError::new(o, "control_period_s", "must not exceed duration_s"));
         }
+        if s.control_period_s < 1e-6 {
+            return Err(ConfigError::new(
+                o,
+                "control_period_s",
+                format!("must be at least 1 us, got {}", s.control_period_s),
+            ));
+        }
         if s.duration_s / s.control_period_s > 1e9 {
             return Err(ConfigError::new(o, "duration_s", "more than 1e9 control periods"));
         }
@@ -274,6 +281,11 @@ impl Scenario {
     /// Friction coefficient in force: the scenario's, else the robot's.
     pub fn friction_mu(&self) -> Option<f64> {
         self.spec.plant.friction_mu.or(self.robot.friction_mu)
+    }
+
+    /// The control period in whole nanoseconds, as the wire carries it.
+    pub fn period_ns(&self) -> u64 {
+        (self.spec.control_period_s * 1e9).round() as u64
     }
 
     /// Number of control periods in the run.

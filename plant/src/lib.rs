@@ -1,13 +1,21 @@
 //! balbot's plant: the simulated robot (full nonholonomic model, zero-order
-//! hold per control period), its drives, and the record of what it did.
+//! hold per control period), its drives, the process loop that runs it on a
+//! fixed-rate clock against the controller, and the record of what it did.
 
+pub mod backend;
+pub mod cli;
 pub mod drive;
 pub mod integrator;
+pub mod output;
+pub mod process;
+pub mod sim_backend;
 pub mod simulator;
 pub mod summary;
 pub mod trajectory;
 
+pub use backend::{Backend, BackendError};
 pub use drive::{Applied, Drive};
+pub use sim_backend::SimBackend;
 pub use simulator::Simulator;
 pub use summary::Summary;
 pub use trajectory::{ControlTrace, TrajectoryRow};

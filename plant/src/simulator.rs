@@ -4,6 +4,7 @@
 
 use crate::drive::{Applied, Drive};
 use crate::integrator::rk4_span;
+use balbot_interfaces::wire::{ns_to_s, plant_time_ns};
 use balbot_interfaces::{Actuation, Model, RobotState, Scenario};
 use nalgebra::Vector2;
 
@@ -13,14 +14,23 @@ pub struct Simulator {
     form: Actuation,
     drive: Drive,
     state: RobotState,
-    period_s: f64,
+    period_ns: u64,
     substeps: u32,
     tick: u64,
 }
 
 impl Simulator {
-    pub fn new(model: Model, form: Actuation, drive: Drive, initial: RobotState, period_s: f64, substeps: u32) -> Self {
-        Self { model, form, drive, state: initial, period_s, substeps: substeps.max(1), tick: 0 }
+    /// The period is integral nanoseconds, as on the wire, so the offline
+    /// simulator and the two processes see bit-identical times.
+    pub fn new(
+        model: Model,
+        form: Actuation,
+        drive: Drive,
+        initial: RobotState,
+        period_ns: u64,
+        substeps: u32,
+    ) -> Self {
+        Self { model, form, drive, state: initial, period_ns, substeps: substeps.max(1), tick: 0 }
     }
 
     /// The scenario's robot at its initial state.
@@ -30,7 +40,7 @@ impl Simulator {
             scenario.actuation(),
             Drive::for_scenario(scenario),
             scenario.initial_state(),
-            scenario.spec.control_period_s,
+            scenario.period_ns(),
             scenario.spec.substeps,
         )
     }
@@ -51,8 +61,8 @@ impl Simulator {
         &self.state
     }
 
-    pub fn period_s(&self) -> f64 {
-        self.period_s
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
     }
 
     /// Control periods advanced so far.
@@ -60,9 +70,14 @@ impl Simulator {
         self.tick
     }
 
-    /// Plant time [s], tick × period (no accumulated rounding).
+    /// Plant time [ns], tick × period.
+    pub fn t_ns(&self) -> u64 {
+        plant_time_ns(self.tick, self.period_ns)
+    }
+
+    /// Plant time [s] (no accumulated rounding).
     pub fn t_s(&self) -> f64 {
-        self.tick as f64 * self.period_s
+        ns_to_s(self.t_ns())
     }
 
     /// What the drives deliver for `command` in the current state.
@@ -74,7 +89,7 @@ impl Simulator {
     pub fn advance(&mut self, tau_nm: &Vector2<f64>) {
         let (model, form, tau) = (&self.model, self.form, *tau_nm);
         let mut f = |_t: f64, y: &_| model.state_derivative(form, &RobotState::from_vector(y), &tau);
-        let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), self.period_s, self.substeps);
+        let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), ns_to_s(self.period_ns), self.substeps);
         self.state = RobotState::from_vector(&y);
         self.tick += 1;
     }

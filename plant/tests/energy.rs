@@ -16,7 +16,7 @@ fn drift(params: RobotParams, form: Actuation, substeps: u32) -> (f64, f64) {
     let model = Model::new(params);
     let initial =
         RobotState { q: Vector6::new(0.0, 0.0, 0.2, 0.0, 0.0, 0.4), eta: Vector2::new(6.0, -2.0), alpha_dot: 0.5 };
-    let mut sim = Simulator::new(model, form, Drive::ideal(), initial, 1e-3, substeps);
+    let mut sim = Simulator::new(model, form, Drive::ideal(), initial, 1_000_000, substeps);
     let e0 = model.energy(&initial);
     let (mut worst, mut swing): (f64, f64) = (0.0, 0.0);
     for _ in 0..10_000 {

@@ -1,0 +1,38 @@
+//! Command-line options of the controller binary (also what `balbot run` passes).
+
+use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
+use clap::Parser;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Parser)]
+#[command(name = "balbot-controller", version, about = "balbot's controller: the Mazur-Kędzierski law as a process")]
+pub struct ControllerArgs {
+    /// Built-in scenario name or TOML file (robot, gains, reference, row).
+    pub scenario: String,
+    /// Robot instance: services live under balbot/<instance>/.
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// How to wait for the state: event (block) or spin (busy-poll).
+    #[arg(long, default_value = "event")]
+    pub wait: WaitMode,
+    /// Spin mode: sleep through this share of each period before spinning
+    /// [0, 1). Default: 0 (spin throughout), or 0.5 under SCHED_FIFO with the
+    /// kernel's RT throttling on.
+    #[arg(long)]
+    pub spin_guard: Option<f64>,
+    /// Keep serving after the plant's final state (default: exit with it).
+    #[arg(long)]
+    pub keep_running: bool,
+    /// Where to write controller-*.hgrm and controller-stats.toml.
+    #[arg(long, default_value = "out/controller")]
+    pub out: PathBuf,
+    /// SCHED_FIFO priority (1-99) for the loop thread.
+    #[arg(long)]
+    pub priority: Option<u8>,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Do not mlockall.
+    #[arg(long)]
+    pub no_mlock: bool,
+}

@@ -1,0 +1,73 @@
+//! `balbot-controller`: the law as a process. Thin: parse, set up, run the
+//! loop of `balbot_controller::process`, write its histograms.
+
+use anyhow::{bail, Context, Result};
+use balbot_controller::cli::ControllerArgs;
+use balbot_controller::output;
+use balbot_controller::process::{ControllerConfig, ControllerLoop};
+use balbot_controller::Controller;
+use balbot_interfaces::realtime::{setup_current_thread, RtRequest};
+use balbot_interfaces::services::{ServiceNames, WaitMode};
+use balbot_interfaces::Scenario;
+use clap::Parser;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+fn main() -> std::process::ExitCode {
+    match run(ControllerArgs::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("balbot-controller: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: ControllerArgs) -> Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let Some(controller) = Controller::for_scenario(&scenario) else {
+        bail!("{}: open-loop scenario: there is no controller to run", scenario.origin);
+    };
+    if let Some(g) = args.spin_guard {
+        if !(0.0..1.0).contains(&g) {
+            bail!("--spin-guard must be in [0, 1), got {g}");
+        }
+    }
+    let names = ServiceNames::new(&args.instance)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+    // Before the ports exist: the plant starts its clock once our torque
+    // publisher appears, so we must be ready by then.
+    let rt = setup_current_thread(&RtRequest {
+        fifo_priority: args.priority,
+        cpu: args.cpu,
+        lock_memory: !args.no_mlock,
+        busy_poll: args.wait == WaitMode::Spin,
+    });
+    for w in &rt.warnings {
+        eprintln!("balbot-controller: warning: {w}");
+    }
+    let cfg = ControllerConfig {
+        names,
+        wait: args.wait,
+        spin_guard_frac: args.spin_guard.unwrap_or(if rt.throttled() { 0.5 } else { 0.0 }),
+        exit_on_final: !args.keep_running,
+    };
+    let mut lp = ControllerLoop::new(cfg, controller)?;
+    let result = lp.run(&stop);
+    output::write_all(&args.out, &lp.stats, &lp.latency, &rt.describe())
+        .with_context(|| format!("writing results to {}", args.out.display()))?;
+    result?;
+    let s = &lp.stats;
+    eprintln!(
+        "balbot-controller: {} states, {} torques, {} seq gaps, {} rejected ({})",
+        s.states_received,
+        s.torques_published,
+        s.seq_gaps,
+        s.rejected_states,
+        rt.describe()
+    );
+    Ok(())
+}

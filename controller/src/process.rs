@@ -1,0 +1,264 @@
+//! The controller process's loop: wait for a state (event or spin), validate
+//! it, run the law, publish the torque zero-copy, wake the plant.
+//!
+//! Node, services, ports and histograms are created in
+//! [`ControllerLoop::new`]; serving a state touches only preallocated
+//! memory, the IPC and the clock.
+
+use crate::controller::Controller;
+use crate::law::LawStatus;
+use balbot_interfaces::alloc_audit;
+use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
+use balbot_interfaces::latency::Latency;
+use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
+use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand};
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Longest single block on the wake-up event, so a stop request is seen.
+const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    #[error(
+        "another controller already publishes torques for robot instance `{0}` \
+         (one torque publisher per instance); stop it or use another --instance"
+    )]
+    SecondController(String),
+    #[error("iceoryx2 {what}: {detail}")]
+    Ipc { what: &'static str, detail: String },
+}
+
+fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> ControllerError {
+    move |e| ControllerError::Ipc { what, detail: format!("{e:?}") }
+}
+
+#[derive(Debug, Clone)]
+pub struct ControllerConfig {
+    pub names: ServiceNames,
+    pub wait: WaitMode,
+    /// Spin mode only: after an answer, sleep until this share of the period
+    /// before the next state is due, then spin (0: spin all the time). Keeps
+    /// a SCHED_FIFO spinner under the kernel's RT throttling budget.
+    pub spin_guard_frac: f64,
+    /// Exit after answering a state flagged FINAL.
+    pub exit_on_final: bool,
+}
+
+/// Counters of one run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerStats {
+    pub wait: String,
+    pub states_received: u64,
+    pub torques_published: u64,
+    /// States never seen: jumps in the received seq.
+    pub seq_gaps: u64,
+    /// States with a seq not above the last one (repeated or backwards).
+    pub stale_states: u64,
+    /// States with a non-finite value (answered with zero torque, flagged).
+    pub rejected_states: u64,
+    /// Law results flagged singular or overflowed (zero torque).
+    pub law_flags: u64,
+    pub final_seen: bool,
+    pub stopped_by_signal: bool,
+}
+
+/// Latency histograms of the controller side [ns].
+#[derive(Debug, Clone, Default)]
+pub struct ControllerLatency {
+    /// The law alone (`Controller::step`).
+    pub compute: Latency,
+    /// State taken → torque published (validation, law, loan, send, notify).
+    pub receive_to_publish: Latency,
+    /// Plant's state publish → controller takes it (IPC and wake-up).
+    pub transport: Latency,
+}
+
+struct Ports {
+    state_sub: Subscriber<ipc::Service, StateSample, ()>,
+    torque_pub: Publisher<ipc::Service, TorqueCommand, ()>,
+    torque_ready: Notifier<ipc::Service>,
+    state_ready: Listener<ipc::Service>,
+    _services: (services::StateService, services::TorqueService),
+    _events: (services::EventService, services::EventService),
+    _node: Node<ipc::Service>,
+}
+
+pub struct ControllerLoop {
+    cfg: ControllerConfig,
+    ports: Ports,
+    controller: Controller,
+    pub stats: ControllerStats,
+    pub latency: ControllerLatency,
+    last_seq: Option<u64>,
+    next_due_ns: Option<u64>,
+}
+
+/// What serving one state did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Served {
+    Answered { seq: u64, final_state: bool },
+    Ignored,
+}
+
+impl ControllerLoop {
+    pub fn new(cfg: ControllerConfig, controller: Controller) -> Result<Self, ControllerError> {
+        let node = services::create_node("controller", &cfg.names)?;
+        let state_service = services::state_service(&node, &cfg.names)?;
+        let torque_service = services::torque_service(&node, &cfg.names)?;
+        let state_event = services::event_service(&node, &cfg.names.state_ready)?;
+        let torque_event = services::event_service(&node, &cfg.names.torque_ready)?;
+        let torque_pub = torque_service.publisher_builder().create().map_err(|e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => {
+                ControllerError::SecondController(cfg.names.instance.clone())
+            }
+            other => ControllerError::Ipc { what: "torque publisher", detail: format!("{other:?}") },
+        })?;
+        let state_sub = state_service.subscriber_builder().create().map_err(ipc("state subscriber"))?;
+        let torque_ready = torque_event.notifier_builder().create().map_err(ipc("torque notifier"))?;
+        let state_ready = state_event.listener_builder().create().map_err(ipc("state listener"))?;
+        let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
+        Ok(Self {
+            cfg,
+            ports: Ports {
+                state_sub,
+                torque_pub,
+                torque_ready,
+                state_ready,
+                _services: (state_service, torque_service),
+                _events: (state_event, torque_event),
+                _node: node,
+            },
+            controller,
+            stats,
+            latency: ControllerLatency::default(),
+            last_seq: None,
+            next_due_ns: None,
+        })
+    }
+
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Serve states until `stop`, or until a FINAL state was answered.
+    pub fn run(&mut self, stop: &AtomicBool) -> Result<(), ControllerError> {
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                self.stats.stopped_by_signal = true;
+                return Ok(());
+            }
+            match self.serve_next()? {
+                Some(Served::Answered { final_state: true, .. }) if self.cfg.exit_on_final => return Ok(()),
+                Some(_) => {}
+                None => self.wait_for_state(),
+            }
+        }
+    }
+
+    fn wait_for_state(&mut self) {
+        match self.cfg.wait {
+            WaitMode::Event => {
+                let _ = self.ports.state_ready.timed_wait(|_| {}, Duration::from_nanos(MAX_EVENT_WAIT_NS));
+            }
+            WaitMode::Spin => {
+                if let Some(due) = self.next_due_ns.take() {
+                    sleep_until_ns(due);
+                }
+                core::hint::spin_loop();
+            }
+        }
+    }
+
+    /// Take the oldest waiting state, if any, and answer it. States are
+    /// answered in order, none skipped: a late answer is the plant's to
+    /// discard, and η_r integrates over every interval.
+    pub fn serve_next(&mut self) -> Result<Option<Served>, ControllerError> {
+        let sample = match self.ports.state_sub.receive() {
+            Ok(Some(sample)) => *sample,
+            Ok(None) => return Ok(None),
+            Err(e) => return Err(ControllerError::Ipc { what: "receive state", detail: format!("{e:?}") }),
+        };
+        let receive_ns = monotonic_ns();
+        self.stats.states_received += 1;
+        self.serve(&sample, receive_ns).map(Some)
+    }
+
+    /// Validate one state, run the law, publish and notify.
+    pub fn serve(&mut self, sample: &StateSample, receive_ns: u64) -> Result<Served, ControllerError> {
+        self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
+        if let Some(last) = self.last_seq {
+            if sample.seq <= last {
+                self.stats.stale_states += 1;
+                return Ok(Served::Ignored);
+            }
+            self.stats.seq_gaps += sample.seq - last - 1;
+        }
+        self.last_seq = Some(sample.seq);
+
+        let mut flags = 0;
+        let was_initialised = self.controller.is_initialised();
+        let t0 = monotonic_ns();
+        let out = if sample.is_finite() {
+            self.controller.step(&sample.state(), sample.plant_time_s())
+        } else {
+            self.stats.rejected_states += 1;
+            flags |= torque_flags::INPUT_REJECTED;
+            Default::default()
+        };
+        let t1 = monotonic_ns();
+        self.latency.compute.record_ns(t1 - t0);
+        match out.status {
+            LawStatus::Ok => {}
+            LawStatus::Singular => flags |= torque_flags::SINGULAR,
+            LawStatus::NonFiniteInput => flags |= torque_flags::INPUT_REJECTED,
+            LawStatus::NonFiniteOutput => flags |= torque_flags::OUTPUT_INVALID,
+        }
+        if out.status != LawStatus::Ok && flags & torque_flags::INPUT_REJECTED == 0 {
+            self.stats.law_flags += 1;
+        }
+        if !was_initialised && self.controller.is_initialised() {
+            flags |= torque_flags::REINITIALISED;
+        }
+
+        let torque_pub = &self.ports.torque_pub;
+        let mut command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
+        let publish_ns = monotonic_ns();
+        command.payload_mut().write(TorqueCommand {
+            seq: sample.seq,
+            tau_nm: out.tau_nm.into(),
+            receive_time_ns: receive_ns,
+            publish_time_ns: publish_ns,
+            alpha_d_rad: out.alpha_d_rad,
+            e_alpha_rad: out.e_alpha_rad,
+            e_eta_rad_s: out.e_eta_rad_s.into(),
+            flags,
+            reserved: 0,
+        });
+        // SAFETY: the payload was fully written just above.
+        let command = unsafe { command.assume_init() };
+        command.send().map_err(ipc("send torque"))?;
+        self.ports.torque_ready.notify().map_err(ipc("notify torque"))?;
+        self.stats.torques_published += 1;
+        self.latency.receive_to_publish.record_ns(monotonic_ns().saturating_sub(receive_ns));
+
+        // Spin mode: the next state is due one period after this one was
+        // published; sleep through the first part of the wait.
+        if self.cfg.wait == WaitMode::Spin && self.cfg.spin_guard_frac > 0.0 && !sample.has(state_flags::LOCKSTEP) {
+            let period = sample.period_ns as f64;
+            self.next_due_ns = Some(sample.publish_time_ns + (period * (1.0 - self.cfg.spin_guard_frac)) as u64);
+        }
+        let final_state = sample.has(state_flags::FINAL);
+        self.stats.final_seen |= final_state;
+        Ok(Served::Answered { seq: sample.seq, final_state })
+    }
+}

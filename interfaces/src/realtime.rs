@@ -1,0 +1,133 @@
+//! Real-time set-up of a loop thread: SCHED_FIFO, CPU pinning, locked and
+//! prefaulted memory. Each step degrades to a warning where the system does
+//! not permit it, so balbot runs (with honest figures) on any Linux box.
+
+use thread_priority::{
+    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ThreadPriority,
+    ThreadPriorityValue, ThreadSchedulePolicy,
+};
+
+/// Stack touched before the loop so its pages are resident [bytes].
+const STACK_PREFAULT_BYTES: usize = 256 * 1024;
+
+/// What the process asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RtRequest {
+    /// SCHED_FIFO priority 1..=99; None keeps the default scheduler.
+    pub fifo_priority: Option<u8>,
+    /// Pin the loop thread to this CPU.
+    pub cpu: Option<usize>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) and prefault the stack.
+    pub lock_memory: bool,
+    /// The loop busy-polls (spin mode): RT throttling matters.
+    pub busy_poll: bool,
+}
+
+/// What actually took effect.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct RtStatus {
+    pub fifo_priority: Option<u8>,
+    pub cpu: Option<usize>,
+    pub memory_locked: bool,
+    /// One line per request that could not be honoured.
+    pub warnings: Vec<String>,
+    /// /proc/sys/kernel/sched_rt_runtime_us (−1: RT throttling off).
+    pub rt_runtime_us: Option<i64>,
+}
+
+impl RtStatus {
+    /// SCHED_FIFO took effect and the kernel throttles RT threads: a thread
+    /// that never sleeps would be stopped for part of every second.
+    pub fn throttled(&self) -> bool {
+        self.fifo_priority.is_some() && self.rt_runtime_us.is_some_and(|v| v >= 0)
+    }
+
+    pub fn describe(&self) -> String {
+        format!(
+            "SCHED_FIFO {}, cpu {}, mlockall {}, sched_rt_runtime_us {}",
+            self.fifo_priority.map_or("off".to_string(), |p| format!("prio {p}")),
+            self.cpu.map_or("any".to_string(), |c| c.to_string()),
+            if self.memory_locked { "on" } else { "off" },
+            self.rt_runtime_us.map_or("unknown".to_string(), |v| v.to_string()),
+        )
+    }
+}
+
+/// The RT throttling budget per second, if the kernel exposes it.
+pub fn rt_runtime_us() -> Option<i64> {
+    std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us").ok()?.trim().parse().ok()
+}
+
+/// Apply `req` to the calling thread. Never fails: what cannot be done is
+/// reported in `warnings` (and should be printed by the caller).
+pub fn setup_current_thread(req: &RtRequest) -> RtStatus {
+    let mut status = RtStatus { rt_runtime_us: rt_runtime_us(), ..RtStatus::default() };
+
+    // Normal threads' timers may fire up to 50 µs late by default (timer
+    // slack, merged wake-ups); an absolute-deadline loop wants them exact.
+    // SAFETY: plain prctl on the calling thread.
+    if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) } != 0 {
+        status.warnings.push(format!("could not set timer slack: {}", std::io::Error::last_os_error()));
+    }
+
+    if req.lock_memory {
+        // SAFETY: plain syscall; failure is reported through the return value.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        if rc == 0 {
+            status.memory_locked = true;
+            prefault_stack();
+        } else {
+            status
+                .warnings
+                .push(format!("mlockall failed ({}): page faults may add latency", std::io::Error::last_os_error()));
+        }
+    }
+
+    if let Some(cpu) = req.cpu {
+        let cores = core_affinity::get_core_ids().unwrap_or_default();
+        match cores.iter().find(|c| c.id == cpu) {
+            Some(core) if core_affinity::set_for_current(*core) => status.cpu = Some(cpu),
+            Some(_) => status.warnings.push(format!("could not pin to CPU {cpu}")),
+            None => status.warnings.push(format!("CPU {cpu} does not exist (have {})", cores.len())),
+        }
+    }
+
+    if let Some(prio) = req.fifo_priority {
+        let result = ThreadPriorityValue::try_from(prio).map_err(|e| format!("{e:?}")).and_then(|value| {
+            set_thread_priority_and_policy(
+                thread_native_id(),
+                ThreadPriority::Crossplatform(value),
+                ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+            )
+            .map_err(|e| format!("{e:?}"))
+        });
+        match result {
+            Ok(()) => {
+                status.fifo_priority = Some(prio);
+                if req.busy_poll && status.throttled() {
+                    status.warnings.push(format!(
+                        "RT throttling is on (sched_rt_runtime_us = {}): a thread that busy-polls under \
+                         SCHED_FIFO is stopped for the rest of each second once it used that budget; \
+                         spin mode therefore sleeps through part of each period (cold caches, a wake-up \
+                         of latency); `sysctl kernel.sched_rt_runtime_us=-1` lets it spin throughout",
+                        status.rt_runtime_us.unwrap_or_default()
+                    ));
+                }
+            }
+            Err(e) => status
+                .warnings
+                .push(format!("SCHED_FIFO priority {prio} not permitted ({e}): running with the default scheduler")),
+        }
+    }
+    status
+}
+
+/// Touch the stack the loop will use, so its pages are mapped and locked.
+#[inline(never)]
+fn prefault_stack() {
+    let mut buf = [0u8; STACK_PREFAULT_BYTES];
+    for i in (0..buf.len()).step_by(4096) {
+        buf[i] = 1;
+    }
+    std::hint::black_box(&buf);
+}

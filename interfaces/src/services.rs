@@ -1,0 +1,210 @@
+//! iceoryx2 service names and quality of service for one robot instance.
+//!
+//! Both processes open every service through these functions, so the
+//! settings cannot diverge (iceoryx2 refuses to open a service whose stored
+//! settings are smaller than the ones requested). Everything here runs before
+//! a loop starts.
+
+use crate::wire::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
+use iceoryx2::node::Node;
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+/// Root of every balbot service name.
+pub const NAMESPACE: &str = "balbot";
+/// The instance `balbot run` and the binaries use unless told otherwise.
+pub const DEFAULT_INSTANCE: &str = "robot0";
+
+/// One state publisher (the plant or a hardware adapter), one torque
+/// publisher (the controller): a second one is refused by iceoryx2 itself.
+pub const MAX_PUBLISHERS: usize = 1;
+/// The peer plus monitors (loggers, dashboards, conformance checkers).
+pub const MAX_SUBSCRIBERS: usize = 8;
+/// A late subscriber gets the newest sample at once.
+pub const HISTORY_SIZE: usize = 1;
+/// Samples a subscriber may queue before the oldest is dropped (safe
+/// overflow: the publisher never blocks). Room for a 16-period stall of the
+/// peer — seen on virtual machines — so every sample is still answered.
+pub const SUBSCRIBER_BUFFER: usize = 16;
+/// Nodes that may share one service (plant, controller, monitors).
+pub const MAX_NODES: usize = 16;
+/// Notifiers per wake-up event (the publisher of the matching samples; a
+/// test harness may add one).
+pub const MAX_NOTIFIERS: usize = 2;
+/// Listeners per wake-up event.
+pub const MAX_LISTENERS: usize = 8;
+
+pub type StateService = publish_subscribe::PortFactory<ipc::Service, StateSample, ()>;
+pub type TorqueService = publish_subscribe::PortFactory<ipc::Service, TorqueCommand, ()>;
+pub type EventService = event::PortFactory<ipc::Service>;
+
+/// How a process waits for its peer's sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WaitMode {
+    /// Block on the peer's wake-up event (iceoryx2 event service): no CPU
+    /// while waiting, one kernel wake-up of latency.
+    #[default]
+    Event,
+    /// Busy-poll the subscriber: lowest latency, one core per waiting
+    /// process (pin it).
+    Spin,
+}
+
+impl WaitMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            WaitMode::Event => "event",
+            WaitMode::Spin => "spin",
+        }
+    }
+}
+
+impl std::str::FromStr for WaitMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "event" => Ok(WaitMode::Event),
+            "spin" => Ok(WaitMode::Spin),
+            other => Err(format!("unknown wait mode `{other}` (event, spin)")),
+        }
+    }
+}
+
+/// Why a service could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error("invalid robot instance name `{0}`: use letters, digits, '-' and '_'")]
+    InvalidInstance(String),
+    #[error(
+        "service `{service}` carries another wire type: this build speaks `{ours}` — \
+         the peer was built against an incompatible balbot wire version"
+    )]
+    WireMismatch { service: String, ours: &'static str },
+    #[error("service `{service}`: {detail}")]
+    Setup { service: String, detail: String },
+}
+
+/// The service names of one robot instance.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    pub instance: String,
+    /// `balbot/<instance>/state`: [`StateSample`]s, plant → controller.
+    pub state: String,
+    /// `balbot/<instance>/torque`: [`TorqueCommand`]s, controller → plant.
+    pub torque: String,
+    /// `balbot/<instance>/state/ready`: wakes the controller after a state.
+    pub state_ready: String,
+    /// `balbot/<instance>/torque/ready`: wakes the plant after a torque.
+    pub torque_ready: String,
+}
+
+impl ServiceNames {
+    pub fn new(instance: &str) -> Result<Self, ServiceError> {
+        let ok = !instance.is_empty()
+            && instance.len() <= 64
+            && instance.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !ok {
+            return Err(ServiceError::InvalidInstance(instance.to_string()));
+        }
+        let base = format!("{NAMESPACE}/{instance}");
+        Ok(Self {
+            instance: instance.to_string(),
+            state: format!("{base}/state"),
+            torque: format!("{base}/torque"),
+            state_ready: format!("{base}/state/ready"),
+            torque_ready: format!("{base}/torque/ready"),
+        })
+    }
+}
+
+fn service_name(name: &str) -> Result<ServiceName, ServiceError> {
+    ServiceName::new(name).map_err(|e| ServiceError::Setup { service: name.to_string(), detail: format!("{e:?}") })
+}
+
+fn pubsub_error(service: &str, ours: &'static str, e: PublishSubscribeOpenOrCreateError) -> ServiceError {
+    match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes) => {
+            ServiceError::WireMismatch { service: service.to_string(), ours }
+        }
+        other => ServiceError::Setup { service: service.to_string(), detail: format!("{other:?}") },
+    }
+}
+
+/// Open (or create) the state service with balbot's QoS.
+pub fn state_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<StateService, ServiceError> {
+    node.service_builder(&service_name(&names.state)?)
+        .publish_subscribe::<StateSample>()
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .history_size(HISTORY_SIZE)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .enable_safe_overflow(true)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| pubsub_error(&names.state, STATE_TYPE_NAME, e))
+}
+
+/// Open (or create) the torque service with balbot's QoS.
+pub fn torque_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<TorqueService, ServiceError> {
+    node.service_builder(&service_name(&names.torque)?)
+        .publish_subscribe::<TorqueCommand>()
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .history_size(HISTORY_SIZE)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .enable_safe_overflow(true)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| pubsub_error(&names.torque, TORQUE_TYPE_NAME, e))
+}
+
+/// Open (or create) a wake-up event service.
+pub fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventService, ServiceError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_notifiers(MAX_NOTIFIERS)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| {
+            let detail = match e {
+                EventOpenOrCreateError::EventOpenError(EventOpenError::IncompatibleMessagingPattern) => {
+                    "exists with another messaging pattern".to_string()
+                }
+                other => format!("{other:?}"),
+            };
+            ServiceError::Setup { service: name.to_string(), detail }
+        })
+}
+
+/// A node for one balbot process. Signal handling stays with the process
+/// (its loop checks a flag), so iceoryx2 installs none.
+pub fn create_node(role: &str, names: &ServiceNames) -> Result<Node<ipc::Service>, ServiceError> {
+    // iceoryx2 logs at info by default (e.g. that it uses its built-in config);
+    // keep its warnings and errors, let IOX2_LOG_LEVEL ask for more.
+    set_log_level_from_env_or(LogLevel::Error);
+    let node_name = format!("balbot-{role}-{}", names.instance);
+    let name = NodeName::new(&node_name)
+        .map_err(|e| ServiceError::Setup { service: node_name.clone(), detail: format!("node name: {e:?}") })?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| ServiceError::Setup { service: node_name, detail: format!("node: {e:?}") })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_live_under_the_instance() {
+        let n = ServiceNames::new("lab-3").unwrap();
+        assert_eq!(n.state, "balbot/lab-3/state");
+        assert_eq!(n.torque_ready, "balbot/lab-3/torque/ready");
+        assert!(ServiceNames::new("a/b").is_err());
+        assert!(ServiceNames::new("").is_err());
+    }
+}

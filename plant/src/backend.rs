@@ -1,0 +1,39 @@
+//! The plant's backend: what sits behind the state the plant publishes and
+//! the torque it applies. Shaped like ros2_control's hardware interface
+//! (configure → activate → read/write per tick → deactivate), so the loop —
+//! clock, IPC, histograms — is the same for the simulator and for a real
+//! drive.
+
+use crate::drive::Applied;
+use balbot_interfaces::RobotState;
+use nalgebra::Vector2;
+
+/// A backend failure, named by the backend.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("backend {backend}: {reason}")]
+pub struct BackendError {
+    pub backend: &'static str,
+    pub reason: String,
+}
+
+pub trait Backend {
+    /// Short name for messages and reports.
+    fn name(&self) -> &'static str;
+
+    /// Once, before any shared memory traffic: open devices, check parameters.
+    fn configure(&mut self, period_ns: u64) -> Result<(), BackendError>;
+
+    /// The controller answered: enable the drives (torque flows from here on).
+    fn activate(&mut self) -> Result<(), BackendError>;
+
+    /// The state at the start of this tick. Hot path: no allocation, no blocking
+    /// beyond the device read itself.
+    fn read(&mut self) -> Result<RobotState, BackendError>;
+
+    /// Command `tau_nm` for the coming period; returns what the drives apply.
+    /// Hot path.
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError>;
+
+    /// Disable the drives (zero torque); called on every exit path.
+    fn deactivate(&mut self);
+}

@@ -1,0 +1,52 @@
+//! Command-line options of the plant binary (also what `balbot run` passes).
+
+use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
+use clap::Parser;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Parser)]
+#[command(name = "balbot-plant", version, about = "balbot's plant: the simulated robot on a fixed-rate clock")]
+pub struct PlantArgs {
+    /// Built-in scenario name or TOML file (robot, initial state, duration, rate).
+    pub scenario: String,
+    /// Robot instance: services live under balbot/<instance>/.
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Tick rate [Hz]; overrides the scenario's control period.
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Run length [s]; overrides the scenario's duration.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Answer deadline as a share of the period.
+    #[arg(long, default_value_t = 0.5)]
+    pub deadline_frac: f64,
+    /// How to wait for the torque: event (block) or spin (busy-poll).
+    #[arg(long, default_value = "event")]
+    pub wait: WaitMode,
+    /// Spin mode: sleep to this long before each tick, then spin to it [us].
+    /// Default: min(200 us, a quarter period).
+    #[arg(long)]
+    pub spin_margin_us: Option<f64>,
+    /// Wait for every answer, no clock and no deadline.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
+    #[arg(long, default_value = "out/plant")]
+    pub out: PathBuf,
+    /// SCHED_FIFO priority (1-99) for the loop thread.
+    #[arg(long)]
+    pub priority: Option<u8>,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Do not mlockall.
+    #[arg(long)]
+    pub no_mlock: bool,
+    /// Wait this long for a controller before giving up [s].
+    #[arg(long, default_value_t = 10.0)]
+    pub startup_timeout: f64,
+    /// |α| beyond which the robot counts as fallen [rad].
+    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+    pub fall_limit: f64,
+}

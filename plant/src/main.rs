@@ -1,0 +1,92 @@
+//! `balbot-plant`: the simulated robot as a process. Thin: parse, set up,
+//! run the loop of `balbot_plant::process`, write what it recorded.
+
+use anyhow::{bail, Context, Result};
+use balbot_interfaces::realtime::{setup_current_thread, RtRequest};
+use balbot_interfaces::services::{ServiceNames, WaitMode};
+use balbot_interfaces::{Model, Scenario};
+use balbot_plant::cli::PlantArgs;
+use balbot_plant::process::{PlantConfig, PlantLoop, DEFAULT_SPIN_MARGIN_NS};
+use balbot_plant::{output, SimBackend, Simulator};
+use clap::Parser;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+fn main() -> std::process::ExitCode {
+    match run(PlantArgs::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("balbot-plant: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: PlantArgs) -> Result<()> {
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(rate) = args.rate {
+        if !(rate.is_finite() && rate > 0.0) {
+            bail!("--rate must be a positive number of Hz, got {rate}");
+        }
+        scenario = scenario.with_period(1.0 / rate)?;
+    }
+    if let Some(d) = args.duration {
+        scenario = scenario.with_duration(d)?;
+    }
+    if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
+        bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
+    }
+    let names = ServiceNames::new(&args.instance)?;
+    let period_ns = scenario.period_ns();
+    let cfg = PlantConfig {
+        names,
+        period_ns,
+        ticks: scenario.ticks(),
+        deadline_ns: (period_ns as f64 * args.deadline_frac) as u64,
+        wait: args.wait,
+        lockstep: args.lockstep,
+        spin_margin_ns: match args.spin_margin_us {
+            Some(us) if us >= 0.0 && us.is_finite() => (us * 1e3) as u64,
+            Some(us) => bail!("--spin-margin-us must be >= 0, got {us}"),
+            None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
+        },
+        startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
+        fall_limit_rad: args.fall_limit,
+    };
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+
+    let backend = SimBackend::new(Simulator::for_scenario(&scenario));
+    // After the loop preallocated its buffers, so mlockall faults them in now.
+    let mut plant = PlantLoop::new(cfg, backend)?;
+    let rt = setup_current_thread(&RtRequest {
+        fifo_priority: args.priority,
+        cpu: args.cpu,
+        lock_memory: !args.no_mlock,
+        busy_poll: args.wait == WaitMode::Spin,
+    });
+    for w in &rt.warnings {
+        eprintln!("balbot-plant: warning: {w}");
+    }
+    let result = plant.run(&stop);
+
+    // Whatever happened, keep what was recorded.
+    let model = Model::new(scenario.robot);
+    let rows = output::trajectory(&model, scenario.actuation(), plant.records());
+    output::write_all(&args.out, &rows, &plant.stats, &plant.latency, &rt.describe())
+        .with_context(|| format!("writing results to {}", args.out.display()))?;
+    result?;
+    let s = &plant.stats;
+    eprintln!(
+        "balbot-plant: {} states, {} answered in time, {} deadline misses, {} seq gaps ({})",
+        s.states_published,
+        s.answered_in_time,
+        s.deadline_misses,
+        s.seq_gaps,
+        rt.describe()
+    );
+    Ok(())
+}

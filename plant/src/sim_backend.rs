@@ -1,0 +1,58 @@
+//! The simulator as a plant backend: `write` holds the torque over one period
+//! and integrates the model, so simulated time advances one tick per write.
+
+use crate::backend::{Backend, BackendError};
+use crate::drive::Applied;
+use crate::simulator::Simulator;
+use balbot_interfaces::RobotState;
+use nalgebra::Vector2;
+
+pub struct SimBackend {
+    sim: Simulator,
+    active: bool,
+}
+
+impl SimBackend {
+    pub fn new(sim: Simulator) -> Self {
+        Self { sim, active: false }
+    }
+
+    pub fn simulator(&self) -> &Simulator {
+        &self.sim
+    }
+}
+
+impl Backend for SimBackend {
+    fn name(&self) -> &'static str {
+        "simulator"
+    }
+
+    fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
+        if period_ns != self.sim.period_ns() {
+            return Err(BackendError {
+                backend: "simulator",
+                reason: format!("loop period {period_ns} ns differs from the simulator's {} ns", self.sim.period_ns()),
+            });
+        }
+        Ok(())
+    }
+
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.active = true;
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<RobotState, BackendError> {
+        Ok(*self.sim.state())
+    }
+
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
+        // Inactive drives deliver nothing, but the robot still moves (falls).
+        let command = if self.active { *tau_nm } else { Vector2::zeros() };
+        Ok(self.sim.step(&command))
+    }
+
+    fn deactivate(&mut self) {
+        self.active = false;
+    }
+}
