@@ -117,15 +117,17 @@ impl ControllerLoop {
         let torque_service = services::torque_service(&node, &cfg.names)?;
         let state_event = services::event_service(&node, &cfg.names.state_ready)?;
         let torque_event = services::event_service(&node, &cfg.names.torque_ready)?;
+        // Receiving side first: the plant starts its clock once our torque
+        // publisher exists, and its first state must find us listening.
+        let state_sub = state_service.subscriber_builder().create().map_err(ipc("state subscriber"))?;
+        let state_ready = state_event.listener_builder().create().map_err(ipc("state listener"))?;
+        let torque_ready = torque_event.notifier_builder().create().map_err(ipc("torque notifier"))?;
         let torque_pub = torque_service.publisher_builder().create().map_err(|e| match e {
             PublisherCreateError::ExceedsMaxSupportedPublishers => {
                 ControllerError::SecondController(cfg.names.instance.clone())
             }
             other => ControllerError::Ipc { what: "torque publisher", detail: format!("{other:?}") },
         })?;
-        let state_sub = state_service.subscriber_builder().create().map_err(ipc("state subscriber"))?;
-        let torque_ready = torque_event.notifier_builder().create().map_err(ipc("torque notifier"))?;
-        let state_ready = state_event.listener_builder().create().map_err(ipc("state listener"))?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         Ok(Self {
             cfg,

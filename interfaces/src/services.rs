@@ -25,9 +25,10 @@ pub const MAX_SUBSCRIBERS: usize = 8;
 /// A late subscriber gets the newest sample at once.
 pub const HISTORY_SIZE: usize = 1;
 /// Samples a subscriber may queue before the oldest is dropped (safe
-/// overflow: the publisher never blocks). Room for a 16-period stall of the
-/// peer — seen on virtual machines — so every sample is still answered.
-pub const SUBSCRIBER_BUFFER: usize = 16;
+/// overflow: the publisher never blocks). Room for a 128-period stall of the
+/// peer (12.8 ms at 10 kHz; stalls of several ms are seen on virtual
+/// machines), so every sample is still received and answered.
+pub const SUBSCRIBER_BUFFER: usize = 128;
 /// Nodes that may share one service (plant, controller, monitors).
 pub const MAX_NODES: usize = 16;
 /// Notifiers per wake-up event (the publisher of the matching samples; a

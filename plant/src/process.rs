@@ -31,8 +31,10 @@ use std::time::Duration;
 /// controller gone.
 const LOCKSTEP_ANSWER_TIMEOUT_NS: u64 = 5_000_000_000;
 /// Spin mode: how long before a tick the plant stops sleeping and spins,
-/// unless told otherwise (capped at a quarter period) [ns]. Covers a VM's
-/// typical timer wake-up latency.
+/// unless told otherwise (capped at a quarter period: longer spins measured
+/// worse at 10 kHz on a 2-vCPU VM, and a SCHED_FIFO plant must stay under
+/// the RT throttling budget) [ns]. Covers a VM's typical timer
+/// wake-up latency.
 pub const DEFAULT_SPIN_MARGIN_NS: u64 = 200_000;
 /// Longest single block on the wake-up event, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
@@ -136,7 +138,7 @@ struct Ports {
     state_ready: Notifier<ipc::Service>,
     torque_ready: Listener<ipc::Service>,
     torque_service: services::TorqueService,
-    _state_service: services::StateService,
+    state_service: services::StateService,
     _events: (services::EventService, services::EventService),
     _node: Node<ipc::Service>,
 }
@@ -195,7 +197,7 @@ impl<B: Backend> PlantLoop<B> {
                 state_ready,
                 torque_ready,
                 torque_service,
-                _state_service: state_service,
+                state_service,
                 _events: (state_event, torque_event),
                 _node: node,
             },
@@ -216,10 +218,17 @@ impl<B: Backend> PlantLoop<B> {
         &self.records
     }
 
-    /// Block until a controller publishes torques on this instance.
+    /// A controller publishes torques on this instance and subscribes to its
+    /// states (it creates its subscriber first, its publisher last).
+    pub fn controller_connected(&self) -> bool {
+        self.ports.torque_service.dynamic_config().number_of_publishers() > 0
+            && self.ports.state_service.dynamic_config().number_of_subscribers() > 0
+    }
+
+    /// Block until a controller is connected.
     pub fn wait_for_controller(&self, stop: &AtomicBool) -> Result<(), PlantError> {
         let start = monotonic_ns();
-        while self.ports.torque_service.dynamic_config().number_of_publishers() == 0 {
+        while !self.controller_connected() {
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
