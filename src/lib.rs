@@ -5,3 +5,4 @@ pub mod launch;
 pub mod offline;
 pub mod plot;
 pub mod report;
+pub mod soak;

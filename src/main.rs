@@ -28,6 +28,20 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// A long two-process run judged on memory, lost samples and safe-mode entries.
+    Soak {
+        /// Length of the soak [min].
+        #[arg(long, default_value_t = 10.0)]
+        minutes: f64,
+        /// Tick rate [Hz].
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Scenario to run.
+        #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
+        scenario: String,
+        #[arg(long, default_value = "out/soak")]
+        out: PathBuf,
+    },
     /// List the built-in scenarios.
     Scenarios,
 }
@@ -83,6 +97,31 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, out } => sim(&scenario, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Soak { minutes, rate, scenario, out } => {
+            if !(minutes.is_finite() && minutes > 0.0) {
+                anyhow::bail!("--minutes must be positive, got {minutes}");
+            }
+            let args = RunArgs {
+                scenario,
+                rate: Some(rate),
+                duration: Some(minutes * 60.0),
+                wait: WaitMode::Event,
+                lockstep: false,
+                deadline_frac: 0.5,
+                out: out.clone(),
+                rt: false,
+                priority: None,
+                instance: "soak".to_string(),
+            };
+            run_two_processes(args)?;
+            let v = balbot::soak::verdict(&out, minutes)?;
+            std::fs::write(out.join("soak.txt"), &v.text).context("writing soak.txt")?;
+            println!("{}", v.text);
+            if !v.passed {
+                anyhow::bail!("soak failed");
+            }
+            Ok(())
+        }
         Command::Scenarios => {
             for name in builtin::names() {
                 let s = Scenario::builtin(name).expect("listed").with_context(|| format!("built-in {name}"))?;

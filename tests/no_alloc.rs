@@ -63,7 +63,14 @@ fn allocations_during_run(ticks: u64, wait: WaitMode, tag: &str) -> (u64, u64) {
     let controller_names = names.clone();
     let controller_scenario = scenario.clone();
     let controller = std::thread::spawn(move || {
-        let cfg = ControllerConfig { names: controller_names, wait, spin_guard_frac: 0.0, exit_on_final: true };
+        let cfg = ControllerConfig {
+            names: controller_names,
+            wait,
+            spin_guard_frac: 0.0,
+            exit_on_final: true,
+            state_timeout_periods: 3,
+            fall_limit_rad: std::f64::consts::FRAC_PI_2,
+        };
         let mut lp = ControllerLoop::new(cfg, Controller::for_scenario(&controller_scenario).unwrap()).unwrap();
         ready_tx.send(()).unwrap();
         let stop = AtomicBool::new(false);
@@ -82,6 +89,8 @@ fn allocations_during_run(ticks: u64, wait: WaitMode, tag: &str) -> (u64, u64) {
         spin_margin_ns: 0,
         startup_timeout_ns: 5_000_000_000,
         fall_limit_rad: std::f64::consts::FRAC_PI_2,
+        watchdog: Default::default(),
+        command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     };
     let mut plant = PlantLoop::new(cfg, SimBackend::new(Simulator::for_scenario(&scenario))).unwrap();
     let stop = AtomicBool::new(false);

@@ -23,6 +23,12 @@ pub struct ControllerArgs {
     /// Keep serving after the plant's final state (default: exit with it).
     #[arg(long)]
     pub keep_running: bool,
+    /// No state for this many periods counts as an outage (plant gone).
+    #[arg(long, default_value_t = 3)]
+    pub state_timeout_periods: u32,
+    /// |α| beyond which the robot is down and gets zero torque [rad].
+    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+    pub fall_limit: f64,
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]
     pub out: PathBuf,

@@ -6,7 +6,7 @@ use balbot_controller::cli::ControllerArgs;
 use balbot_controller::output;
 use balbot_controller::process::{ControllerConfig, ControllerLoop};
 use balbot_controller::Controller;
-use balbot_interfaces::realtime::{setup_current_thread, RtRequest};
+use balbot_interfaces::realtime::{rss_kb, setup_current_thread, RtRequest};
 use balbot_interfaces::services::{ServiceNames, WaitMode};
 use balbot_interfaces::Scenario;
 use clap::Parser;
@@ -33,6 +33,12 @@ fn run(args: ControllerArgs) -> Result<()> {
             bail!("--spin-guard must be in [0, 1), got {g}");
         }
     }
+    if args.state_timeout_periods == 0 {
+        bail!("--state-timeout-periods must be at least 1");
+    }
+    if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
+        bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
+    }
     let names = ServiceNames::new(&args.instance)?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -54,9 +60,13 @@ fn run(args: ControllerArgs) -> Result<()> {
         wait: args.wait,
         spin_guard_frac: args.spin_guard.unwrap_or(if rt.throttled() { 0.5 } else { 0.0 }),
         exit_on_final: !args.keep_running,
+        state_timeout_periods: args.state_timeout_periods,
+        fall_limit_rad: args.fall_limit,
     };
     let mut lp = ControllerLoop::new(cfg, controller)?;
+    lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);
+    lp.stats.rss_end_kb = rss_kb();
     output::write_all(&args.out, &lp.stats, &lp.latency, &rt.describe())
         .with_context(|| format!("writing results to {}", args.out.display()))?;
     result?;

@@ -11,7 +11,8 @@ use balbot_interfaces::alloc_audit;
 use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
 use balbot_interfaces::latency::Latency;
 use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand};
+use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -20,7 +21,6 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 /// Longest single block on the wake-up event, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
@@ -52,6 +52,10 @@ pub struct ControllerConfig {
     pub spin_guard_frac: f64,
     /// Exit after answering a state flagged FINAL.
     pub exit_on_final: bool,
+    /// No state for this many periods counts as an outage (plant gone).
+    pub state_timeout_periods: u32,
+    /// |α| beyond which the robot is down: zero torque [rad].
+    pub fall_limit_rad: f64,
 }
 
 /// Counters of one run.
@@ -66,10 +70,27 @@ pub struct ControllerStats {
     pub stale_states: u64,
     /// States with a non-finite value (answered with zero torque, flagged).
     pub rejected_states: u64,
+    /// States with a publish time stamp from the future (zero torque, flagged).
+    pub future_states: u64,
+    /// States of a robot that is down (zero torque, flagged STOOD_DOWN).
+    pub fallen_states: u64,
+    /// States flagged SAFE_MODE by the plant (η_r re-initialised on each).
+    pub safe_mode_states: u64,
     /// Law results flagged singular or overflowed (zero torque).
     pub law_flags: u64,
+    /// Times η_r was (re-)initialised from a state.
+    pub reinitialisations: u64,
+    /// A new plant (another publisher) took over the state service.
+    pub new_sessions: u64,
+    /// Stretches of more than `state_timeout_periods` without a state.
+    pub outages: u64,
+    /// Longest gap between two states across an outage [ns].
+    pub longest_outage_ns: u64,
     pub final_seen: bool,
     pub stopped_by_signal: bool,
+    /// Resident memory before and after the loop [kB].
+    pub rss_start_kb: Option<u64>,
+    pub rss_end_kb: Option<u64>,
 }
 
 /// Latency histograms of the controller side [ns].
@@ -100,6 +121,10 @@ pub struct ControllerLoop {
     pub stats: ControllerStats,
     pub latency: ControllerLatency,
     last_seq: Option<u64>,
+    last_origin: Option<UniquePublisherId>,
+    last_receive_ns: Option<u64>,
+    last_period_ns: u64,
+    in_outage: bool,
     next_due_ns: Option<u64>,
 }
 
@@ -144,6 +169,10 @@ impl ControllerLoop {
             stats,
             latency: ControllerLatency::default(),
             last_seq: None,
+            last_origin: None,
+            last_receive_ns: None,
+            last_period_ns: 0,
+            in_outage: false,
             next_due_ns: None,
         })
     }
@@ -162,15 +191,40 @@ impl ControllerLoop {
             match self.serve_next()? {
                 Some(Served::Answered { final_state: true, .. }) if self.cfg.exit_on_final => return Ok(()),
                 Some(_) => {}
-                None => self.wait_for_state(),
+                None => {
+                    self.check_outage(monotonic_ns());
+                    self.wait_for_state();
+                }
             }
         }
+    }
+
+    /// No state for `state_timeout_periods`: the plant is gone or stalled.
+    /// Nothing is published meanwhile; the next state re-initialises η_r.
+    fn check_outage(&mut self, now_ns: u64) {
+        let (Some(last), false) = (self.last_receive_ns, self.in_outage) else { return };
+        let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
+        if now_ns.saturating_sub(last) > limit {
+            self.in_outage = true;
+            self.stats.outages += 1;
+            eprintln!(
+                "balbot-controller: no state for {} periods (plant gone?): holding, will re-initialise on the next state",
+                self.cfg.state_timeout_periods
+            );
+        }
+    }
+
+    pub fn in_outage(&self) -> bool {
+        self.in_outage
     }
 
     fn wait_for_state(&mut self) {
         match self.cfg.wait {
             WaitMode::Event => {
-                let _ = self.ports.state_ready.timed_wait(|_| {}, Duration::from_nanos(MAX_EVENT_WAIT_NS));
+                // Wake by the outage limit at the latest, so an outage is seen in time.
+                let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
+                let timeout = if limit > 0 { limit.min(MAX_EVENT_WAIT_NS) } else { MAX_EVENT_WAIT_NS };
+                services::wait_for_event(&self.ports.state_ready, timeout);
             }
             WaitMode::Spin => {
                 if let Some(due) = self.next_due_ns.take() {
@@ -185,19 +239,34 @@ impl ControllerLoop {
     /// answered in order, none skipped: a late answer is the plant's to
     /// discard, and η_r integrates over every interval.
     pub fn serve_next(&mut self) -> Result<Option<Served>, ControllerError> {
-        let sample = match self.ports.state_sub.receive() {
-            Ok(Some(sample)) => *sample,
+        let (sample, origin) = match self.ports.state_sub.receive() {
+            Ok(Some(sample)) => (*sample, sample.origin()),
             Ok(None) => return Ok(None),
             Err(e) => return Err(ControllerError::Ipc { what: "receive state", detail: format!("{e:?}") }),
         };
         let receive_ns = monotonic_ns();
         self.stats.states_received += 1;
-        self.serve(&sample, receive_ns).map(Some)
+        self.serve(&sample, origin, receive_ns).map(Some)
     }
 
     /// Validate one state, run the law, publish and notify.
-    pub fn serve(&mut self, sample: &StateSample, receive_ns: u64) -> Result<Served, ControllerError> {
+    pub fn serve(
+        &mut self,
+        sample: &StateSample,
+        origin: UniquePublisherId,
+        receive_ns: u64,
+    ) -> Result<Served, ControllerError> {
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
+        let mut flags = 0;
+
+        // A new plant (restarted, or a hardware adapter taking over) starts a
+        // new session: its seq restarts, and η_r must start from its state.
+        if self.last_origin.is_some_and(|o| o != origin) {
+            self.stats.new_sessions += 1;
+            self.last_seq = None;
+            self.controller.reset();
+        }
+        self.last_origin = Some(origin);
         if let Some(last) = self.last_seq {
             if sample.seq <= last {
                 self.stats.stale_states += 1;
@@ -206,16 +275,44 @@ impl ControllerLoop {
             self.stats.seq_gaps += sample.seq - last - 1;
         }
         self.last_seq = Some(sample.seq);
+        if self.in_outage {
+            self.in_outage = false;
+            self.controller.reset();
+            if let Some(last) = self.last_receive_ns {
+                self.stats.longest_outage_ns = self.stats.longest_outage_ns.max(receive_ns.saturating_sub(last));
+            }
+        }
+        self.last_receive_ns = Some(receive_ns);
+        if sample.period_ns > 0 {
+            self.last_period_ns = sample.period_ns;
+        }
 
-        let mut flags = 0;
+        // A NaN α is caught below as non-finite; here only a real tilt counts.
+        let down = sample.has(state_flags::FALLEN) || sample.q[5].abs() > self.cfg.fall_limit_rad;
+        let from_future = sample.publish_time_ns > receive_ns + FUTURE_TOLERANCE_NS;
+        if sample.has(state_flags::SAFE_MODE) {
+            // The drives ignore us and the state drifts: restart η_r from each
+            // state, so tracking resumes from where the robot is.
+            self.stats.safe_mode_states += 1;
+            self.controller.reset();
+        }
         let was_initialised = self.controller.is_initialised();
         let t0 = monotonic_ns();
-        let out = if sample.is_finite() {
-            self.controller.step(&sample.state(), sample.plant_time_s())
-        } else {
+        let out = if !sample.is_finite() {
             self.stats.rejected_states += 1;
             flags |= torque_flags::INPUT_REJECTED;
             Default::default()
+        } else if from_future {
+            self.stats.future_states += 1;
+            flags |= torque_flags::INPUT_REJECTED;
+            Default::default()
+        } else if down {
+            self.stats.fallen_states += 1;
+            self.controller.reset();
+            flags |= torque_flags::STOOD_DOWN;
+            Default::default()
+        } else {
+            self.controller.step(&sample.state(), sample.plant_time_s())
         };
         let t1 = monotonic_ns();
         self.latency.compute.record_ns(t1 - t0);
@@ -225,19 +322,26 @@ impl ControllerLoop {
             LawStatus::NonFiniteInput => flags |= torque_flags::INPUT_REJECTED,
             LawStatus::NonFiniteOutput => flags |= torque_flags::OUTPUT_INVALID,
         }
-        if out.status != LawStatus::Ok && flags & torque_flags::INPUT_REJECTED == 0 {
+        if matches!(out.status, LawStatus::Singular | LawStatus::NonFiniteOutput) {
             self.stats.law_flags += 1;
         }
         if !was_initialised && self.controller.is_initialised() {
             flags |= torque_flags::REINITIALISED;
+            self.stats.reinitialisations += 1;
         }
+        // Whatever happened above, only finite torques leave this process.
+        let tau = if flags & torque_flags::ZERO_TORQUE == 0 && out.tau_nm.iter().all(|v| v.is_finite()) {
+            out.tau_nm
+        } else {
+            nalgebra::Vector2::zeros()
+        };
 
         let torque_pub = &self.ports.torque_pub;
         let mut command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
         let publish_ns = monotonic_ns();
         command.payload_mut().write(TorqueCommand {
             seq: sample.seq,
-            tau_nm: out.tau_nm.into(),
+            tau_nm: tau.into(),
             receive_time_ns: receive_ns,
             publish_time_ns: publish_ns,
             alpha_d_rad: out.alpha_d_rad,

@@ -131,3 +131,10 @@ fn prefault_stack() {
     }
     std::hint::black_box(&buf);
 }
+
+/// Resident set size of this process [kB] (VmRSS), for soak checks.
+pub fn rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}

@@ -42,7 +42,16 @@ pub mod torque_flags {
     pub const OUTPUT_INVALID: u32 = 1 << 2;
     /// η_r was (re-)initialised from this state.
     pub const REINITIALISED: u32 = 1 << 3;
+    /// The robot is down (FALLEN, or |α| beyond the controller's fall
+    /// limit): torque is zero until it is upright again.
+    pub const STOOD_DOWN: u32 = 1 << 4;
+    /// Torque is zero for any of these.
+    pub const ZERO_TORQUE: u32 = SINGULAR | INPUT_REJECTED | OUTPUT_INVALID | STOOD_DOWN;
 }
+
+/// A time stamp this far past the receiver's clock is from the future
+/// (both sides read one CLOCK_MONOTONIC) and marks a corrupt sample [ns].
+pub const FUTURE_TOLERANCE_NS: u64 = 1_000_000;
 
 /// Plant → controller, once per tick. 112 bytes.
 #[repr(C)]

@@ -49,4 +49,20 @@ pub struct PlantArgs {
     /// |α| beyond which the robot counts as fallen [rad].
     #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
     pub fall_limit: f64,
+    /// Watchdog: periods without a valid torque before safe mode.
+    #[arg(long, default_value_t = 3)]
+    pub watchdog_periods: u32,
+    /// Safe mode: `zero` torque, or `damping` (brake relative wheel speed).
+    #[arg(long, default_value = "zero")]
+    pub safe_action: String,
+    /// Damping gain for `--safe-action damping` [N m s/rad].
+    #[arg(long, default_value_t = 0.01)]
+    pub damping_gain: f64,
+    /// Leave safe mode `auto`matically after --resume-after good commands,
+    /// or only when `latched`: re-arm with SIGUSR1 to the plant.
+    #[arg(long, default_value = "auto")]
+    pub resume: String,
+    /// Good commands that end safe mode with `--resume auto`.
+    #[arg(long, default_value_t = 3)]
+    pub resume_after: u32,
 }

@@ -12,6 +12,7 @@ pub mod sim_backend;
 pub mod simulator;
 pub mod summary;
 pub mod trajectory;
+pub mod watchdog;
 
 pub use backend::{Backend, BackendError};
 pub use drive::{Applied, Drive};

@@ -2,11 +2,12 @@
 //! run the loop of `balbot_plant::process`, write what it recorded.
 
 use anyhow::{bail, Context, Result};
-use balbot_interfaces::realtime::{setup_current_thread, RtRequest};
+use balbot_interfaces::realtime::{rss_kb, setup_current_thread, RtRequest};
 use balbot_interfaces::services::{ServiceNames, WaitMode};
 use balbot_interfaces::{Model, Scenario};
 use balbot_plant::cli::PlantArgs;
 use balbot_plant::process::{PlantConfig, PlantLoop, DEFAULT_SPIN_MARGIN_NS};
+use balbot_plant::watchdog::{Resume, SafeAction, WatchdogConfig};
 use balbot_plant::{output, SimBackend, Simulator};
 use clap::Parser;
 use std::sync::atomic::AtomicBool;
@@ -36,6 +37,10 @@ fn run(args: PlantArgs) -> Result<()> {
     if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
         bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
     }
+    let watchdog = watchdog_config(&args)?;
+    if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
+        bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
+    }
     let names = ServiceNames::new(&args.instance)?;
     let period_ns = scenario.period_ns();
     let cfg = PlantConfig {
@@ -52,12 +57,17 @@ fn run(args: PlantArgs) -> Result<()> {
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
         fall_limit_rad: args.fall_limit,
+        watchdog,
+        command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     };
 
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
     }
+
+    let rearm = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
 
     let backend = SimBackend::new(Simulator::for_scenario(&scenario));
     // After the loop preallocated its buffers, so mlockall faults them in now.
@@ -71,7 +81,10 @@ fn run(args: PlantArgs) -> Result<()> {
     for w in &rt.warnings {
         eprintln!("balbot-plant: warning: {w}");
     }
+    plant.set_rearm_flag(rearm);
+    plant.stats.rss_start_kb = rss_kb();
     let result = plant.run(&stop);
+    plant.stats.rss_end_kb = rss_kb();
 
     // Whatever happened, keep what was recorded.
     let model = Model::new(scenario.robot);
@@ -89,4 +102,25 @@ fn run(args: PlantArgs) -> Result<()> {
         rt.describe()
     );
     Ok(())
+}
+
+fn watchdog_config(args: &PlantArgs) -> Result<WatchdogConfig> {
+    if args.watchdog_periods == 0 {
+        bail!("--watchdog-periods must be at least 1");
+    }
+    let action = match args.safe_action.as_str() {
+        "zero" => SafeAction::Zero,
+        "damping" if args.damping_gain.is_finite() && args.damping_gain >= 0.0 => {
+            SafeAction::Damping { gain_nm_s: args.damping_gain }
+        }
+        "damping" => bail!("--damping-gain must be >= 0, got {}", args.damping_gain),
+        other => bail!("--safe-action must be `zero` or `damping`, got `{other}`"),
+    };
+    let resume = match args.resume.as_str() {
+        "auto" if args.resume_after >= 1 => Resume::Auto { good_commands: args.resume_after },
+        "auto" => bail!("--resume-after must be at least 1"),
+        "latched" => Resume::Latched,
+        other => bail!("--resume must be `auto` or `latched`, got `{other}`"),
+    };
+    Ok(WatchdogConfig { timeout_periods: args.watchdog_periods, action, resume })
 }

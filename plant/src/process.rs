@@ -10,11 +10,14 @@
 
 use crate::backend::{Backend, BackendError};
 use crate::trajectory::ControlTrace;
+use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
 use balbot_interfaces::alloc_audit;
 use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
 use balbot_interfaces::latency::Latency;
 use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
+use balbot_interfaces::wire::{
+    plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS,
+};
 use balbot_interfaces::RobotState;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -80,6 +83,10 @@ pub struct PlantConfig {
     pub startup_timeout_ns: u64,
     /// |α| beyond which the robot counts as fallen [rad].
     pub fall_limit_rad: f64,
+    pub watchdog: WatchdogConfig,
+    /// Commands beyond ±this are clamped to it, as a drive does (the robot's
+    /// peak torque) [N·m].
+    pub command_limit_nm: Option<f64>,
 }
 
 /// Counters of one run.
@@ -101,8 +108,20 @@ pub struct PlantStats {
     pub late_answers: u64,
     /// Answers for a seq never published (ignored).
     pub foreign_answers: u64,
-    /// Commands refused: non-finite torque (torque held).
+    /// Commands refused: a non-finite torque (torque held).
     pub rejected_commands: u64,
+    /// Commands refused: a publish time stamp from the future (torque held).
+    pub future_commands: u64,
+    /// Commands beyond the drive's peak torque, clamped to it.
+    pub clamped_commands: u64,
+    /// Watchdog: times safe mode was entered, left, and ticks spent in it.
+    pub safe_mode_entries: u64,
+    pub safe_mode_exits: u64,
+    pub safe_mode_ticks: u64,
+    pub first_safe_tick: Option<u64>,
+    pub last_resume_tick: Option<u64>,
+    /// Longest run of consecutive ticks without a valid command.
+    pub longest_invalid_streak: u64,
     /// Commands the controller flagged (singular, input rejected).
     pub flagged_commands: u64,
     /// Ticks a drive limit changed the command.
@@ -112,6 +131,9 @@ pub struct PlantStats {
     /// Ticks for which no answer arrived at all, in time or late.
     pub seq_gaps: u64,
     pub stopped_by_signal: bool,
+    /// Resident memory before and after the loop [kB].
+    pub rss_start_kb: Option<u64>,
+    pub rss_end_kb: Option<u64>,
 }
 
 /// What one tick recorded (contact forces are computed after the run).
@@ -160,6 +182,9 @@ pub struct PlantLoop<B: Backend> {
     held_tau: Vector2<f64>,
     last_flags: u32,
     final_seq: u64,
+    watchdog: Watchdog,
+    invalid_streak: u64,
+    rearm: Option<std::sync::Arc<AtomicBool>>,
 }
 
 impl<B: Backend> PlantLoop<B> {
@@ -188,6 +213,7 @@ impl<B: Backend> PlantLoop<B> {
             ..PlantStats::default()
         };
         let records = Vec::with_capacity(cfg.ticks as usize + 1);
+        let cfg_watchdog = cfg.watchdog;
         Ok(Self {
             final_seq: cfg.ticks,
             cfg,
@@ -207,7 +233,15 @@ impl<B: Backend> PlantLoop<B> {
             records,
             held_tau: Vector2::zeros(),
             last_flags: 0,
+            watchdog: Watchdog::new(cfg_watchdog),
+            invalid_streak: 0,
+            rearm: None,
         })
+    }
+
+    /// A flag (set by SIGUSR1) that re-arms a latched watchdog.
+    pub fn set_rearm_flag(&mut self, flag: std::sync::Arc<AtomicBool>) {
+        self.rearm = Some(flag);
     }
 
     pub fn backend(&self) -> &B {
@@ -280,8 +314,15 @@ impl<B: Backend> PlantLoop<B> {
             }
             seq += 1;
         }
-        // Late answers to the final tick still count as answered.
-        self.drain_late(self.final_seq + 1);
+        // Answers still in flight count as late, not lost: collect them for a
+        // few periods (off the clock: the run is over).
+        let settle_until = monotonic_ns() + 4 * period;
+        while self.stats.answered_in_time + self.stats.late_answers < self.stats.states_published
+            && monotonic_ns() < settle_until
+        {
+            self.drain_late(self.final_seq + 1);
+            std::thread::yield_now();
+        }
         self.stats.seq_gaps =
             self.stats.states_published.saturating_sub(self.stats.answered_in_time + self.stats.late_answers);
         Ok(())
@@ -386,18 +427,13 @@ impl<B: Backend> PlantLoop<B> {
             };
             match self.cfg.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
-                WaitMode::Event => {
-                    // A signal interrupts the wait: loop and look again.
-                    let _ = self
-                        .ports
-                        .torque_ready
-                        .timed_wait(|_| {}, Duration::from_nanos(remaining.min(MAX_EVENT_WAIT_NS)));
-                }
+                WaitMode::Event => services::wait_for_event(&self.ports.torque_ready, remaining.min(MAX_EVENT_WAIT_NS)),
             }
         }
     }
 
-    /// Apply the answer (or hold the previous torque), record, advance.
+    /// Validate the answer (or hold the previous torque), run the watchdog,
+    /// apply, record, advance.
     pub fn finish_tick(
         &mut self,
         seq: u64,
@@ -407,18 +443,30 @@ impl<B: Backend> PlantLoop<B> {
     ) -> Result<(), PlantError> {
         let mut flags = 0;
         let mut trace = None;
+        let mut valid = false;
         match answer {
             Some(a) => {
                 self.stats.answered_in_time += 1;
                 self.latency.round_trip.record_ns(a.receive_ns.saturating_sub(publish_ns));
                 let c = &a.command;
-                if c.tau_nm.iter().all(|v| v.is_finite()) {
-                    self.held_tau = c.tau();
-                } else {
+                if !c.tau_nm.iter().all(|v| v.is_finite()) {
                     self.stats.rejected_commands += 1;
+                } else if c.publish_time_ns > a.receive_ns + FUTURE_TOLERANCE_NS {
+                    self.stats.future_commands += 1;
+                } else {
+                    let mut tau = c.tau();
+                    if let Some(limit) = self.cfg.command_limit_nm {
+                        let clamped = tau.map(|t| t.clamp(-limit, limit));
+                        if clamped != tau {
+                            self.stats.clamped_commands += 1;
+                            flags |= state_flags::SATURATED;
+                        }
+                        tau = clamped;
+                    }
+                    self.held_tau = tau;
+                    valid = true;
                 }
-                if c.flags & (torque_flags::SINGULAR | torque_flags::INPUT_REJECTED | torque_flags::OUTPUT_INVALID) != 0
-                {
+                if c.flags & torque_flags::ZERO_TORQUE != 0 {
                     self.stats.flagged_commands += 1;
                 }
                 trace = Some(ControlTrace {
@@ -433,12 +481,41 @@ impl<B: Backend> PlantLoop<B> {
                 flags |= state_flags::DEADLINE_MISSED;
             }
         }
+        if valid {
+            self.invalid_streak = 0;
+        } else {
+            self.invalid_streak += 1;
+            self.stats.longest_invalid_streak = self.stats.longest_invalid_streak.max(self.invalid_streak);
+        }
+
+        if self.rearm.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed)) {
+            self.watchdog.request_rearm();
+        }
+        match self.watchdog.tick(valid) {
+            Transition::EnteredSafeMode => {
+                self.stats.safe_mode_entries += 1;
+                self.stats.first_safe_tick.get_or_insert(seq);
+            }
+            Transition::Resumed => {
+                self.stats.safe_mode_exits += 1;
+                self.stats.last_resume_tick = Some(seq);
+            }
+            Transition::None => {}
+        }
+        let command = if self.watchdog.is_safe() {
+            flags |= state_flags::SAFE_MODE;
+            self.stats.safe_mode_ticks += 1;
+            self.watchdog.safe_torque(state)
+        } else {
+            self.held_tau
+        };
+
         if state.alpha().abs() > self.cfg.fall_limit_rad {
             self.stats.fallen_ticks += 1;
         }
         let t_s = balbot_interfaces::wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
         let applied = if seq < self.final_seq {
-            let applied = self.backend.write(&self.held_tau)?;
+            let applied = self.backend.write(&command)?;
             if applied.saturated {
                 flags |= state_flags::SATURATED;
                 self.stats.saturated_ticks += 1;
@@ -446,7 +523,7 @@ impl<B: Backend> PlantLoop<B> {
             applied.tau_nm
         } else {
             // The final state is recorded with the answer it got, as `balbot sim` does.
-            self.held_tau
+            command
         };
         if self.records.len() < self.records.capacity() {
             self.records.push(TickRecord { t_s, state: *state, tau_nm: applied, trace });

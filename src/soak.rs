@@ -1,0 +1,66 @@
+//! `balbot soak`: a long run of the two processes, judged on what must not
+//! drift or be lost: resident memory, samples, safe-mode entries.
+
+use anyhow::{Context, Result};
+use balbot_controller::output::{self as controller_out, ControllerStatsFile};
+use balbot_plant::output::{self as plant_out, PlantStatsFile};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Resident memory may grow this much over a soak and still count as flat [kB]
+/// (page-table and allocator noise; a leak of one sample per tick would be
+/// hundreds of MB).
+pub const RSS_TOLERANCE_KB: u64 = 1024;
+
+pub struct SoakVerdict {
+    pub text: String,
+    pub passed: bool,
+}
+
+fn rss_line(name: &str, start: Option<u64>, end: Option<u64>) -> (String, bool) {
+    match (start, end) {
+        (Some(s), Some(e)) => {
+            let flat = e <= s + RSS_TOLERANCE_KB;
+            (
+                format!(
+                    "  {name:<11} RSS {s} kB at start, {e} kB at end ({:+} kB) -> {}",
+                    e as i64 - s as i64,
+                    if flat { "flat" } else { "GREW" }
+                ),
+                flat,
+            )
+        }
+        _ => (format!("  {name:<11} RSS not available (no /proc)"), true),
+    }
+}
+
+/// Judge the run in `dir`.
+pub fn verdict(dir: &Path, minutes: f64) -> Result<SoakVerdict> {
+    let plant = PlantStatsFile::read(&dir.join(plant_out::STATS_TOML)).context("reading plant-stats.toml")?.stats;
+    let ctrl = ControllerStatsFile::read(&dir.join(controller_out::STATS_TOML))
+        .context("reading controller-stats.toml")?
+        .stats;
+    let mut text = format!("soak: {minutes} min at {:.0} Hz\n", 1e9 / plant.period_ns as f64);
+    let (p_line, p_flat) = rss_line("plant", plant.rss_start_kb, plant.rss_end_kb);
+    let (c_line, c_flat) = rss_line("controller", ctrl.rss_start_kb, ctrl.rss_end_kb);
+    let _ = writeln!(text, "{p_line}\n{c_line}");
+    let lost = plant.seq_gaps + ctrl.seq_gaps;
+    let _ = writeln!(
+        text,
+        "  samples: {} states published, {} received by the controller, {} torques published; lost: {} (plant {}, controller {})",
+        plant.states_published, ctrl.states_received, ctrl.torques_published, lost, plant.seq_gaps, ctrl.seq_gaps
+    );
+    let _ = writeln!(
+        text,
+        "  deadline misses {} ({:.4} %), late answers {}, safe-mode entries {} ({} ticks), controller outages {}",
+        plant.deadline_misses,
+        100.0 * plant.deadline_misses as f64 / plant.states_published.max(1) as f64,
+        plant.late_answers,
+        plant.safe_mode_entries,
+        plant.safe_mode_ticks,
+        ctrl.outages
+    );
+    let passed = p_flat && c_flat && lost == 0;
+    let _ = writeln!(text, "  verdict: {}", if passed { "PASS (memory flat, nothing lost)" } else { "FAIL" });
+    Ok(SoakVerdict { text, passed })
+}

@@ -1,0 +1,145 @@
+//! Shared helpers for the tests that launch real processes: spawning the
+//! binaries, a monitor that records every sample on a robot's services, and
+//! stand-in peers that inject what a faulty plant or controller would send.
+#![allow(dead_code)]
+
+use balbot_interfaces::services::{self, ServiceNames};
+use balbot_interfaces::wire::{StateSample, TorqueCommand};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+pub fn unique_instance(tag: &str) -> String {
+    format!("t-{tag}-{}", std::process::id())
+}
+
+pub fn binary(name: &str) -> std::path::PathBuf {
+    balbot::launch::sibling_binary(name).expect("workspace binaries are built")
+}
+
+pub fn spawn(name: &str, args: &[&str]) -> Child {
+    Command::new(binary(name))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("spawning {name}: {e}"))
+}
+
+pub fn run(name: &str, args: &[&str]) -> Output {
+    Command::new(binary(name)).args(args).output().unwrap_or_else(|e| panic!("running {name}: {e}"))
+}
+
+pub fn kill9(child: &mut Child) {
+    child.kill().expect("SIGKILL");
+    let _ = child.wait();
+}
+
+pub fn sigterm(child: &Child) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+}
+
+/// Wait for exit (SIGKILL after `limit`); return the output.
+pub fn finish(mut child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.wait_with_output().unwrap()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn assert_success(what: &str, o: &Output) {
+    assert!(
+        o.status.success(),
+        "{what} failed ({}):\nstderr:\n{}\nstdout:\n{}",
+        o.status,
+        stderr(o),
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+/// Everything seen on a robot's two sample services.
+#[derive(Default, Debug)]
+pub struct Recording {
+    pub states: Vec<StateSample>,
+    pub torques: Vec<TorqueCommand>,
+}
+
+/// A monitor subscribed to both services until stopped.
+pub struct Monitor {
+    stop: Arc<AtomicBool>,
+    handle: JoinHandle<Recording>,
+}
+
+impl Monitor {
+    pub fn start(instance: &str) -> Self {
+        let names = ServiceNames::new(instance).unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&stop);
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let handle = std::thread::spawn(move || {
+            let node = services::create_node("monitor", &names).unwrap();
+            let state = services::state_service(&node, &names).unwrap();
+            let torque = services::torque_service(&node, &names).unwrap();
+            let state_sub = state.subscriber_builder().create().unwrap();
+            let torque_sub = torque.subscriber_builder().create().unwrap();
+            ready_tx.send(()).unwrap();
+            let mut rec = Recording::default();
+            loop {
+                let stopping = flag.load(Ordering::Relaxed);
+                while let Ok(Some(s)) = state_sub.receive() {
+                    rec.states.push(*s);
+                }
+                while let Ok(Some(t)) = torque_sub.receive() {
+                    rec.torques.push(*t);
+                }
+                if stopping {
+                    return rec;
+                }
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        });
+        ready_rx.recv().unwrap();
+        Self { stop, handle }
+    }
+
+    pub fn stop(self) -> Recording {
+        self.stop.store(true, Ordering::Relaxed);
+        self.handle.join().unwrap()
+    }
+}
+
+/// Every torque a controller published was finite.
+pub fn assert_all_torques_finite(rec: &Recording) {
+    assert!(!rec.torques.is_empty(), "the monitor saw no torque at all");
+    let bad: Vec<_> = rec.torques.iter().filter(|t| !t.tau_nm.iter().all(|v| v.is_finite())).collect();
+    assert!(bad.is_empty(), "non-finite torques published: {bad:?}");
+}
+
+pub fn wait_until(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    false
+}
+
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> T {
+    toml::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
