@@ -1,6 +1,7 @@
 //! balbot's command line as a library, so integration tests can drive the
 //! offline simulator directly and the binaries as processes.
 
+pub mod check_plant;
 pub mod launch;
 pub mod offline;
 pub mod plot;

@@ -42,6 +42,27 @@ enum Command {
         #[arg(long, default_value = "out/soak")]
         out: PathBuf,
     },
+    /// Check that a plant-replacing process (a hardware adapter) keeps the contract.
+    CheckPlant {
+        /// Private robot instance for the check (passed to the plant as BALBOT_INSTANCE).
+        #[arg(long, default_value = "check")]
+        instance: String,
+        /// The controller's scenario.
+        #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
+        scenario: String,
+        /// The plant's watchdog setting [periods].
+        #[arg(long, default_value_t = 3)]
+        watchdog_periods: u64,
+        /// The plant's resume setting [good commands].
+        #[arg(long, default_value_t = 3)]
+        resume_after: u64,
+        /// Where to write the plant's log.
+        #[arg(long, default_value = "out/check-plant.log")]
+        log: PathBuf,
+        /// The plant command and its arguments (after --).
+        #[arg(last = true, required = true)]
+        command: Vec<String>,
+    },
     /// List the built-in scenarios.
     Scenarios,
 }
@@ -97,6 +118,19 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, out } => sim(&scenario, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::CheckPlant { instance, scenario, watchdog_periods, resume_after, log, command } => {
+            if let Some(dir) = log.parent() {
+                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            }
+            let spec =
+                balbot::check_plant::CheckSpec { instance, scenario, watchdog_periods, resume_after, log, command };
+            let checks = balbot::check_plant::check_plant(&spec)?;
+            print!("{}", balbot::check_plant::render(&checks));
+            if checks.iter().any(|c| !c.passed) {
+                anyhow::bail!("the plant does not conform (its log: {})", spec.log.display());
+            }
+            Ok(())
+        }
         Command::Soak { minutes, rate, scenario, out } => {
             if !(minutes.is_finite() && minutes > 0.0) {
                 anyhow::bail!("--minutes must be positive, got {minutes}");

@@ -40,20 +40,19 @@ fn sampled(scenario: &Scenario) -> Vec<TrajectoryRow> {
     let mut rows = Vec::with_capacity(ticks as usize + 1);
     for k in 0..=ticks {
         let t = sim.t_s();
-        let state = *sim.state();
+        let truth = *sim.state();
+        // The controller sees what the sensors report; the record keeps the truth.
+        let measured = sim.measure();
         let (command, trace) = match (&mut controller, &open_loop) {
             (Some(c), _) => {
-                let out = c.step(&state, t);
+                let out = c.step(&measured, t);
                 (out.tau_nm, Some(trace(&out)))
             }
             (None, Some(ol)) => (ol.torque_nm(t), None),
             (None, None) => (Vector2::zeros(), None),
         };
-        let applied = sim.limit(&command);
-        rows.push(TrajectoryRow::new(sim.model(), sim.form(), t, &state, &applied.tau_nm, trace));
-        if k < ticks {
-            sim.advance(&applied.tau_nm);
-        }
+        let applied = if k < ticks { sim.step(&command) } else { sim.preview(&command) };
+        rows.push(TrajectoryRow::new(sim.model(), sim.form(), t, &truth, &applied.tau_nm, trace));
     }
     rows
 }
@@ -83,7 +82,7 @@ fn continuous(scenario: &Scenario) -> Vec<TrajectoryRow> {
     let mut f = |t: f64, y: &SVector<f64, AUGMENTED_DIM>| {
         let (state, eta_r) = split(y);
         let out = law.evaluate(&state, &eta_r, &reference.sample(t));
-        let tau = drive.apply(&state, &out.tau_nm).tau_nm;
+        let tau = drive.limit(&state, &out.tau_nm).tau_nm;
         let mut dy = SVector::<f64, AUGMENTED_DIM>::zeros();
         dy.fixed_rows_mut::<STATE_DIM>(0).copy_from(&model.state_derivative(form, &state, &tau));
         dy[STATE_DIM] = out.eta_r_dot[0];
@@ -96,7 +95,7 @@ fn continuous(scenario: &Scenario) -> Vec<TrajectoryRow> {
         let t = k as f64 * period;
         let (state, eta_r) = split(&y);
         let out = law.evaluate(&state, &eta_r, &reference.sample(t));
-        let tau = drive.apply(&state, &out.tau_nm).tau_nm;
+        let tau = drive.limit(&state, &out.tau_nm).tau_nm;
         rows.push(TrajectoryRow::new(&model, form, t, &state, &tau, Some(trace(&out))));
         if k < ticks {
             y = rk4_span(&mut f, t, &y, period, scenario.spec.substeps);

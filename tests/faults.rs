@@ -113,8 +113,8 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
         p2.answered_in_time,
         p2.seq_gaps
     );
-    assert!(stderr(&controller_out).contains("no state for 3 periods"), "{}", stderr(&controller_out));
-    // A stall of the VM longer than 3 periods also counts as an outage.
+    assert!(stderr(&controller_out).contains("no state for 20 periods"), "{}", stderr(&controller_out));
+    // A stall of the VM longer than 20 periods would also count as an outage.
     assert!(c.outages >= 1, "{c:?}");
     assert_eq!(c.new_sessions, 1);
     assert!(c.reinitialisations >= 2, "first state and after the restart: {c:?}");

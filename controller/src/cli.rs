@@ -23,8 +23,10 @@ pub struct ControllerArgs {
     /// Keep serving after the plant's final state (default: exit with it).
     #[arg(long)]
     pub keep_running: bool,
-    /// No state for this many periods counts as an outage (plant gone).
-    #[arg(long, default_value_t = 3)]
+    /// No state for this many periods counts as an outage (plant gone):
+    /// reported, and η_r re-initialised from the next state. Longer than the
+    /// plant's watchdog, so a stall that the drives ride out is no outage.
+    #[arg(long, default_value_t = 20)]
     pub state_timeout_periods: u32,
     /// |α| beyond which the robot is down and gets zero torque [rad].
     #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]

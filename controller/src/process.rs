@@ -207,10 +207,15 @@ impl ControllerLoop {
         if now_ns.saturating_sub(last) > limit {
             self.in_outage = true;
             self.stats.outages += 1;
-            eprintln!(
-                "balbot-controller: no state for {} periods (plant gone?): holding, will re-initialise on the next state",
-                self.cfg.state_timeout_periods
-            );
+            // Off the hot path (nothing to serve); the first few and then every
+            // hundredth, so a flapping link cannot flood the log.
+            if self.stats.outages <= 3 || self.stats.outages.is_multiple_of(100) {
+                eprintln!(
+                    "balbot-controller: no state for {} periods (plant gone?): holding, will re-initialise \
+                     on the next state ({} outage(s) so far)",
+                    self.cfg.state_timeout_periods, self.stats.outages
+                );
+            }
         }
     }
 

@@ -9,6 +9,9 @@ const BUILTINS: &[(&str, &str)] = &[
     ("paper-fig3-body", include_str!("../scenarios/paper-fig3-body.toml")),
     ("paper-row-on-body", include_str!("../scenarios/paper-row-on-body.toml")),
     ("cyberpod-fig3-body", include_str!("../scenarios/cyberpod-fig3-body.toml")),
+    ("paper-fig3-body-real", include_str!("../scenarios/paper-fig3-body-real.toml")),
+    ("paper-fig3-body-real-60s", include_str!("../scenarios/paper-fig3-body-real-60s.toml")),
+    ("cyberpod-fig3-body-real", include_str!("../scenarios/cyberpod-fig3-body-real.toml")),
     ("open-loop-yaw", include_str!("../scenarios/open-loop-yaw.toml")),
 ];
 

@@ -22,7 +22,7 @@ pub use config::ConfigError;
 pub use contact::{contact_forces, ContactForces};
 pub use gains::Gains;
 pub use model::{Actuation, Model, TorqueFreeRow};
-pub use params::{DriveLimits, RobotParams};
+pub use params::{DriveLimits, RobotParams, SensorModel};
 pub use scenario::{ControlMode, RowChoice, Scenario};
 pub use state::{Accel, RobotState};
 pub use waveform::{WaveSample, Waveform};

@@ -40,28 +40,70 @@ pub struct RobotParams {
     pub i_wa_kg_m2: f64,
     /// Wheel diametral inertia I_wd [kg m²].
     pub i_wd_kg_m2: f64,
-    /// What the drives can deliver; absent = ideal drives.
-    #[serde(default)]
+    /// What the drives can deliver and how fast; absent = ideal drives.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drive: Option<DriveLimits>,
+    /// What the encoders and the IMU measure; absent = perfect sensors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<SensorModel>,
     /// Ground friction coefficient μ; absent = not checked.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_mu: Option<f64>,
 }
 
-/// Limits of the wheel drives. Each is optional: absent = unlimited.
+/// The wheel drives. Each field is optional: absent = ideal in that respect.
+/// Limits apply with `plant.saturate` or `plant.realistic`; the dynamics
+/// (bandwidth, delay) only with `plant.realistic`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DriveLimits {
     /// Peak torque per wheel [N·m].
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_torque_nm: Option<f64>,
     /// Maximum wheel speed relative to the body [rad/s].
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_wheel_speed_rad_s: Option<f64>,
+    /// Current-loop bandwidth: the torque follows the setpoint as a
+    /// first-order lag with this corner frequency [Hz].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandwidth_hz: Option<f64>,
+    /// Transport delay from command to drive, in whole control periods.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_periods: Option<u32>,
+}
+
+/// Longest transport delay a drive model holds [periods].
+pub const MAX_DELAY_PERIODS: u32 = 64;
+
+/// Sensor imperfections (with `plant.realistic`). Absent fields are perfect.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorModel {
+    /// Wheel encoder counts per revolution: φ is quantised, η is the
+    /// difference of quantised angles over one period.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoder_cpr: Option<u32>,
+    /// Wheel speed from the angle difference over this many periods
+    /// (1..=64; a coarse encoder at a high rate needs a window) [periods].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_window_periods: Option<u32>,
+    /// IMU pitch: white noise (std dev) and constant bias [rad].
+    #[serde(default)]
+    pub alpha_noise_rad: f64,
+    #[serde(default)]
+    pub alpha_bias_rad: f64,
+    /// IMU pitch rate: white noise (std dev) and constant bias [rad/s].
+    #[serde(default)]
+    pub rate_noise_rad_s: f64,
+    #[serde(default)]
+    pub rate_bias_rad_s: f64,
+    /// Seed of the noise, so runs reproduce.
+    #[serde(default)]
+    pub seed: u64,
 }
 
 /// Names of the built-in robots, for listings and error messages.
-pub const PRESET_NAMES: [&str; 2] = ["nxtway-gs", "cyberpod"];
+pub const PRESET_NAMES: [&str; 4] = ["nxtway-gs", "cyberpod", "nxtway-gs-real", "cyberpod-real"];
 
 impl RobotParams {
     /// LEGO NXTway-GS (Yamamoto 2008), NXT motors at 8 V.
@@ -78,7 +120,12 @@ impl RobotParams {
             i_bz_kg_m2: 1.06e-3,
             i_wa_kg_m2: 2.4e-5,
             i_wd_kg_m2: 1.2e-5,
-            drive: Some(DriveLimits { max_torque_nm: Some(0.38), max_wheel_speed_rad_s: Some(17.0) }),
+            drive: Some(DriveLimits {
+                max_torque_nm: Some(0.38),
+                max_wheel_speed_rad_s: Some(17.0),
+                ..DriveLimits::default()
+            }),
+            sensors: None,
             friction_mu: None,
         }
     }
@@ -99,7 +146,61 @@ impl RobotParams {
             i_wa_kg_m2: 0.055936595310797,
             i_wd_kg_m2: 0.0279682976553985,
             drive: None,
+            sensors: None,
             friction_mu: None,
+        }
+    }
+
+    /// The NXTway-GS as built: NXT motors at 8 V (0.38 N·m stall, 17 rad/s
+    /// no-load), a PWM-driven motor's ~30 Hz torque response, one period of
+    /// bus delay, 360-count encoders (1°, speed over a 10 ms window), a gyro
+    /// with 0.005 rad/s noise and
+    /// a pitch estimate with 2 mrad noise and 5 mrad bias. Rubber on a floor: μ 0.8.
+    pub fn nxtway_gs_real() -> Self {
+        Self {
+            drive: Some(DriveLimits {
+                max_torque_nm: Some(0.38),
+                max_wheel_speed_rad_s: Some(17.0),
+                bandwidth_hz: Some(30.0),
+                delay_periods: Some(1),
+            }),
+            sensors: Some(SensorModel {
+                encoder_cpr: Some(360),
+                speed_window_periods: Some(10),
+                alpha_noise_rad: 0.002,
+                alpha_bias_rad: 0.005,
+                rate_noise_rad_s: 0.005,
+                rate_bias_rad_s: 0.0,
+                seed: 1,
+            }),
+            friction_mu: Some(0.8),
+            ..Self::nxtway_gs()
+        }
+    }
+
+    /// The Cyberpod with assumed Segway-class drives (not published):
+    /// 40 N·m per wheel, 30 rad/s (5.9 m/s), 200 Hz current loop, one
+    /// period of delay, 4096-count encoders, a 1 mrad / 2 mrad/s IMU.
+    /// Tyres on asphalt: μ 0.7.
+    pub fn cyberpod_real() -> Self {
+        Self {
+            drive: Some(DriveLimits {
+                max_torque_nm: Some(40.0),
+                max_wheel_speed_rad_s: Some(30.0),
+                bandwidth_hz: Some(200.0),
+                delay_periods: Some(1),
+            }),
+            sensors: Some(SensorModel {
+                encoder_cpr: Some(4096),
+                speed_window_periods: Some(2),
+                alpha_noise_rad: 0.001,
+                alpha_bias_rad: 0.002,
+                rate_noise_rad_s: 0.002,
+                rate_bias_rad_s: 0.0,
+                seed: 2,
+            }),
+            friction_mu: Some(0.7),
+            ..Self::cyberpod()
         }
     }
 
@@ -108,6 +209,8 @@ impl RobotParams {
         match name {
             "nxtway-gs" => Some(Self::nxtway_gs()),
             "cyberpod" => Some(Self::cyberpod()),
+            "nxtway-gs-real" => Some(Self::nxtway_gs_real()),
+            "cyberpod-real" => Some(Self::cyberpod_real()),
             _ => None,
         }
     }
@@ -151,6 +254,44 @@ impl RobotParams {
             }
             if let Some(w) = drive.max_wheel_speed_rad_s {
                 positive(origin, "drive.max_wheel_speed_rad_s", w)?;
+            }
+            if let Some(f) = drive.bandwidth_hz {
+                positive(origin, "drive.bandwidth_hz", f)?;
+            }
+            if let Some(d) = drive.delay_periods {
+                if d > MAX_DELAY_PERIODS {
+                    return Err(ConfigError::new(
+                        origin,
+                        "drive.delay_periods",
+                        format!("at most {MAX_DELAY_PERIODS}, got {d}"),
+                    ));
+                }
+            }
+        }
+        if let Some(s) = &self.sensors {
+            if s.encoder_cpr == Some(0) {
+                return Err(ConfigError::new(origin, "sensors.encoder_cpr", "must be > 0"));
+            }
+            if let Some(w) = s.speed_window_periods {
+                if !(1..=MAX_DELAY_PERIODS).contains(&w) {
+                    return Err(ConfigError::new(
+                        origin,
+                        "sensors.speed_window_periods",
+                        format!("must be in 1..={MAX_DELAY_PERIODS}, got {w}"),
+                    ));
+                }
+            }
+            for (key, v) in
+                [("sensors.alpha_noise_rad", s.alpha_noise_rad), ("sensors.rate_noise_rad_s", s.rate_noise_rad_s)]
+            {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(ConfigError::new(origin, key, format!("must be finite and >= 0, got {v}")));
+                }
+            }
+            for (key, v) in
+                [("sensors.alpha_bias_rad", s.alpha_bias_rad), ("sensors.rate_bias_rad_s", s.rate_bias_rad_s)]
+            {
+                crate::config::finite(origin, key, v)?;
             }
         }
         if let Some(mu) = self.friction_mu {

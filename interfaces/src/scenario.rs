@@ -57,6 +57,10 @@ pub struct PlantSpec {
     /// Clip torques at the robot's drive limits (off: ideal drives, as the paper).
     #[serde(default)]
     pub saturate: bool,
+    /// The robot's whole drive and sensor model: limits, torque bandwidth,
+    /// delay, encoder quantisation, IMU noise and bias (sampled mode only).
+    #[serde(default)]
+    pub realistic: bool,
     /// Ground friction coefficient; overrides the robot's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_mu: Option<f64>,
@@ -214,6 +218,9 @@ impl Scenario {
         }
         if s.substeps == 0 || s.substeps > MAX_SUBSTEPS {
             return Err(ConfigError::new(o, "substeps", format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.substeps)));
+        }
+        if s.plant.realistic && s.mode == ControlMode::Continuous {
+            return Err(ConfigError::new(o, "plant.realistic", "drive and sensor models need mode = \"sampled\""));
         }
         if let Some(mu) = s.plant.friction_mu {
             positive(o, "plant.friction_mu", mu)?;

@@ -36,4 +36,10 @@ pub trait Backend {
 
     /// Disable the drives (zero torque); called on every exit path.
     fn deactivate(&mut self);
+
+    /// The true state behind the last `read`, where the backend knows it (a
+    /// simulator); recorded in the trajectory instead of the measurement.
+    fn ground_truth(&self) -> Option<RobotState> {
+        None
+    }
 }

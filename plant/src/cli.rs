@@ -10,7 +10,7 @@ pub struct PlantArgs {
     /// Built-in scenario name or TOML file (robot, initial state, duration, rate).
     pub scenario: String,
     /// Robot instance: services live under balbot/<instance>/.
-    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    #[arg(long, env = "BALBOT_INSTANCE", default_value = DEFAULT_INSTANCE)]
     pub instance: String,
     /// Tick rate [Hz]; overrides the scenario's control period.
     #[arg(long)]

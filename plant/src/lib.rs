@@ -2,12 +2,14 @@
 //! hold per control period), its drives, the process loop that runs it on a
 //! fixed-rate clock against the controller, and the record of what it did.
 
+pub mod app;
 pub mod backend;
 pub mod cli;
 pub mod drive;
 pub mod integrator;
 pub mod output;
 pub mod process;
+pub mod sensors;
 pub mod sim_backend;
 pub mod simulator;
 pub mod summary;

@@ -526,7 +526,8 @@ impl<B: Backend> PlantLoop<B> {
             command
         };
         if self.records.len() < self.records.capacity() {
-            self.records.push(TickRecord { t_s, state: *state, tau_nm: applied, trace });
+            let recorded = self.backend.ground_truth().unwrap_or(*state);
+            self.records.push(TickRecord { t_s, state: recorded, tau_nm: applied, trace });
         }
         self.last_flags = flags;
         Ok(())

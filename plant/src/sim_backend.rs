@@ -10,11 +10,13 @@ use nalgebra::Vector2;
 pub struct SimBackend {
     sim: Simulator,
     active: bool,
+    truth: RobotState,
 }
 
 impl SimBackend {
     pub fn new(sim: Simulator) -> Self {
-        Self { sim, active: false }
+        let truth = *sim.state();
+        Self { sim, active: false, truth }
     }
 
     pub fn simulator(&self) -> &Simulator {
@@ -43,7 +45,12 @@ impl Backend for SimBackend {
     }
 
     fn read(&mut self) -> Result<RobotState, BackendError> {
-        Ok(*self.sim.state())
+        self.truth = *self.sim.state();
+        Ok(self.sim.measure())
+    }
+
+    fn ground_truth(&self) -> Option<RobotState> {
+        Some(self.truth)
     }
 
     fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {

@@ -4,15 +4,17 @@
 
 use crate::drive::{Applied, Drive};
 use crate::integrator::rk4_span;
+use crate::sensors::Sensors;
 use balbot_interfaces::wire::{ns_to_s, plant_time_ns};
 use balbot_interfaces::{Actuation, Model, RobotState, Scenario};
 use nalgebra::Vector2;
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Simulator {
     model: Model,
     form: Actuation,
     drive: Drive,
+    sensors: Sensors,
     state: RobotState,
     period_ns: u64,
     substeps: u32,
@@ -30,11 +32,31 @@ impl Simulator {
         period_ns: u64,
         substeps: u32,
     ) -> Self {
-        Self { model, form, drive, state: initial, period_ns, substeps: substeps.max(1), tick: 0 }
+        Self {
+            model,
+            form,
+            drive,
+            sensors: Sensors::perfect(),
+            state: initial,
+            period_ns,
+            substeps: substeps.max(1),
+            tick: 0,
+        }
     }
 
-    /// The scenario's robot at its initial state.
+    /// With a sensor model: [`Self::measure`] then reports what it would.
+    pub fn with_sensors(mut self, sensors: Sensors) -> Self {
+        self.sensors = sensors;
+        self
+    }
+
+    /// The scenario's robot at its initial state, with its drive and (when
+    /// `plant.realistic`) sensor model.
     pub fn for_scenario(scenario: &Scenario) -> Self {
+        let sensors = match scenario.robot.sensors {
+            Some(model) if scenario.spec.plant.realistic => Sensors::new(model, scenario.spec.control_period_s),
+            _ => Sensors::perfect(),
+        };
         Self::new(
             Model::new(scenario.robot),
             scenario.actuation(),
@@ -43,6 +65,7 @@ impl Simulator {
             scenario.period_ns(),
             scenario.spec.substeps,
         )
+        .with_sensors(sensors)
     }
 
     pub fn model(&self) -> &Model {
@@ -80,12 +103,17 @@ impl Simulator {
         ns_to_s(self.t_ns())
     }
 
-    /// What the drives deliver for `command` in the current state.
-    pub fn limit(&self, command: &Vector2<f64>) -> Applied {
-        self.drive.apply(&self.state, command)
+    /// What the sensors report of the current state (advances their noise).
+    pub fn measure(&mut self) -> RobotState {
+        self.sensors.measure(&self.state)
     }
 
-    /// Advance one period with `tau_nm` held (already through [`Self::limit`]).
+    /// What the drives would deliver for `command` now, without advancing them.
+    pub fn preview(&self, command: &Vector2<f64>) -> Applied {
+        self.drive.preview(&self.state, command)
+    }
+
+    /// Advance one period with `tau_nm` held exactly (no drive model).
     pub fn advance(&mut self, tau_nm: &Vector2<f64>) {
         let (model, form, tau) = (&self.model, self.form, *tau_nm);
         let mut f = |_t: f64, y: &_| model.state_derivative(form, &RobotState::from_vector(y), &tau);
@@ -94,9 +122,9 @@ impl Simulator {
         self.tick += 1;
     }
 
-    /// Limit then advance: the plant's whole reaction to one command.
+    /// Drive then physics: the plant's whole reaction to one command.
     pub fn step(&mut self, command: &Vector2<f64>) -> Applied {
-        let applied = self.limit(command);
+        let applied = self.drive.apply(&self.state, command);
         self.advance(&applied.tau_nm);
         applied
     }

@@ -1,0 +1,132 @@
+//! The plant process's shell, shared by the simulator binary and every
+//! hardware adapter: parse the command line, validate, set up real time, run
+//! the loop of [`crate::process`] over the given backend, write what it
+//! recorded. An adapter's `main` is one call to [`main_with`].
+
+use crate::backend::Backend;
+use crate::cli::PlantArgs;
+use crate::output;
+use crate::process::{PlantConfig, PlantLoop, DEFAULT_SPIN_MARGIN_NS};
+use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
+use anyhow::{bail, Context, Result};
+use balbot_interfaces::realtime::{rss_kb, setup_current_thread, RtRequest};
+use balbot_interfaces::services::{ServiceNames, WaitMode};
+use balbot_interfaces::{Model, Scenario};
+use clap::Parser;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// Run a plant process with the backend `make` builds from the scenario.
+/// Exit code 0 on success, 2 with a message naming what was wrong otherwise.
+pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Result<B>) -> std::process::ExitCode {
+    match run(PlantArgs::parse(), make) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{program}: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+/// The whole plant process for already parsed arguments.
+pub fn run<B: Backend>(args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
+    let mut scenario = Scenario::load(&args.scenario)?;
+    if let Some(rate) = args.rate {
+        if !(rate.is_finite() && rate > 0.0) {
+            bail!("--rate must be a positive number of Hz, got {rate}");
+        }
+        scenario = scenario.with_period(1.0 / rate)?;
+    }
+    if let Some(d) = args.duration {
+        scenario = scenario.with_duration(d)?;
+    }
+    if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
+        bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
+    }
+    let watchdog = watchdog_config(&args)?;
+    if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
+        bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
+    }
+    let names = ServiceNames::new(&args.instance)?;
+    let period_ns = scenario.period_ns();
+    let cfg = PlantConfig {
+        names,
+        period_ns,
+        ticks: scenario.ticks(),
+        deadline_ns: (period_ns as f64 * args.deadline_frac) as u64,
+        wait: args.wait,
+        lockstep: args.lockstep,
+        spin_margin_ns: match args.spin_margin_us {
+            Some(us) if us >= 0.0 && us.is_finite() => (us * 1e3) as u64,
+            Some(us) => bail!("--spin-margin-us must be >= 0, got {us}"),
+            None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
+        },
+        startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
+        fall_limit_rad: args.fall_limit,
+        watchdog,
+        command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
+    };
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+
+    let rearm = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
+
+    let backend = make(&scenario)?;
+    // After the loop preallocated its buffers, so mlockall faults them in now.
+    let mut plant = PlantLoop::new(cfg, backend)?;
+    let rt = setup_current_thread(&RtRequest {
+        fifo_priority: args.priority,
+        cpu: args.cpu,
+        lock_memory: !args.no_mlock,
+        busy_poll: args.wait == WaitMode::Spin,
+    });
+    for w in &rt.warnings {
+        eprintln!("balbot-plant: warning: {w}");
+    }
+    plant.set_rearm_flag(rearm);
+    plant.stats.rss_start_kb = rss_kb();
+    let result = plant.run(&stop);
+    plant.stats.rss_end_kb = rss_kb();
+
+    // Whatever happened, keep what was recorded.
+    let model = Model::new(scenario.robot);
+    let rows = output::trajectory(&model, scenario.actuation(), plant.records());
+    output::write_all(&args.out, &rows, &plant.stats, &plant.latency, &rt.describe())
+        .with_context(|| format!("writing results to {}", args.out.display()))?;
+    result?;
+    let s = &plant.stats;
+    eprintln!(
+        "balbot-plant: {} states, {} answered in time, {} deadline misses, {} seq gaps ({})",
+        s.states_published,
+        s.answered_in_time,
+        s.deadline_misses,
+        s.seq_gaps,
+        rt.describe()
+    );
+    Ok(())
+}
+
+fn watchdog_config(args: &PlantArgs) -> Result<WatchdogConfig> {
+    if args.watchdog_periods == 0 {
+        bail!("--watchdog-periods must be at least 1");
+    }
+    let action = match args.safe_action.as_str() {
+        "zero" => SafeAction::Zero,
+        "damping" if args.damping_gain.is_finite() && args.damping_gain >= 0.0 => {
+            SafeAction::Damping { gain_nm_s: args.damping_gain }
+        }
+        "damping" => bail!("--damping-gain must be >= 0, got {}", args.damping_gain),
+        other => bail!("--safe-action must be `zero` or `damping`, got `{other}`"),
+    };
+    let resume = match args.resume.as_str() {
+        "auto" if args.resume_after >= 1 => Resume::Auto { good_commands: args.resume_after },
+        "auto" => bail!("--resume-after must be at least 1"),
+        "latched" => Resume::Latched,
+        other => bail!("--resume must be `auto` or `latched`, got `{other}`"),
+    };
+    Ok(WatchdogConfig { timeout_periods: args.watchdog_periods, action, resume })
+}

@@ -1,0 +1,161 @@
+//! # A hardware adapter template: copy this file to drive your own robot.
+//!
+//! A hardware adapter takes the simulator's place: the same services, the
+//! same wire types, the same loop (clock, watchdog, histograms, records) —
+//! only the [`Backend`] differs. The controller does not change at all.
+//!
+//! This template runs here without hardware: its "device" is a loopback
+//! that answers like a real drive and IMU would (raw encoder counts, IMU
+//! readings in degrees, motor current setpoints in amperes), backed by the
+//! simulator. Replace [`LoopbackDevice`] with your driver (ODrive, moteus,
+//! VESC over CAN/USB/UART; your IMU over SPI/I²C) and keep the rest.
+//!
+//! Start-up and shut-down order, enforced by the shared loop:
+//! 1. `configure` — open the devices, check the period; drives stay disabled.
+//! 2. the loop waits until a controller is connected;
+//! 3. `activate` — enable the drives; torque is zero until the first valid
+//!    command, and the watchdog arms only then;
+//! 4. every tick: `read` (encoders, IMU) → publish → controller answers →
+//!    `write` (current setpoints);
+//! 5. `deactivate` — zero current and disable, on every exit path
+//!    (end of run, SIGINT/SIGTERM, error).
+//!
+//! Check it before it touches a robot:
+//! `balbot check-plant -- target/release/balbot-adapter-template balance-body --duration 30`
+
+use anyhow::Result;
+use balbot_interfaces::state::q_index;
+use balbot_interfaces::{RobotState, Scenario};
+use balbot_plant::backend::{Backend, BackendError};
+use balbot_plant::{app, Applied, Simulator};
+use nalgebra::Vector2;
+use std::f64::consts::PI;
+
+/// Encoder resolution of the loopback wheels [counts/rev].
+const ENCODER_CPR: f64 = 4096.0;
+/// Motor torque constant × gear ratio at the wheel [N·m/A].
+const TORQUE_CONSTANT_NM_PER_A: f64 = 0.05;
+/// The drives' current limit [A]; the adapter clamps before sending.
+const MAX_CURRENT_A: f64 = 20.0;
+
+/// What a real driver hands back: raw device units.
+struct RawReading {
+    encoder_counts: [i64; 2],
+    /// Encoder speed as the drive reports it [counts/s].
+    encoder_speed_cps: [f64; 2],
+    imu_pitch_deg: f64,
+    imu_pitch_rate_deg_s: f64,
+}
+
+/// The stand-in for your drives and IMU. Replace this.
+struct LoopbackDevice {
+    sim: Simulator,
+    enabled: bool,
+}
+
+impl LoopbackDevice {
+    fn open(sim: Simulator) -> Result<Self, BackendError> {
+        Ok(Self { sim, enabled: false })
+    }
+
+    fn enable(&mut self, on: bool) {
+        self.enabled = on;
+    }
+
+    fn read_raw(&mut self) -> RawReading {
+        let s = self.sim.measure();
+        let counts = |phi: f64| (phi / (2.0 * PI) * ENCODER_CPR).round() as i64;
+        RawReading {
+            encoder_counts: [counts(s.q[q_index::PHI1]), counts(s.q[q_index::PHI2])],
+            encoder_speed_cps: [s.eta[0] / (2.0 * PI) * ENCODER_CPR, s.eta[1] / (2.0 * PI) * ENCODER_CPR],
+            imu_pitch_deg: s.q[q_index::ALPHA].to_degrees(),
+            imu_pitch_rate_deg_s: s.alpha_dot.to_degrees(),
+        }
+    }
+
+    /// Send current setpoints [A]; the device integrates one period.
+    fn write_current(&mut self, amps: [f64; 2]) -> Applied {
+        let tau =
+            if self.enabled { Vector2::new(amps[0], amps[1]) * TORQUE_CONSTANT_NM_PER_A } else { Vector2::zeros() };
+        self.sim.step(&tau)
+    }
+
+    /// Pose from odometry; a real adapter integrates the wheel angles.
+    fn odometry(&self) -> (f64, f64, f64) {
+        let q = &self.sim.state().q;
+        (q[q_index::X], q[q_index::Y], q[q_index::THETA])
+    }
+}
+
+/// The backend: unit conversions between the device and balbot's SI state.
+struct AdapterBackend {
+    device: Option<LoopbackDevice>,
+    sim: Option<Simulator>,
+}
+
+impl AdapterBackend {
+    fn device(&mut self) -> Result<&mut LoopbackDevice, BackendError> {
+        self.device.as_mut().ok_or(BackendError { backend: "adapter-template", reason: "not configured".into() })
+    }
+}
+
+impl Backend for AdapterBackend {
+    fn name(&self) -> &'static str {
+        "adapter-template"
+    }
+
+    fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
+        let sim =
+            self.sim.take().ok_or(BackendError { backend: "adapter-template", reason: "configured twice".into() })?;
+        if sim.period_ns() != period_ns {
+            return Err(BackendError { backend: "adapter-template", reason: "device period mismatch".into() });
+        }
+        let mut device = LoopbackDevice::open(sim)?;
+        device.enable(false); // drives stay off until the controller answers
+        self.device = Some(device);
+        Ok(())
+    }
+
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.device()?.enable(true);
+        Ok(())
+    }
+
+    fn read(&mut self) -> Result<RobotState, BackendError> {
+        let device = self.device()?;
+        let raw = device.read_raw();
+        let (x, y, theta) = device.odometry();
+        let rad = |counts: f64| counts / ENCODER_CPR * 2.0 * PI;
+        let mut s = RobotState::default();
+        s.q[q_index::X] = x;
+        s.q[q_index::Y] = y;
+        s.q[q_index::THETA] = theta;
+        s.q[q_index::PHI1] = rad(raw.encoder_counts[0] as f64);
+        s.q[q_index::PHI2] = rad(raw.encoder_counts[1] as f64);
+        s.q[q_index::ALPHA] = raw.imu_pitch_deg.to_radians();
+        s.eta = Vector2::new(rad(raw.encoder_speed_cps[0]), rad(raw.encoder_speed_cps[1]));
+        s.alpha_dot = raw.imu_pitch_rate_deg_s.to_radians();
+        Ok(s)
+    }
+
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
+        // N·m at the wheel → A at the motor, clamped to the drive's limit.
+        let amps = [0, 1].map(|i| (tau_nm[i] / TORQUE_CONSTANT_NM_PER_A).clamp(-MAX_CURRENT_A, MAX_CURRENT_A));
+        let mut applied = self.device()?.write_current(amps);
+        applied.saturated |= amps.iter().any(|a| a.abs() >= MAX_CURRENT_A);
+        Ok(applied)
+    }
+
+    fn deactivate(&mut self) {
+        if let Some(device) = self.device.as_mut() {
+            device.write_current([0.0, 0.0]);
+            device.enable(false);
+        }
+    }
+}
+
+fn main() -> std::process::ExitCode {
+    app::main_with("balbot-adapter-template", |scenario: &Scenario| {
+        Ok(AdapterBackend { device: None, sim: Some(Simulator::for_scenario(scenario)) })
+    })
+}
