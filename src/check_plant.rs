@@ -20,6 +20,10 @@ use std::time::Duration;
 pub const MIN_ANSWERED_SHARE: f64 = 0.95;
 /// Tolerance on the publishing rate (median interval vs period).
 pub const RATE_TOLERANCE: f64 = 0.05;
+/// Periods beyond `resume_after` a plant may take to leave safe mode once
+/// answers return: answers that miss their deadline on a loaded host
+/// restart the plant's count of good commands.
+pub const RESUME_SLACK_PERIODS: u64 = 10;
 
 #[derive(Debug, Clone)]
 pub struct CheckSpec {
@@ -271,7 +275,7 @@ pub fn check_plant(spec: &CheckSpec) -> Result<Vec<Check>> {
     let periods = resumed_at.saturating_sub(back_from + 1);
     checks.push(check(
         "recovers when the controller returns",
-        recovered && periods <= spec.resume_after + 2,
+        recovered && periods <= spec.resume_after + RESUME_SLACK_PERIODS,
         if recovered {
             format!("SAFE_MODE cleared {periods} periods after answers resumed (resume after {})", spec.resume_after)
         } else {

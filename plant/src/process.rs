@@ -514,17 +514,14 @@ impl<B: Backend> PlantLoop<B> {
             self.stats.fallen_ticks += 1;
         }
         let t_s = balbot_interfaces::wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
-        let applied = if seq < self.final_seq {
-            let applied = self.backend.write(&command)?;
-            if applied.saturated {
-                flags |= state_flags::SATURATED;
-                self.stats.saturated_ticks += 1;
-            }
-            applied.tau_nm
-        } else {
-            // The final state is recorded with the answer it got, as `balbot sim` does.
-            command
-        };
+        // The final tick is applied too (the drives hold it until deactivate),
+        // so its row carries what the drives delivered, as `balbot sim` records.
+        let applied = self.backend.write(&command)?;
+        if applied.saturated {
+            flags |= state_flags::SATURATED;
+            self.stats.saturated_ticks += 1;
+        }
+        let applied = applied.tau_nm;
         if self.records.len() < self.records.capacity() {
             let recorded = self.backend.ground_truth().unwrap_or(*state);
             self.records.push(TickRecord { t_s, state: recorded, tau_nm: applied, trace });
