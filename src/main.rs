@@ -63,6 +63,20 @@ enum Command {
         #[arg(last = true, required = true)]
         command: Vec<String>,
     },
+    /// The latency benchmark: balbot beside its floors, written to DIR/report.md.
+    Bench {
+        /// CI smoke run (well under a minute).
+        #[arg(long, conflicts_with = "full")]
+        quick: bool,
+        /// The real measurement (the default).
+        #[arg(long)]
+        full: bool,
+        /// Seconds per measurement, overriding --quick/--full.
+        #[arg(long)]
+        duration: Option<f64>,
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+    },
     /// List the built-in scenarios.
     Scenarios,
 }
@@ -118,6 +132,22 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, out } => sim(&scenario, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Bench { quick, full: _, duration, out } => {
+            let mut spec = if quick {
+                balbot_bench::suite::SuiteSpec::quick(out)
+            } else {
+                balbot_bench::suite::SuiteSpec::full(out)
+            };
+            if let Some(d) = duration {
+                if !(d.is_finite() && d > 0.0) {
+                    anyhow::bail!("--duration must be positive, got {d}");
+                }
+                spec.duration_s = d;
+            }
+            let report = balbot_bench::suite::run(&spec)?;
+            println!("wrote {}", report.display());
+            Ok(())
+        }
         Command::CheckPlant { instance, scenario, watchdog_periods, resume_after, log, command } => {
             if let Some(dir) = log.parent() {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -1,2 +1,13 @@
-//! balbot's benchmark harness. The compute floor (controller step, plant step)
-//! is measured by the criterion benchmarks in `benches/step.rs`.
+//! balbot's benchmark harness: the matrix of `balbot bench`, the floors each
+//! figure is read against (transport, OS timer, compute), the Unix-socket
+//! peer loop, and the report. The criterion benchmarks of the compute floor
+//! are in `benches/step.rs`.
+
+pub mod compute_floor;
+pub mod machine;
+pub mod peer;
+pub mod pingpong;
+pub mod report;
+pub mod suite;
+pub mod timer_floor;
+pub mod uds_loop;

@@ -1,0 +1,115 @@
+//! What every bench peer process shares: its options, its real-time set-up,
+//! and the file it leaves (`<name>.hgrm` plus `<name>.toml` with counts).
+
+use balbot_interfaces::latency::{Latency, Percentiles};
+use balbot_interfaces::realtime::{setup_current_thread, RtRequest, RtStatus};
+use balbot_interfaces::services::WaitMode;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct PeerArgs {
+    /// Robot instance (iceoryx2) or socket name (UDS) to meet the other peer on.
+    #[arg(long)]
+    pub instance: String,
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub duration: f64,
+    #[arg(long, default_value = "event")]
+    pub wait: WaitMode,
+    #[arg(long)]
+    pub priority: Option<u8>,
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Where to write `<name>.hgrm` and `<name>.toml`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// File stem of the outputs.
+    #[arg(long)]
+    pub name: String,
+}
+
+impl PeerArgs {
+    pub fn period_ns(&self) -> u64 {
+        (1e9 / self.rate).round() as u64
+    }
+
+    pub fn ticks(&self) -> u64 {
+        (self.duration * self.rate).round() as u64
+    }
+
+    /// The deadline the plant uses: half a period after the tick.
+    pub fn deadline_ns(&self) -> u64 {
+        self.period_ns() / 2
+    }
+
+    pub fn realtime(&self) -> RtStatus {
+        let rt = setup_current_thread(&RtRequest {
+            fifo_priority: self.priority,
+            cpu: self.cpu,
+            lock_memory: true,
+            busy_poll: self.wait == WaitMode::Spin,
+        });
+        for w in &rt.warnings {
+            eprintln!("balbot-bench-peer: warning: {w}");
+        }
+        rt
+    }
+}
+
+/// `<name>.toml`: what one peer measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PeerResult {
+    pub name: String,
+    /// Ticks attempted (or samples served).
+    pub ticks: u64,
+    /// Ticks whose answer (or wake-up) came after the deadline.
+    pub misses: u64,
+    pub latency: Percentiles,
+    pub realtime: String,
+}
+
+impl PeerResult {
+    pub fn write(
+        dir: &Path,
+        name: &str,
+        ticks: u64,
+        misses: u64,
+        latency: &Latency,
+        rt: &RtStatus,
+    ) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        latency.write_hgrm(&dir.join(format!("{name}.hgrm")))?;
+        let r = PeerResult {
+            name: name.to_string(),
+            ticks,
+            misses,
+            latency: latency.percentiles(),
+            realtime: rt.describe(),
+        };
+        std::fs::write(dir.join(format!("{name}.toml")), toml::to_string(&r).map_err(std::io::Error::other)?)
+    }
+
+    pub fn read(dir: &Path, name: &str) -> std::io::Result<Self> {
+        let text = std::fs::read_to_string(dir.join(format!("{name}.toml")))?;
+        toml::from_str(&text).map_err(std::io::Error::other)
+    }
+}
+
+/// Sleep to an absolute tick (spin mode: sleep to a margin before it, then spin),
+/// as the plant does. Returns the wake-up lateness [ns].
+pub fn sleep_to_tick(scheduled_ns: u64, wait: WaitMode, period_ns: u64) -> u64 {
+    use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
+    match wait {
+        WaitMode::Event => sleep_until_ns(scheduled_ns),
+        WaitMode::Spin => {
+            let margin = balbot_plant::process::DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4);
+            sleep_until_ns(scheduled_ns.saturating_sub(margin));
+            while monotonic_ns() < scheduled_ns {
+                core::hint::spin_loop();
+            }
+        }
+    }
+    monotonic_ns().saturating_sub(scheduled_ns)
+}

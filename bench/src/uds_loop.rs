@@ -1,0 +1,164 @@
+//! The peer loop: the same two-process controller/plant loop over a Unix
+//! domain datagram socket, std only — what a user who does not use iceoryx2
+//! would write. Same scenario, rate, deadline, wake modes (`event`: blocking
+//! receive with a timeout; `spin`: non-blocking receive in a busy loop) and
+//! histograms; every sample is copied through the kernel twice per tick.
+
+use crate::peer::{sleep_to_tick, PeerArgs, PeerResult};
+use anyhow::{anyhow, Context, Result};
+use balbot_controller::Controller;
+use balbot_interfaces::clock::monotonic_ns;
+use balbot_interfaces::latency::Latency;
+use balbot_interfaces::services::WaitMode;
+use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
+use balbot_interfaces::Scenario;
+use balbot_plant::Simulator;
+use std::os::unix::net::UnixDatagram;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The scenario both sides run.
+pub const SCENARIO: &str = "balance-body";
+
+fn socket_path(instance: &str, side: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("balbot-uds-{instance}-{side}.sock"))
+}
+
+fn bind(instance: &str, side: &str) -> Result<UnixDatagram> {
+    let path = socket_path(instance, side);
+    let _ = std::fs::remove_file(&path);
+    UnixDatagram::bind(&path).with_context(|| format!("binding {}", path.display()))
+}
+
+/// The wire types are `#[repr(C)]` plain data: their bytes are the message.
+fn as_bytes<T: Copy>(v: &T) -> &[u8] {
+    // SAFETY: T is a repr(C) struct of integers and floats without padding.
+    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
+}
+
+fn from_bytes<T: Copy + Default>(buf: &[u8]) -> Option<T> {
+    (buf.len() == std::mem::size_of::<T>()).then(|| {
+        let mut v = T::default();
+        // SAFETY: same size, and every bit pattern is a valid T (integers, floats).
+        unsafe { std::ptr::copy_nonoverlapping(buf.as_ptr(), (&mut v as *mut T).cast::<u8>(), buf.len()) };
+        v
+    })
+}
+
+fn recv<T: Copy + Default>(sock: &UnixDatagram, buf: &mut [u8]) -> Option<T> {
+    sock.recv(buf).ok().and_then(|n| from_bytes(&buf[..n]))
+}
+
+/// The plant side: the real simulator on a fixed clock.
+pub fn plant(args: &PeerArgs) -> Result<()> {
+    let scenario = Scenario::load(SCENARIO)?.with_period(1.0 / args.rate)?;
+    let mut sim = Simulator::for_scenario(&scenario);
+    let sock = bind(&args.instance, "plant")?;
+    let peer = socket_path(&args.instance, "controller");
+    let rt = args.realtime();
+    let wait_start = monotonic_ns();
+    while sock.connect(&peer).is_err() {
+        if monotonic_ns() - wait_start > 10_000_000_000 {
+            return Err(anyhow!("no UDS controller at {}", peer.display()));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    sock.set_nonblocking(args.wait == WaitMode::Spin)?;
+    let (period, ticks) = (args.period_ns(), args.ticks());
+    let mut rtt = Latency::new();
+    let mut misses = 0;
+    let mut held = nalgebra::Vector2::zeros();
+    let mut buf = [0u8; 256];
+    let start = monotonic_ns() + period;
+    for seq in 0..=ticks {
+        let scheduled = start + seq * period;
+        sleep_to_tick(scheduled, args.wait, period);
+        let deadline = scheduled + args.deadline_ns();
+        let s = sim.state();
+        let sent = monotonic_ns();
+        let sample = StateSample {
+            seq,
+            plant_time_ns: seq * period,
+            publish_time_ns: sent,
+            q: s.q.into(),
+            eta: s.eta.into(),
+            alpha_dot: s.alpha_dot,
+            period_ns: period,
+            flags: if seq == ticks { state_flags::FINAL } else { 0 },
+            reserved: 0,
+        };
+        let _ = sock.send(as_bytes(&sample));
+        loop {
+            let now = monotonic_ns();
+            if now >= deadline {
+                misses += 1;
+                break;
+            }
+            if args.wait == WaitMode::Event {
+                sock.set_read_timeout(Some(Duration::from_nanos((deadline - now).max(1_000))))?;
+            }
+            match recv::<TorqueCommand>(&sock, &mut buf) {
+                Some(t) if t.seq == seq => {
+                    rtt.record_ns(monotonic_ns() - sent);
+                    held = t.tau();
+                    break;
+                }
+                Some(_) => {}
+                None if args.wait == WaitMode::Spin => core::hint::spin_loop(),
+                None => {}
+            }
+        }
+        sim.step(&held);
+    }
+    let _ = std::fs::remove_file(socket_path(&args.instance, "plant"));
+    PeerResult::write(&args.out, &args.name, ticks + 1, misses, &rtt, &rt)?;
+    Ok(())
+}
+
+/// The controller side: the real law, one answer per state.
+pub fn controller(args: &PeerArgs) -> Result<()> {
+    let scenario = Scenario::load(SCENARIO)?;
+    let mut controller = Controller::for_scenario(&scenario).context("scenario has a controller")?;
+    let sock = bind(&args.instance, "controller")?;
+    let rt = args.realtime();
+    sock.set_nonblocking(args.wait == WaitMode::Spin)?;
+    if args.wait == WaitMode::Event {
+        sock.set_read_timeout(Some(Duration::from_secs(30)))?;
+    }
+    let mut buf = [0u8; 256];
+    let mut compute = Latency::new();
+    let mut served = 0;
+    let give_up = monotonic_ns() + (args.duration * 1e9) as u64 + 30_000_000_000;
+    loop {
+        let Some(s) = recv::<StateSample>(&sock, &mut buf) else {
+            if monotonic_ns() > give_up {
+                return Err(anyhow!("UDS plant never finished"));
+            }
+            if args.wait == WaitMode::Spin {
+                core::hint::spin_loop();
+            }
+            continue;
+        };
+        let t0 = monotonic_ns();
+        let out = controller.step(&s.state(), s.plant_time_s());
+        compute.record_ns(monotonic_ns() - t0);
+        let reply = TorqueCommand {
+            seq: s.seq,
+            tau_nm: out.tau_nm.into(),
+            publish_time_ns: monotonic_ns(),
+            ..Default::default()
+        };
+        let _ = sock.send_to(as_bytes(&reply), socket_path(&args.instance, "plant"));
+        served += 1;
+        if s.has(state_flags::FINAL) {
+            break;
+        }
+        // As balbot's controller: under RT throttling, spin only the second half of each period.
+        if args.wait == WaitMode::Spin && rt.throttled() {
+            balbot_interfaces::clock::sleep_until_ns(s.publish_time_ns + s.period_ns / 2);
+        }
+    }
+    let _ = std::fs::remove_file(socket_path(&args.instance, "controller"));
+    PeerResult::write(&args.out, &args.name, served, 0, &compute, &rt)?;
+    Ok(())
+}
