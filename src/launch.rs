@@ -33,15 +33,7 @@ pub struct LaunchSpec {
 
 /// A sibling binary of the running `balbot` (cargo puts them side by side).
 pub fn sibling_binary(name: &str) -> Result<PathBuf> {
-    let exe = std::env::current_exe().context("locating the balbot binary")?;
-    let dir = exe.parent().context("balbot binary has no directory")?;
-    // Test binaries live one level down, in deps/.
-    for candidate in [dir.join(name), dir.join("..").join(name)] {
-        if candidate.is_file() {
-            return Ok(candidate);
-        }
-    }
-    bail!("{name} not found next to {}: build it with `cargo build --release --workspace`", exe.display())
+    balbot_interfaces::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>) {

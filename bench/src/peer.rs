@@ -2,7 +2,7 @@
 //! and the file it leaves (`<name>.hgrm` plus `<name>.toml` with counts).
 
 use balbot_interfaces::latency::{Latency, Percentiles};
-use balbot_interfaces::realtime::{setup_current_thread, RtRequest, RtStatus};
+use balbot_interfaces::realtime::{RtArgs, RtStatus};
 use balbot_interfaces::services::WaitMode;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -18,10 +18,8 @@ pub struct PeerArgs {
     pub duration: f64,
     #[arg(long, default_value = "event")]
     pub wait: WaitMode,
-    #[arg(long)]
-    pub priority: Option<u8>,
-    #[arg(long)]
-    pub cpu: Option<usize>,
+    #[command(flatten)]
+    pub rt: RtArgs,
     /// Where to write `<name>.hgrm` and `<name>.toml`.
     #[arg(long)]
     pub out: PathBuf,
@@ -45,16 +43,7 @@ impl PeerArgs {
     }
 
     pub fn realtime(&self) -> RtStatus {
-        let rt = setup_current_thread(&RtRequest {
-            fifo_priority: self.priority,
-            cpu: self.cpu,
-            lock_memory: true,
-            busy_poll: self.wait == WaitMode::Spin,
-        });
-        for w in &rt.warnings {
-            eprintln!("balbot-bench-peer: warning: {w}");
-        }
-        rt
+        self.rt.apply("balbot-bench-peer", self.wait == WaitMode::Spin)
     }
 }
 

@@ -70,14 +70,7 @@ pub fn cells() -> Vec<Cell> {
 }
 
 fn sibling(name: &str) -> Result<PathBuf> {
-    let exe = std::env::current_exe()?;
-    let dir = exe.parent().context("no directory")?;
-    for c in [dir.join(name), dir.join("..").join(name)] {
-        if c.is_file() {
-            return Ok(c);
-        }
-    }
-    bail!("{name} not found next to {}: build with `cargo build --release --workspace`", exe.display())
+    balbot_interfaces::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 fn peer(role: &str, cell: &Cell, instance: &str, dir: &Path, name: &str, duration: f64, cpu: usize) -> Result<Child> {

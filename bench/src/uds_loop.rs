@@ -49,6 +49,18 @@ fn recv<T: Copy + Default>(sock: &UnixDatagram, buf: &mut [u8]) -> Option<T> {
     sock.recv(buf).ok().and_then(|n| from_bytes(&buf[..n]))
 }
 
+/// Read and drop whatever is queued, without blocking.
+fn drain(sock: &UnixDatagram, buf: &mut [u8], wait: WaitMode) -> Result<()> {
+    if wait == WaitMode::Event {
+        sock.set_nonblocking(true)?;
+    }
+    while sock.recv(buf).is_ok() {}
+    if wait == WaitMode::Event {
+        sock.set_nonblocking(false)?;
+    }
+    Ok(())
+}
+
 /// The plant side: the real simulator on a fixed clock.
 pub fn plant(args: &PeerArgs) -> Result<()> {
     let scenario = Scenario::load(SCENARIO)?.with_period(1.0 / args.rate)?;
@@ -74,6 +86,9 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
         let scheduled = start + seq * period;
         sleep_to_tick(scheduled, args.wait, period);
         let deadline = scheduled + args.deadline_ns();
+        // Late replies of earlier ticks still queue in our socket: drain them,
+        // or the controller blocks sending and the two deadlock.
+        drain(&sock, &mut buf, args.wait)?;
         let s = sim.state();
         let sent = monotonic_ns();
         let sample = StateSample {

@@ -1,5 +1,6 @@
 //! Command-line options of the controller binary (also what `balbot run` passes).
 
+use balbot_interfaces::realtime::RtArgs;
 use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
 use clap::Parser;
 use std::path::PathBuf;
@@ -34,13 +35,6 @@ pub struct ControllerArgs {
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]
     pub out: PathBuf,
-    /// SCHED_FIFO priority (1-99) for the loop thread.
-    #[arg(long)]
-    pub priority: Option<u8>,
-    /// Pin the loop thread to this CPU.
-    #[arg(long)]
-    pub cpu: Option<usize>,
-    /// Do not mlockall.
-    #[arg(long)]
-    pub no_mlock: bool,
+    #[command(flatten)]
+    pub rt: RtArgs,
 }

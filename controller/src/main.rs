@@ -6,12 +6,10 @@ use balbot_controller::cli::ControllerArgs;
 use balbot_controller::output;
 use balbot_controller::process::{ControllerConfig, ControllerLoop};
 use balbot_controller::Controller;
-use balbot_interfaces::realtime::{rss_kb, setup_current_thread, RtRequest};
+use balbot_interfaces::realtime::{rss_kb, termination_flag};
 use balbot_interfaces::services::{ServiceNames, WaitMode};
 use balbot_interfaces::Scenario;
 use clap::Parser;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
 
 fn main() -> std::process::ExitCode {
     match run(ControllerArgs::parse()) {
@@ -40,21 +38,10 @@ fn run(args: ControllerArgs) -> Result<()> {
         bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
     }
     let names = ServiceNames::new(&args.instance)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
-    }
+    let stop = termination_flag().context("installing signal handlers")?;
     // Before the ports exist: the plant starts its clock once our torque
     // publisher appears, so we must be ready by then.
-    let rt = setup_current_thread(&RtRequest {
-        fifo_priority: args.priority,
-        cpu: args.cpu,
-        lock_memory: !args.no_mlock,
-        busy_poll: args.wait == WaitMode::Spin,
-    });
-    for w in &rt.warnings {
-        eprintln!("balbot-controller: warning: {w}");
-    }
+    let rt = args.rt.apply("balbot-controller", args.wait == WaitMode::Spin);
     let cfg = ControllerConfig {
         names,
         wait: args.wait,

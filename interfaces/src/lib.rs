@@ -3,6 +3,7 @@
 //! both processes need alike (the clock, latency histograms, real-time set-up).
 
 pub mod alloc_audit;
+pub mod binaries;
 pub mod builtin;
 pub mod clock;
 pub mod config;

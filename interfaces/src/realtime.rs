@@ -10,6 +10,45 @@ use thread_priority::{
 /// Stack touched before the loop so its pages are resident [bytes].
 const STACK_PREFAULT_BYTES: usize = 256 * 1024;
 
+/// The real-time options every balbot loop process takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::Args)]
+pub struct RtArgs {
+    /// SCHED_FIFO priority (1-99) for the loop thread.
+    #[arg(long)]
+    pub priority: Option<u8>,
+    /// Pin the loop thread to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Do not mlockall.
+    #[arg(long)]
+    pub no_mlock: bool,
+}
+
+impl RtArgs {
+    /// Apply to the calling thread, printing each warning as `program: warning: …`.
+    pub fn apply(&self, program: &str, busy_poll: bool) -> RtStatus {
+        let status = setup_current_thread(&RtRequest {
+            fifo_priority: self.priority,
+            cpu: self.cpu,
+            lock_memory: !self.no_mlock,
+            busy_poll,
+        });
+        for w in &status.warnings {
+            eprintln!("{program}: warning: {w}");
+        }
+        status
+    }
+}
+
+/// A flag set by SIGINT or SIGTERM: loops finish their tick and stop.
+pub fn termination_flag() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, std::sync::Arc::clone(&flag))?;
+    }
+    Ok(flag)
+}
+
 /// What the process asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RtRequest {

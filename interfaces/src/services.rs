@@ -145,10 +145,14 @@ fn pubsub_error(service: &str, ours: &'static str, e: PublishSubscribeOpenOrCrea
     }
 }
 
-/// Open (or create) the state service with balbot's QoS.
-pub fn state_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<StateService, ServiceError> {
-    node.service_builder(&service_name(&names.state)?)
-        .publish_subscribe::<StateSample>()
+/// Open (or create) a sample service with balbot's QoS — the one place it is set.
+fn sample_service<T: core::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    type_name: &'static str,
+) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
         .history_size(HISTORY_SIZE)
@@ -156,21 +160,17 @@ pub fn state_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<
         .enable_safe_overflow(true)
         .max_nodes(MAX_NODES)
         .open_or_create()
-        .map_err(|e| pubsub_error(&names.state, STATE_TYPE_NAME, e))
+        .map_err(|e| pubsub_error(name, type_name, e))
 }
 
-/// Open (or create) the torque service with balbot's QoS.
+/// Open (or create) the state service.
+pub fn state_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<StateService, ServiceError> {
+    sample_service(node, &names.state, STATE_TYPE_NAME)
+}
+
+/// Open (or create) the torque service.
 pub fn torque_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<TorqueService, ServiceError> {
-    node.service_builder(&service_name(&names.torque)?)
-        .publish_subscribe::<TorqueCommand>()
-        .max_publishers(MAX_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .history_size(HISTORY_SIZE)
-        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-        .enable_safe_overflow(true)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| pubsub_error(&names.torque, TORQUE_TYPE_NAME, e))
+    sample_service(node, &names.torque, TORQUE_TYPE_NAME)
 }
 
 /// Open (or create) a wake-up event service.

@@ -9,7 +9,7 @@ use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_SPIN_MARGIN_NS};
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
-use balbot_interfaces::realtime::{rss_kb, setup_current_thread, RtRequest};
+use balbot_interfaces::realtime::{rss_kb, termination_flag};
 use balbot_interfaces::services::{ServiceNames, WaitMode};
 use balbot_interfaces::{Model, Scenario};
 use clap::Parser;
@@ -19,7 +19,7 @@ use std::sync::Arc;
 /// Run a plant process with the backend `make` builds from the scenario.
 /// Exit code 0 on success, 2 with a message naming what was wrong otherwise.
 pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Result<B>) -> std::process::ExitCode {
-    match run(PlantArgs::parse(), make) {
+    match run(program, PlantArgs::parse(), make) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{program}: error: {e:#}");
@@ -29,7 +29,7 @@ pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Resu
 }
 
 /// The whole plant process for already parsed arguments.
-pub fn run<B: Backend>(args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
+pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
     let mut scenario = Scenario::load(&args.scenario)?;
     if let Some(rate) = args.rate {
         if !(rate.is_finite() && rate > 0.0) {
@@ -67,10 +67,7 @@ pub fn run<B: Backend>(args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B
         command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     };
 
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing signal handler")?;
-    }
+    let stop = termination_flag().context("installing signal handlers")?;
 
     let rearm = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
@@ -78,15 +75,7 @@ pub fn run<B: Backend>(args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B
     let backend = make(&scenario)?;
     // After the loop preallocated its buffers, so mlockall faults them in now.
     let mut plant = PlantLoop::new(cfg, backend)?;
-    let rt = setup_current_thread(&RtRequest {
-        fifo_priority: args.priority,
-        cpu: args.cpu,
-        lock_memory: !args.no_mlock,
-        busy_poll: args.wait == WaitMode::Spin,
-    });
-    for w in &rt.warnings {
-        eprintln!("balbot-plant: warning: {w}");
-    }
+    let rt = args.rt.apply(program, args.wait == WaitMode::Spin);
     plant.set_rearm_flag(rearm);
     plant.stats.rss_start_kb = rss_kb();
     let result = plant.run(&stop);
@@ -100,7 +89,7 @@ pub fn run<B: Backend>(args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B
     result?;
     let s = &plant.stats;
     eprintln!(
-        "balbot-plant: {} states, {} answered in time, {} deadline misses, {} seq gaps ({})",
+        "{program}: {} states, {} answered in time, {} deadline misses, {} seq gaps ({})",
         s.states_published,
         s.answered_in_time,
         s.deadline_misses,

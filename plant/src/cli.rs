@@ -1,5 +1,6 @@
 //! Command-line options of the plant binary (also what `balbot run` passes).
 
+use balbot_interfaces::realtime::RtArgs;
 use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
 use clap::Parser;
 use std::path::PathBuf;
@@ -34,15 +35,8 @@ pub struct PlantArgs {
     /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
     #[arg(long, default_value = "out/plant")]
     pub out: PathBuf,
-    /// SCHED_FIFO priority (1-99) for the loop thread.
-    #[arg(long)]
-    pub priority: Option<u8>,
-    /// Pin the loop thread to this CPU.
-    #[arg(long)]
-    pub cpu: Option<usize>,
-    /// Do not mlockall.
-    #[arg(long)]
-    pub no_mlock: bool,
+    #[command(flatten)]
+    pub rt: RtArgs,
     /// Wait this long for a controller before giving up [s].
     #[arg(long, default_value_t = 10.0)]
     pub startup_timeout: f64,
