@@ -320,7 +320,7 @@ impl ControllerLoop {
             self.controller.step(&sample.state(), sample.plant_time_s())
         };
         let t1 = monotonic_ns();
-        self.latency.compute.record_ns(t1 - t0);
+        self.latency.compute.record_ns(t1.saturating_sub(t0));
         match out.status {
             LawStatus::Ok => {}
             LawStatus::Singular => flags |= torque_flags::SINGULAR,
