@@ -2,9 +2,7 @@
 //! counters as TOML and a latency table. Written after the loop.
 
 use crate::process::{ControllerLatency, ControllerStats};
-use balbot_interfaces::latency::{table, Percentiles};
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use balbot_interfaces::latency::{table, StatsFile};
 use std::io;
 use std::path::Path;
 
@@ -14,20 +12,9 @@ pub const TRANSPORT_HGRM: &str = "controller-transport.hgrm";
 pub const STATS_TOML: &str = "controller-stats.toml";
 pub const REPORT_TXT: &str = "controller-report.txt";
 
-/// `controller-stats.toml`: counters, percentiles [ns] and the real-time set-up.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ControllerStatsFile {
-    pub realtime: String,
-    pub stats: ControllerStats,
-    /// `compute`, `receive_to_publish`, `transport`.
-    pub latency: BTreeMap<String, Percentiles>,
-}
-
-impl ControllerStatsFile {
-    pub fn read(path: &Path) -> io::Result<Self> {
-        toml::from_str(&std::fs::read_to_string(path)?).map_err(io::Error::other)
-    }
-}
+/// `controller-stats.toml`: counters, `compute`, `receive_to_publish` and
+/// `transport` percentiles [ns], real-time set-up.
+pub type ControllerStatsFile = StatsFile<ControllerStats>;
 
 pub fn latency_table(latency: &ControllerLatency) -> String {
     table(&[
@@ -42,16 +29,16 @@ pub fn write_all(dir: &Path, stats: &ControllerStats, latency: &ControllerLatenc
     latency.compute.write_hgrm(&dir.join(COMPUTE_HGRM))?;
     latency.receive_to_publish.write_hgrm(&dir.join(RECEIVE_TO_PUBLISH_HGRM))?;
     latency.transport.write_hgrm(&dir.join(TRANSPORT_HGRM))?;
-    let file = ControllerStatsFile {
-        realtime: rt.to_string(),
-        stats: stats.clone(),
-        latency: BTreeMap::from([
-            ("compute".to_string(), latency.compute.percentiles()),
-            ("receive_to_publish".to_string(), latency.receive_to_publish.percentiles()),
-            ("transport".to_string(), latency.transport.percentiles()),
-        ]),
-    };
-    std::fs::write(dir.join(STATS_TOML), toml::to_string(&file).map_err(io::Error::other)?)?;
+    ControllerStatsFile::new(
+        rt,
+        stats.clone(),
+        &[
+            ("compute", &latency.compute),
+            ("receive_to_publish", &latency.receive_to_publish),
+            ("transport", &latency.transport),
+        ],
+    )
+    .write(&dir.join(STATS_TOML))?;
     std::fs::write(dir.join(REPORT_TXT), latency_table(latency))?;
     Ok(())
 }

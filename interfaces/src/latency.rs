@@ -172,6 +172,30 @@ impl Hgrm {
     }
 }
 
+/// A process's `*-stats.toml`: its counters `S`, the percentiles of each
+/// histogram [ns] and what real-time set-up took effect.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StatsFile<S> {
+    pub realtime: String,
+    pub stats: S,
+    pub latency: std::collections::BTreeMap<String, Percentiles>,
+}
+
+impl<S: serde::Serialize + serde::de::DeserializeOwned> StatsFile<S> {
+    pub fn new(realtime: &str, stats: S, histograms: &[(&str, &Latency)]) -> Self {
+        let latency = histograms.iter().map(|(name, l)| (name.to_string(), l.percentiles())).collect();
+        Self { realtime: realtime.to_string(), stats, latency }
+    }
+
+    pub fn read(path: &Path) -> std::io::Result<Self> {
+        toml::from_str(&std::fs::read_to_string(path)?).map_err(std::io::Error::other)
+    }
+
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        std::fs::write(path, toml::to_string(self).map_err(std::io::Error::other)?)
+    }
+}
+
 fn us(ns: u64) -> String {
     format!("{:.2}", ns as f64 / 1000.0)
 }

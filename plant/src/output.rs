@@ -3,11 +3,9 @@
 
 use crate::process::{PlantLatency, PlantStats, TickRecord};
 use crate::trajectory::{write_csv, TrajectoryRow};
-use balbot_interfaces::latency::{table, Percentiles};
+use balbot_interfaces::latency::{table, StatsFile};
 use balbot_interfaces::{Actuation, Model};
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::io;
 use std::path::Path;
 
@@ -26,20 +24,8 @@ pub fn trajectory(model: &Model, form: Actuation, records: &[TickRecord]) -> Vec
         .collect()
 }
 
-/// `plant-stats.toml`: counters, percentiles [ns] and what real-time set-up took effect.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlantStatsFile {
-    pub realtime: String,
-    pub stats: PlantStats,
-    /// `round_trip`, `jitter`.
-    pub latency: BTreeMap<String, Percentiles>,
-}
-
-impl PlantStatsFile {
-    pub fn read(path: &Path) -> io::Result<Self> {
-        toml::from_str(&std::fs::read_to_string(path)?).map_err(io::Error::other)
-    }
-}
+/// `plant-stats.toml`: counters, `round_trip` and `jitter` percentiles [ns], real-time set-up.
+pub type PlantStatsFile = StatsFile<PlantStats>;
 
 pub fn latency_table(latency: &PlantLatency) -> String {
     table(&[
@@ -59,15 +45,8 @@ pub fn write_all(
     write_csv(&dir.join(TRAJECTORY_CSV), rows).map_err(io::Error::other)?;
     latency.round_trip.write_hgrm(&dir.join(ROUND_TRIP_HGRM))?;
     latency.jitter.write_hgrm(&dir.join(JITTER_HGRM))?;
-    let file = PlantStatsFile {
-        realtime: rt.to_string(),
-        stats: stats.clone(),
-        latency: BTreeMap::from([
-            ("round_trip".to_string(), latency.round_trip.percentiles()),
-            ("jitter".to_string(), latency.jitter.percentiles()),
-        ]),
-    };
-    std::fs::write(dir.join(STATS_TOML), toml::to_string(&file).map_err(io::Error::other)?)?;
+    PlantStatsFile::new(rt, stats.clone(), &[("round_trip", &latency.round_trip), ("jitter", &latency.jitter)])
+        .write(&dir.join(STATS_TOML))?;
     std::fs::write(dir.join(REPORT_TXT), latency_table(latency))?;
     Ok(())
 }
