@@ -297,5 +297,59 @@ pub fn render(spec: &SuiteSpec, cells: &[Cell], floor: &ComputeFloor) -> Result<
     for l in lines {
         let _ = writeln!(out, "- {l}");
     }
+
+    // Where a target is missed, the floors measured in the same cells say why.
+    let _ = writeln!(out, "\n### Reading the misses\n");
+    let spin: Vec<&CellResult> = results.iter().filter(|r| r.cell.wait.name() == "spin").collect();
+    let gaps: Vec<f64> =
+        spin.iter().map(|r| (r.rtt().p50_ns as f64 - r.transport.latency.p50_ns as f64) / 1e3).collect();
+    let compute: Vec<f64> = spin.iter().map(|r| r.compute().p50_ns as f64 / 1e3).collect();
+    let range = |v: &[f64]| {
+        (v.iter().copied().fold(f64::INFINITY, f64::min), v.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    };
+    let ((g0, g1), (c0, c1)) = (range(&gaps), range(&compute));
+    let _ = writeln!(
+        out,
+        "- Round trip over the transport floor, spin cells: from {g0:+.2} to {g1:+.2} µs at p50, of which the law itself takes \
+         {c0:.2} to {c1:.2} µs (compute p50 in the loop; under SCHED_FIFO the controller sleeps half a period to stay \
+         under RT throttling and runs on cold caches); the rest is validation, two clock reads and the trace fields. \
+         At p99 both sides are dominated by the host's stalls."
+    );
+    let worse: Vec<String> = results
+        .iter()
+        .filter(|r| r.timer_overrun_rate() > 0.0 && r.miss_rate() > 1.1 * r.timer_overrun_rate())
+        .map(|r| {
+            format!(
+                "{} (misses {:.2} %, timer {:.2} %, raw ping-pong {:.2} %)",
+                r.cell.tag(),
+                100.0 * r.miss_rate(),
+                100.0 * r.timer_overrun_rate(),
+                100.0 * r.transport.misses as f64 / r.transport.ticks.max(1) as f64
+            )
+        })
+        .collect();
+    if !worse.is_empty() {
+        let _ = writeln!(
+            out,
+            "- More misses than timer overruns: {}. A tick waits for a timer wake-up and then for two hand-overs \
+             between processes (the controller's, the plant's); the timer floor has only the first. Where the raw \
+             iceoryx2 ping-pong misses as often, the floor itself is the limit.",
+            worse.join("; ")
+        );
+    }
+    if let Some(r) = spin_rt_10k {
+        let t = r.timer.latency;
+        let _ = writeln!(
+            out,
+            "- 10 kHz spin pinned: the plant spins only the last {:.0} µs before a tick (a quarter period, to stay \
+             under RT throttling); the timer floor in that cell wakes {} µs late at p90 and {} µs at p99 against a \
+             {:.0} µs deadline, so late wake-ups, not the loop, cost those ticks. A larger spin margin or \
+             `kernel.sched_rt_runtime_us = -1` trades CPU for them.",
+            (r.cell.period_ns() / 4).min(balbot_plant::process::DEFAULT_SPIN_MARGIN_NS) as f64 / 1e3,
+            us(t.p90_ns),
+            us(t.p99_ns),
+            r.cell.period_ns() as f64 / 2e3
+        );
+    }
     Ok(out)
 }
