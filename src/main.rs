@@ -218,16 +218,7 @@ fn sim(name: &str, out: &Path) -> Result<()> {
 
 fn run_two_processes(args: RunArgs) -> Result<()> {
     // Validate everything before any process or shared memory exists.
-    let mut scenario = Scenario::load(&args.scenario)?;
-    if let Some(rate) = args.rate {
-        if !(rate.is_finite() && rate > 0.0) {
-            anyhow::bail!("--rate must be a positive number of Hz, got {rate}");
-        }
-        scenario = scenario.with_period(1.0 / rate)?;
-    }
-    if let Some(d) = args.duration {
-        scenario = scenario.with_duration(d)?;
-    }
+    let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
     if scenario.spec.controller.is_none() {
         anyhow::bail!("{}: open-loop scenario: `balbot run` needs a controller (use `balbot sim`)", scenario.origin);
     }

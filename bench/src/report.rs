@@ -66,13 +66,8 @@ fn us(ns: u64) -> String {
 fn row(out: &mut String, name: &str, p: &Percentiles, misses: Option<u64>) {
     let _ = writeln!(
         out,
-        "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
-        us(p.p50_ns),
-        us(p.p90_ns),
-        us(p.p99_ns),
-        us(p.p999_ns),
-        us(p.p9999_ns),
-        us(p.max_ns),
+        "| {name} | {} | {} | {} |",
+        p.us_columns().join(" | "),
         p.count,
         misses.map_or("-".to_string(), |m| m.to_string())
     );

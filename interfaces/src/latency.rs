@@ -40,6 +40,14 @@ pub struct Percentiles {
     pub mean_ns: f64,
 }
 
+impl Percentiles {
+    /// p50, p90, p99, p99.9, p99.99, max in µs with two decimals: the columns
+    /// of every latency table balbot prints.
+    pub fn us_columns(&self) -> [String; 6] {
+        [self.p50_ns, self.p90_ns, self.p99_ns, self.p999_ns, self.p9999_ns, self.max_ns].map(us)
+    }
+}
+
 impl Latency {
     pub fn new() -> Self {
         // Bounds are constants within HdrHistogram's limits: this cannot fail.
@@ -208,18 +216,8 @@ pub fn table(rows: &[(&str, Percentiles)]) -> String {
         "histogram [us]", "p50", "p90", "p99", "p99.9", "p99.99", "max", "count"
     );
     for (name, p) in rows {
-        let _ = writeln!(
-            out,
-            "{:<width$} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}",
-            name,
-            us(p.p50_ns),
-            us(p.p90_ns),
-            us(p.p99_ns),
-            us(p.p999_ns),
-            us(p.p9999_ns),
-            us(p.max_ns),
-            p.count
-        );
+        let cols: String = p.us_columns().iter().map(|c| format!(" {c:>9}")).collect();
+        let _ = writeln!(out, "{name:<width$}{cols} {:>10}", p.count);
     }
     out
 }

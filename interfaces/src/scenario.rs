@@ -313,6 +313,22 @@ impl Scenario {
         self.validate().map_err(|e| ConfigError { origin: "--rate".into(), ..e })?;
         Ok(self)
     }
+
+    /// The command-line overrides every binary takes: a tick rate [Hz] and a
+    /// run length [s], each validated again.
+    pub fn with_overrides(self, rate_hz: Option<f64>, duration_s: Option<f64>) -> Result<Self, ConfigError> {
+        let mut s = self;
+        if let Some(rate) = rate_hz {
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(ConfigError::new("--rate", "", format!("must be a positive number of Hz, got {rate}")));
+            }
+            s = s.with_period(1.0 / rate)?;
+        }
+        match duration_s {
+            Some(d) => s.with_duration(d),
+            None => Ok(s),
+        }
+    }
 }
 
 fn resolve_robot(source: &RobotSource, origin: &str, base_dir: Option<&Path>) -> Result<RobotParams, ConfigError> {

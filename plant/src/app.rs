@@ -30,16 +30,7 @@ pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Resu
 
 /// The whole plant process for already parsed arguments.
 pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
-    let mut scenario = Scenario::load(&args.scenario)?;
-    if let Some(rate) = args.rate {
-        if !(rate.is_finite() && rate > 0.0) {
-            bail!("--rate must be a positive number of Hz, got {rate}");
-        }
-        scenario = scenario.with_period(1.0 / rate)?;
-    }
-    if let Some(d) = args.duration {
-        scenario = scenario.with_duration(d)?;
-    }
+    let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
     if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
         bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
     }
