@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use balbot_controller::Controller;
 use balbot_interfaces::clock::monotonic_ns;
 use balbot_interfaces::services::{self, ServiceNames};
+use balbot_interfaces::wait::EventWait;
 use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
 use balbot_interfaces::Scenario;
 use iceoryx2::port::publisher::PublisherCreateError;
@@ -120,7 +121,7 @@ impl Checker {
                     return Ok(true);
                 }
             }
-            services::wait_for_event(&self.state_ready, 1_000_000);
+            EventWait::PRECISE.until(&self.state_ready, monotonic_ns() + 1_000_000);
         }
         Ok(false)
     }
@@ -198,12 +199,30 @@ pub fn check_plant(spec: &CheckSpec) -> Result<Vec<Check>> {
             normal.len()
         ),
     ));
-    let steps: Vec<i128> = normal.windows(2).map(|w| w[1].sample.seq as i128 - w[0].sample.seq as i128).collect();
-    let (back, gaps) = (steps.iter().filter(|d| **d <= 0).count(), steps.iter().filter(|d| **d > 1).count());
+    let mut back = 0;
+    let (mut unflagged_gaps, mut skips, mut skipped_ticks) = (0, 0, 0);
+    for w in normal.windows(2) {
+        let (a, b) = (&w[0].sample, &w[1].sample);
+        if b.seq <= a.seq {
+            back += 1;
+        } else if b.seq > a.seq + 1 {
+            // A plant that woke whole periods late skips ticks and says so.
+            if b.has(state_flags::SKIPPED) {
+                skips += 1;
+                skipped_ticks += b.seq - a.seq - 1;
+            } else {
+                unflagged_gaps += 1;
+            }
+        }
+    }
     checks.push(check(
-        "seq strictly increasing by one",
-        back == 0 && gaps == 0,
-        format!("{} steps: {back} repeated or backwards, {gaps} skips", steps.len()),
+        "seq increasing by one, or a flagged skip",
+        back == 0 && unflagged_gaps == 0,
+        format!(
+            "{} steps: {back} repeated or backwards, {unflagged_gaps} gaps without SKIPPED; \
+             {skips} overrun(s) skipped {skipped_ticks} tick(s) (flagged SKIPPED)",
+            normal.len().saturating_sub(1)
+        ),
     ));
     let monotonic = normal.windows(2).all(|w| w[1].sample.publish_time_ns >= w[0].sample.publish_time_ns);
     let plausible = normal

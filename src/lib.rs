@@ -3,7 +3,11 @@
 
 pub mod check_plant;
 pub mod launch;
+pub mod merge;
+pub mod observer;
 pub mod offline;
 pub mod plot;
 pub mod report;
 pub mod soak;
+pub mod status;
+pub mod supervisor;

@@ -1,10 +1,10 @@
 //! `balbot`: the user's command line.
 
 use anyhow::{Context, Result};
-use balbot::launch::{launch, LaunchSpec};
+use balbot::launch::LaunchSpec;
 use balbot::{offline, plot, report};
-use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
-use balbot_interfaces::{builtin, Scenario};
+use balbot_interfaces::services::{ServiceNames, WaitMode, DEFAULT_INSTANCE};
+use balbot_interfaces::{builtin, ApplyMode, Scenario};
 use balbot_plant::{trajectory, Summary};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -22,6 +22,12 @@ enum Command {
     Sim {
         /// A built-in scenario name (see `balbot scenarios`) or a TOML file.
         scenario: String,
+        /// Run length [s] (overrides the scenario's duration).
+        #[arg(long, allow_negative_numbers = true)]
+        duration: Option<f64>,
+        /// When the torque is applied (overrides the scenario's `plant.apply`).
+        #[arg(long)]
+        apply: Option<ApplyMode>,
         /// Where to write trajectory.csv, e_alpha.png, e_eta1.png, summary.toml.
         #[arg(long, default_value = "out/sim")]
         out: PathBuf,
@@ -89,16 +95,24 @@ struct RunArgs {
     /// Tick rate [Hz] (overrides the scenario's control period).
     #[arg(long)]
     rate: Option<f64>,
-    /// Run length [s] (overrides the scenario's duration).
-    #[arg(long)]
+    /// Run length [s] (overrides the scenario's duration); 0 runs until
+    /// SIGINT/SIGTERM (Ctrl-C), in bounded memory.
+    #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
+    /// When the plant applies the torque answering state k: same-tick (by the
+    /// deadline within tick k) or next-tick (at tick k + 1, a fieldbus drive's timing).
+    #[arg(long)]
+    apply: Option<ApplyMode>,
+    /// Restarts of a dead plant or controller the run may spend (0-100).
+    #[arg(long, default_value_t = 3)]
+    respawn: u32,
     /// How both processes wait for each other: event or spin.
     #[arg(long, default_value = "event")]
     wait: WaitMode,
     /// The plant waits for every answer: no clock, no deadline.
     #[arg(long)]
     lockstep: bool,
-    /// Answer deadline as a share of the period.
+    /// same-tick: answer deadline as a share of the period.
     #[arg(long, default_value_t = 0.5)]
     deadline_frac: f64,
     /// Where to write trajectory.csv, the .hgrm histograms and report.txt.
@@ -130,7 +144,7 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Sim { scenario, out } => sim(&scenario, &out),
+        Command::Sim { scenario, duration, apply, out } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
@@ -169,6 +183,8 @@ fn run(cli: Cli) -> Result<()> {
                 scenario,
                 rate: Some(rate),
                 duration: Some(minutes * 60.0),
+                apply: None,
+                respawn: 0,
                 wait: WaitMode::Event,
                 lockstep: false,
                 deadline_frac: 0.5,
@@ -196,10 +212,13 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn sim(name: &str, out: &Path) -> Result<()> {
-    let scenario = Scenario::load(name)?;
+fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) -> Result<()> {
+    let mut scenario = Scenario::load(name)?.with_overrides(None, duration)?;
+    if let Some(a) = apply {
+        scenario.spec.plant.apply = a;
+    }
+    let rows = offline::simulate(&scenario)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let rows = offline::simulate(&scenario);
     trajectory::write_csv(&out.join("trajectory.csv"), &rows).context("writing trajectory.csv")?;
     let summary = Summary::of(&scenario, &rows);
     std::fs::write(out.join("summary.toml"), toml::to_string(&summary)?).context("writing summary.toml")?;
@@ -216,13 +235,25 @@ fn sim(name: &str, out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Most restarts `--respawn` may allow.
+const MAX_RESPAWN: u32 = 100;
+
 fn run_two_processes(args: RunArgs) -> Result<()> {
     // Validate everything before any process or shared memory exists.
-    let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
+    let mut scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
     if scenario.spec.controller.is_none() {
         anyhow::bail!("{}: open-loop scenario: `balbot run` needs a controller (use `balbot sim`)", scenario.origin);
     }
-    balbot_interfaces::services::ServiceNames::new(&args.instance)?;
+    if args.respawn > MAX_RESPAWN {
+        anyhow::bail!("--respawn must be in 0..={MAX_RESPAWN}, got {}", args.respawn);
+    }
+    if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
+        anyhow::bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
+    }
+    if let Some(a) = args.apply {
+        scenario.spec.plant.apply = a;
+    }
+    let names = ServiceNames::new(&args.instance)?;
     let spec = LaunchSpec {
         scenario: args.scenario.clone(),
         instance: args.instance,
@@ -230,16 +261,26 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         duration_s: args.duration,
         wait: args.wait,
         lockstep: args.lockstep,
+        apply: args.apply,
         deadline_frac: args.deadline_frac,
         out: args.out.clone(),
         priority: args.priority.or(args.rt.then_some(RT_PRIORITY)),
         plant_cpu: args.rt.then_some(0),
         controller_cpu: args.rt.then_some(1),
+        respawn: args.respawn,
     };
-    launch(&spec)?;
-    let text = report::build(&scenario, &args.out)?;
+    std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
+    let stop = balbot_interfaces::realtime::termination_flag().context("installing signal handlers")?;
+    let outcome =
+        balbot::supervisor::supervise(&spec, &names, scenario.ticks(), scenario.spec.control_period_s, &stop)?;
+    let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;
+    let text = report::build(&scenario, &args.out, &outcome, &merged)?;
     std::fs::write(args.out.join(report::REPORT_TXT), &text).context("writing report.txt")?;
     println!("{text}");
     println!("wrote {}", args.out.display());
+    if let Some(why) = outcome.failure {
+        eprintln!("balbot: error: {why}");
+        std::process::exit(i32::from(outcome.exit_code));
+    }
     Ok(())
 }

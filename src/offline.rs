@@ -2,13 +2,14 @@
 //! faster than real time.
 //!
 //! *Sampled* mode is exactly what the two processes do (the law once per
-//! control period, zero-order hold). *Continuous* mode evaluates the law at
-//! every integrator stage and integrates η_r with the state, as the paper's
-//! Simulink model ran.
+//! control period, zero-order hold; with `plant.apply = "next-tick"` the
+//! torque computed from state k is applied at tick k + 1, as the plant then
+//! does). *Continuous* mode evaluates the law at every integrator stage and
+//! integrates η_r with the state, as the paper's Simulink model ran.
 
 use balbot_controller::{Controller, Law, LawOutput};
 use balbot_interfaces::state::STATE_DIM;
-use balbot_interfaces::{ControlMode, Model, RobotState, Scenario};
+use balbot_interfaces::{ApplyMode, ControlMode, Model, RobotState, Scenario};
 use balbot_plant::integrator::rk4_span;
 use balbot_plant::{ControlTrace, Drive, Simulator, TrajectoryRow};
 use nalgebra::{SVector, Vector2};
@@ -24,32 +25,44 @@ pub fn trace(out: &LawOutput) -> ControlTrace {
     }
 }
 
-/// Run a scenario; one row per control period, t = 0 to the duration inclusive.
-pub fn simulate(scenario: &Scenario) -> Vec<TrajectoryRow> {
-    match scenario.spec.mode {
-        ControlMode::Sampled => sampled(scenario),
-        ControlMode::Continuous => continuous(scenario),
-    }
+#[derive(Debug, thiserror::Error)]
+pub enum OfflineError {
+    #[error("{0}: duration 0 runs until stopped, which only the two processes can (`balbot run`); give a duration")]
+    Unbounded(String),
 }
 
-fn sampled(scenario: &Scenario) -> Vec<TrajectoryRow> {
+/// Run a scenario; one row per control period, t = 0 to the duration inclusive.
+pub fn simulate(scenario: &Scenario) -> Result<Vec<TrajectoryRow>, OfflineError> {
+    let ticks = scenario.ticks().ok_or_else(|| OfflineError::Unbounded(scenario.origin.clone()))?;
+    Ok(match scenario.spec.mode {
+        ControlMode::Sampled => sampled(scenario, ticks),
+        ControlMode::Continuous => continuous(scenario, ticks),
+    })
+}
+
+fn sampled(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
     let mut sim = Simulator::for_scenario(scenario);
     let mut controller = Controller::for_scenario(scenario);
     let open_loop = scenario.spec.open_loop.clone();
-    let ticks = scenario.ticks();
+    // next-tick: the torque computed from the previous state (none before the first).
+    let mut pending = Vector2::zeros();
     let mut rows = Vec::with_capacity(ticks as usize + 1);
     for k in 0..=ticks {
         let t = sim.t_s();
         let truth = *sim.state();
         // The controller sees what the sensors report; the record keeps the truth.
         let measured = sim.measure();
-        let (command, trace) = match (&mut controller, &open_loop) {
+        let (computed, trace) = match (&mut controller, &open_loop) {
             (Some(c), _) => {
                 let out = c.step(&measured, t);
                 (out.tau_nm, Some(trace(&out)))
             }
             (None, Some(ol)) => (ol.torque_nm(t), None),
             (None, None) => (Vector2::zeros(), None),
+        };
+        let command = match scenario.apply() {
+            ApplyMode::SameTick => computed,
+            ApplyMode::NextTick => core::mem::replace(&mut pending, computed),
         };
         let applied = if k < ticks { sim.step(&command) } else { sim.preview(&command) };
         rows.push(TrajectoryRow::new(sim.model(), sim.form(), t, &truth, &applied.tau_nm, trace));
@@ -62,7 +75,7 @@ fn split(y: &SVector<f64, AUGMENTED_DIM>) -> (RobotState, Vector2<f64>) {
     (state, Vector2::new(y[STATE_DIM], y[STATE_DIM + 1]))
 }
 
-fn continuous(scenario: &Scenario) -> Vec<TrajectoryRow> {
+fn continuous(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
     let spec = scenario.spec.controller.as_ref().expect("validated: continuous scenarios have a controller");
     let model = Model::new(scenario.robot);
     let form = scenario.actuation();
@@ -70,7 +83,6 @@ fn continuous(scenario: &Scenario) -> Vec<TrajectoryRow> {
     let reference = spec.reference;
     let drive = Drive::for_scenario(scenario);
     let period = scenario.spec.control_period_s;
-    let ticks = scenario.ticks();
 
     let initial = scenario.initial_state();
     let mut y = SVector::<f64, AUGMENTED_DIM>::zeros();

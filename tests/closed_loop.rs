@@ -26,7 +26,7 @@ fn continuous_mode_follows_the_analytic_tilt_error_on_both_forms() {
     for name in ["paper-fig2", "paper-fig2-body"] {
         let scenario = builtin(name);
         assert_eq!(scenario.spec.mode, ControlMode::Continuous);
-        let rows = simulate(&scenario);
+        let rows = simulate(&scenario).unwrap();
         for t in [0.5, 1.0, 2.0, 5.0] {
             let row = row_at(&rows, t);
             assert!((row.t - t).abs() < 1e-12);
@@ -48,7 +48,11 @@ fn sampled_error(name: &str, period_s: f64) -> f64 {
     spec.control_period_s = period_s;
     spec.duration_s = 5.0;
     let scenario = Scenario::from_spec(spec, name, None).unwrap();
-    simulate(&scenario).iter().map(|r| (r.e_alpha.unwrap() - analytic(&scenario, r.t)).abs()).fold(0.0, f64::max)
+    simulate(&scenario)
+        .unwrap()
+        .iter()
+        .map(|r| (r.e_alpha.unwrap() - analytic(&scenario, r.t)).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Zero-order hold and Euler-advanced η_r are first order in the period.
@@ -80,7 +84,7 @@ fn sampled_mode_error_shrinks_linearly_with_the_period() {
 #[test]
 fn paper_row_on_body_form_is_stable_but_biased() {
     let scenario = builtin("paper-row-on-body");
-    let rows = simulate(&scenario);
+    let rows = simulate(&scenario).unwrap();
     assert!(rows.iter().all(|r| r.alpha.abs() < std::f64::consts::FRAC_PI_2), "fell over");
     let last = rows.last().unwrap();
     println!(
@@ -94,7 +98,7 @@ fn paper_row_on_body_form_is_stable_but_biased() {
     let a_9 = row_at(&rows, 9.0).alpha;
     assert!((last.alpha - a_9).abs() < 1e-4, "not settled: {a_9} → {}", last.alpha);
     // The form-matched row on the same robot has no bias.
-    let matched = simulate(&builtin("paper-fig2-body"));
+    let matched = simulate(&builtin("paper-fig2-body")).unwrap();
     assert!(matched.last().unwrap().e_alpha.unwrap().abs() < 1e-8);
 }
 
@@ -104,7 +108,47 @@ fn paper_row_on_body_form_is_stable_but_biased() {
 fn default_scenario_tracks_in_sampled_mode() {
     let scenario = builtin("balance-body");
     assert_eq!(scenario.spec.mode, ControlMode::Sampled);
-    let rows = simulate(&scenario);
+    let rows = simulate(&scenario).unwrap();
     let worst = rows.iter().map(|r| r.e_alpha.unwrap().abs()).fold(0.0, f64::max);
     assert!(worst < 1e-3, "max |e_alpha| {worst}");
+}
+
+/// Max |e_α − analytic| over 0..=5 s, sampled at `period_s`, torque applied
+/// at the next tick (a one-period transport delay, as a fieldbus drive).
+fn next_tick_error(name: &str, period_s: f64) -> f64 {
+    let mut spec = builtin(name).spec;
+    spec.mode = ControlMode::Sampled;
+    spec.control_period_s = period_s;
+    spec.duration_s = 5.0;
+    spec.plant.apply = balbot_interfaces::ApplyMode::NextTick;
+    let scenario = Scenario::from_spec(spec, name, None).unwrap();
+    simulate(&scenario)
+        .unwrap()
+        .iter()
+        .map(|r| (r.e_alpha.unwrap() - analytic(&scenario, r.t)).abs())
+        .fold(0.0, f64::max)
+}
+
+/// What the one-period delay of `next-tick` costs in tracking at 1 kHz, and
+/// that its error is still first order in the period (the delay shrinks
+/// with it).
+#[test]
+fn next_tick_delay_costs_tracking_but_stays_first_order() {
+    for name in ["paper-fig2", "paper-fig2-body"] {
+        let same = sampled_error(name, 1e-3);
+        let delayed: Vec<f64> = [1e-3, 5e-4, 2.5e-4].iter().map(|&p| next_tick_error(name, p)).collect();
+        println!(
+            "{name}: max |e_alpha - analytic| over 5 s at 1 kHz: same-tick {same:.3e}, next-tick {:.3e} ({:.2}x); \
+             next-tick at 2 and 4 kHz {:.3e}, {:.3e}",
+            delayed[0],
+            delayed[0] / same,
+            delayed[1],
+            delayed[2]
+        );
+        assert!(delayed[0] > same, "{name}: a delay cannot track better");
+        for w in delayed.windows(2) {
+            let ratio = w[0] / w[1];
+            assert!((1.8..2.2).contains(&ratio), "{name}: ratio {ratio} in {delayed:?}");
+        }
+    }
 }

@@ -119,7 +119,7 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
     assert_eq!(c.new_sessions, 1);
     assert!(c.reinitialisations >= 2, "first state and after the restart: {c:?}");
     assert!(c.longest_outage_ns as f64 >= 0.5e9, "{c:?}");
-    assert_eq!(p2.states_published, 2001);
+    assert_eq!(p2.states_published + p2.skipped_ticks, 2001);
     assert_eq!(p2.seq_gaps, 0);
     assert_eq!(c.seq_gaps, 0);
     // The first answer to the new plant starts η_r afresh.
@@ -391,7 +391,7 @@ fn two_instances_run_side_by_side_without_crosstalk() {
         spec.mode = balbot_interfaces::ControlMode::Sampled;
         spec.duration_s = 2.0;
         let offline =
-            balbot::offline::simulate(&balbot_interfaces::Scenario::from_spec(spec, &scenario, None).unwrap());
+            balbot::offline::simulate(&balbot_interfaces::Scenario::from_spec(spec, &scenario, None).unwrap()).unwrap();
         let got = trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         assert_eq!(got.len(), offline.len());
         let worst = got

@@ -1,39 +1,49 @@
-//! The real loop bodies of both processes allocate nothing per tick.
+//! The real loop bodies of both processes allocate nothing per tick — in
+//! lockstep, and in real time while deadlines are missed, the watchdog
+//! enters and leaves safe mode, the plant overruns and skips ticks, and the
+//! controller sees an outage.
 //!
-//! A counting global allocator counts every allocation made while the loops
-//! run (all threads). The plant (`PlantLoop::run`, lockstep, real simulator
-//! backend) and the controller (`ControllerLoop::run`, real law) exchange
-//! samples through iceoryx2 for 1 000 and then 11 000 ticks: balbot's own
-//! allocations must not grow with the number of ticks at all.
+//! A counting global allocator counts every allocation made on the two loop
+//! threads (the plant's `PlantLoop::run`, the controller's
+//! `ControllerLoop::step`) from their 100th tick to their end; the record
+//! writer threads, which format files and messages, are not loop threads
+//! and are not counted. balbot's own allocations there must be zero.
 //!
 //! iceoryx2 0.10's `loan_uninit` itself boxes one 48-byte chunk handle per
 //! loan (see `balbot_interfaces::alloc_audit`); those are counted apart and
 //! pinned at exactly one per published sample, so any further allocation
 //! upstream shows up here too.
 
-use balbot_controller::process::{ControllerConfig, ControllerLoop};
+use balbot_controller::output::event_sink;
+use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
 use balbot_controller::Controller;
 use balbot_interfaces::services::{ServiceNames, WaitMode};
-use balbot_interfaces::Scenario;
+use balbot_interfaces::{ApplyMode, RobotState, Scenario};
 use balbot_plant::process::{PlantConfig, PlantLoop};
-use balbot_plant::{SimBackend, Simulator};
+use balbot_plant::{Applied, Backend, BackendError, SimBackend, Simulator};
+use nalgebra::Vector2;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
+use std::time::Duration;
+
+/// Ticks (or served states) after which a loop thread's allocations count.
+const WARM_UP: u64 = 100;
+
+thread_local! {
+    static AUDITED: Cell<bool> = const { Cell::new(false) };
+    static OWN: Cell<u64> = const { Cell::new(0) };
+    static UPSTREAM: Cell<u64> = const { Cell::new(0) };
+}
 
 struct Counting;
 
-static ARMED: AtomicBool = AtomicBool::new(false);
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-static UPSTREAM_LOAN_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
 fn count() {
-    if ARMED.load(Ordering::Relaxed) {
-        if balbot_interfaces::alloc_audit::in_upstream() {
-            UPSTREAM_LOAN_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        } else {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+    // try_with: the allocator also runs while thread-locals are torn down.
+    if AUDITED.try_with(Cell::get).unwrap_or(false) {
+        let counter = if balbot_interfaces::alloc_audit::in_upstream() { &UPSTREAM } else { &OWN };
+        let _ = counter.try_with(|c| c.set(c.get() + 1));
     }
 }
 
@@ -54,75 +64,236 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// (balbot's, iceoryx2 loans') allocations while plant and controller ran `ticks` ticks.
-fn allocations_during_run(ticks: u64, wait: WaitMode, tag: &str) -> (u64, u64) {
-    let scenario = Scenario::builtin("paper-fig3").unwrap().unwrap();
-    let names = ServiceNames::new(&format!("noalloc-{tag}-{ticks}-{}", std::process::id())).unwrap();
+/// Start counting on this thread; returns the counters so far.
+fn audit(on: bool) -> (u64, u64) {
+    AUDITED.with(|a| a.set(on));
+    (OWN.with(Cell::get), UPSTREAM.with(Cell::get))
+}
 
+/// The simulator, with the audit switched on at tick `WARM_UP` (on the
+/// plant's loop thread, which calls `read`) and a stall at `stall_at`.
+struct Audited {
+    inner: SimBackend,
+    stall_at: Option<(u64, Duration)>,
+    reads_audited: u64,
+}
+
+impl Backend for Audited {
+    fn name(&self) -> &'static str {
+        "audited simulator"
+    }
+    fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
+        self.inner.configure(period_ns)
+    }
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.inner.activate()
+    }
+    fn read(&mut self, tick: u64) -> Result<RobotState, BackendError> {
+        if tick >= WARM_UP {
+            audit(true);
+            self.reads_audited += 1;
+        }
+        if let Some((at, how_long)) = self.stall_at {
+            if tick >= at {
+                // The plant's thread stalls (a page fault storm, a higher
+                // priority task): its next wake-up is many periods late.
+                std::thread::sleep(how_long);
+                self.stall_at = None;
+            }
+        }
+        self.inner.read(tick)
+    }
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
+        self.inner.write(tau_nm)
+    }
+    fn deactivate(&mut self) {
+        self.inner.deactivate()
+    }
+    fn ground_truth(&self) -> Option<RobotState> {
+        self.inner.ground_truth()
+    }
+}
+
+struct Run {
+    lockstep: bool,
+    ticks: u64,
+    wait: WaitMode,
+    apply: ApplyMode,
+    /// Stall the plant at this tick for this long.
+    plant_stall: Option<(u64, Duration)>,
+    /// Pause the controller after this many served states for this long.
+    controller_pause: Option<(u64, Duration)>,
+}
+
+/// What the audited window of each loop thread saw.
+struct Audit {
+    plant_own: u64,
+    plant_upstream: u64,
+    plant_publishes: u64,
+    controller_own: u64,
+    controller_upstream: u64,
+    controller_answers: u64,
+    plant: balbot_plant::process::PlantStats,
+    controller: balbot_controller::process::ControllerStats,
+}
+
+fn audited_run(run: &Run, tag: &str) -> Audit {
+    let scenario = Scenario::builtin("paper-fig3").unwrap().unwrap();
+    let names = ServiceNames::new(&format!("noalloc-{tag}-{}", std::process::id())).unwrap();
     let (ready_tx, ready_rx) = mpsc::channel();
-    let controller_names = names.clone();
-    let controller_scenario = scenario.clone();
+    let (controller_names, controller_scenario) = (names.clone(), scenario.clone());
+    let (wait, pause) = (run.wait, run.controller_pause);
     let controller = std::thread::spawn(move || {
         let cfg = ControllerConfig {
             names: controller_names,
             wait,
             spin_guard_frac: 0.0,
             exit_on_final: true,
-            state_timeout_periods: 3,
+            state_timeout_periods: 10,
             fall_limit_rad: std::f64::consts::FRAC_PI_2,
         };
-        let mut lp = ControllerLoop::new(cfg, Controller::for_scenario(&controller_scenario).unwrap()).unwrap();
+        let law = Controller::for_scenario(&controller_scenario).unwrap();
+        let mut lp = ControllerLoop::new(cfg, law, event_sink("no-alloc controller").unwrap()).unwrap();
         ready_tx.send(()).unwrap();
-        let stop = AtomicBool::new(false);
-        lp.run(&stop).unwrap();
-        lp.stats.torques_published
+        let (mut answered, mut paused) = (0u64, false);
+        let mut audited_answers = 0;
+        let before = loop {
+            if answered == WARM_UP {
+                break audit(true);
+            }
+            if let Step::Served(balbot_controller::process::Served::Answered { .. }) = lp.step().unwrap() {
+                answered += 1;
+            }
+        };
+        loop {
+            match lp.step().unwrap() {
+                Step::Served(balbot_controller::process::Served::Answered { final_state, .. }) => {
+                    answered += 1;
+                    audited_answers += 1;
+                    if final_state {
+                        break;
+                    }
+                }
+                Step::Served(_) | Step::Waited => {}
+            }
+            if let Some((after, how_long)) = pause {
+                if answered >= after && !paused {
+                    // The controller stalls: the plant misses deadlines and goes safe.
+                    std::thread::sleep(how_long);
+                    paused = true;
+                }
+            }
+        }
+        let after = audit(false);
+        lp.account_cpu();
+        lp.finish_records();
+        (after.0 - before.0, after.1 - before.1, audited_answers, lp.stats)
     });
     ready_rx.recv().unwrap();
 
     let cfg = PlantConfig {
         names,
         period_ns: scenario.period_ns(),
-        ticks,
+        ticks: Some(run.ticks),
         deadline_ns: scenario.period_ns() / 2,
-        wait,
-        lockstep: true,
+        apply: run.apply,
+        apply_margin_ns: 20_000,
+        wait: run.wait,
+        lockstep: run.lockstep,
         spin_margin_ns: 0,
         startup_timeout_ns: 5_000_000_000,
         fall_limit_rad: std::f64::consts::FRAC_PI_2,
         watchdog: Default::default(),
         command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     };
-    let mut plant = PlantLoop::new(cfg, SimBackend::new(Simulator::for_scenario(&scenario))).unwrap();
+    let backend = Audited {
+        inner: SimBackend::new(Simulator::for_scenario(&scenario)),
+        stall_at: run.plant_stall,
+        reads_audited: 0,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let model = balbot_interfaces::Model::new(scenario.robot);
+    let sinks =
+        balbot_plant::output::sinks_to_dir(dir.path(), model, scenario.actuation(), "no-alloc plant", cfg.period_ns)
+            .unwrap();
+    let mut plant = PlantLoop::new(cfg, backend, sinks).unwrap();
     let stop = AtomicBool::new(false);
-
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    let before_upstream = UPSTREAM_LOAN_ALLOCATIONS.load(Ordering::SeqCst);
-    ARMED.store(true, Ordering::SeqCst);
+    let before = audit(false);
     plant.run(&stop).unwrap();
-    let answered = controller.join().unwrap();
-    ARMED.store(false, Ordering::SeqCst);
-    let own = ALLOCATIONS.load(Ordering::SeqCst) - before;
-    let upstream = UPSTREAM_LOAN_ALLOCATIONS.load(Ordering::SeqCst) - before_upstream;
+    let after = audit(false);
+    assert!(plant.finish_records().is_none());
+    let (controller_own, controller_upstream, controller_answers, controller_stats) = controller.join().unwrap();
+    Audit {
+        plant_own: after.0 - before.0,
+        plant_upstream: after.1 - before.1,
+        plant_publishes: plant.backend().reads_audited,
+        controller_own,
+        controller_upstream,
+        controller_answers,
+        plant: plant.stats.clone(),
+        controller: controller_stats,
+    }
+}
 
-    assert_eq!(plant.stats.answered_in_time, ticks + 1, "every tick went through the loop");
-    assert_eq!(answered, ticks + 1);
-    (own, upstream)
+fn assert_no_own_allocations(tag: &str, a: &Audit) {
+    println!(
+        "{tag}: balbot's allocations on the loop threads after tick {WARM_UP}: plant {}, controller {}; \
+         iceoryx2 loan handles: plant {} for {} states, controller {} for {} torques",
+        a.plant_own, a.controller_own, a.plant_upstream, a.plant_publishes, a.controller_upstream, a.controller_answers
+    );
+    assert_eq!(a.plant_own, 0, "{tag}: the plant loop allocated");
+    assert_eq!(a.controller_own, 0, "{tag}: the controller loop allocated");
+    // One chunk handle per loan, one loan per sample: nothing else upstream.
+    assert_eq!(a.plant_upstream, a.plant_publishes, "{tag}: iceoryx2 allocations per state changed");
+    assert_eq!(a.controller_upstream, a.controller_answers, "{tag}: iceoryx2 allocations per torque changed");
 }
 
 #[test]
-fn loops_do_not_allocate_per_tick() {
+fn lockstep_loops_do_not_allocate_per_tick() {
     for (wait, tag) in [(WaitMode::Spin, "spin"), (WaitMode::Event, "event")] {
-        // Warm-up: any one-time lazy initialisation happens here.
-        allocations_during_run(100, wait, tag);
-        let (short, short_loans) = allocations_during_run(1_000, wait, tag);
-        let (long, long_loans) = allocations_during_run(11_000, wait, tag);
+        let run = Run {
+            lockstep: true,
+            ticks: 5_000,
+            wait,
+            apply: ApplyMode::SameTick,
+            plant_stall: None,
+            controller_pause: None,
+        };
+        let a = audited_run(&run, tag);
+        assert_eq!(a.plant.answered_in_time, 5_001, "every tick went through the loop");
+        assert_no_own_allocations(&format!("lockstep {tag}"), &a);
+    }
+}
+
+/// Real time at 1 kHz with the faults a robot meets: the controller stalls
+/// (deadline misses, safe mode, resume), the plant stalls (an overrun that
+/// skips ticks, an outage on the controller's side), in both apply modes.
+#[test]
+fn real_time_loops_do_not_allocate_through_misses_safe_mode_overruns_and_outages() {
+    for apply in [ApplyMode::SameTick, ApplyMode::NextTick] {
+        let run = Run {
+            lockstep: false,
+            ticks: 3_000,
+            wait: WaitMode::Event,
+            apply,
+            plant_stall: Some((2_000, Duration::from_millis(60))),
+            controller_pause: Some((1_000, Duration::from_millis(40))),
+        };
+        let a = audited_run(&run, apply.name());
+        let (p, c) = (&a.plant, &a.controller);
         println!(
-            "{tag}: balbot's allocations while running 1 001 ticks: {short}, 11 001 ticks: {long} \
-             (set-up and teardown only); iceoryx2 loan handles: {short_loans}, {long_loans}"
+            "{}: {} misses, {} safe-mode entries / {} exits, {} overruns skipping {} ticks, {} controller outage(s)",
+            apply.name(),
+            p.deadline_misses,
+            p.safe_mode_entries,
+            p.safe_mode_exits,
+            p.overruns,
+            p.skipped_ticks,
+            c.outages
         );
-        assert_eq!(long, short, "{tag}: {} allocations per 10 000 extra ticks", long as i64 - short as i64);
-        // Two samples per tick (state and torque), one loan each.
-        assert_eq!(short_loans, 2 * 1_001, "{tag}: iceoryx2 loan allocations changed");
-        assert_eq!(long_loans, 2 * 11_001, "{tag}: iceoryx2 loan allocations changed");
+        assert!(p.deadline_misses >= 3 && p.safe_mode_entries >= 1 && p.safe_mode_exits >= 1, "{p:?}");
+        assert!(p.overruns >= 1 && p.skipped_ticks >= 10, "{p:?}");
+        assert!(c.outages >= 1, "{c:?}");
+        assert_no_own_allocations(apply.name(), &a);
     }
 }

@@ -10,7 +10,7 @@ use balbot_plant::Summary;
 fn run(name: &str) -> Summary {
     let s = Scenario::builtin(name).unwrap().unwrap();
     assert!(s.spec.plant.realistic, "{name} runs the realistic models");
-    Summary::of(&s, &simulate(&s))
+    Summary::of(&s, &simulate(&s).unwrap())
 }
 
 #[test]
@@ -42,7 +42,7 @@ fn nxtway_cannot_follow_fig3_for_a_minute() {
 #[test]
 fn realistic_runs_reproduce() {
     let s = Scenario::builtin("paper-fig3-body-real").unwrap().unwrap();
-    assert_eq!(simulate(&s), simulate(&s));
+    assert_eq!(simulate(&s).unwrap(), simulate(&s).unwrap());
 }
 
 /// The two processes run the same drive and sensor models: in lockstep they
@@ -60,7 +60,7 @@ fn processes_reproduce_the_realistic_offline_run() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let got = balbot_plant::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
     let s = Scenario::builtin("paper-fig3-body-real").unwrap().unwrap().with_duration(2.0).unwrap();
-    let want = simulate(&s);
+    let want = simulate(&s).unwrap();
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(&want) {
         assert_eq!(g, w, "row at t = {}", w.t);

@@ -1,7 +1,7 @@
 //! The two real processes, launched by `balbot run`, against the offline
-//! simulator: lockstep equals `balbot sim` (sampled) to 1e-12; real time at
-//! 1 kHz equals lockstep up to the first deadline miss; nothing is lost; the
-//! histograms parse and count every tick.
+//! simulator: lockstep equals `balbot sim` (sampled) to 1e-12, in both apply
+//! modes; real time at 1 kHz equals lockstep up to the first deadline miss
+//! or overrun; nothing is lost; the histograms parse and count every tick.
 
 use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
@@ -41,7 +41,7 @@ fn offline_sampled() -> Vec<TrajectoryRow> {
     let mut spec = Scenario::builtin("paper-fig3").unwrap().unwrap().spec;
     spec.mode = ControlMode::Sampled;
     spec.duration_s = DURATION_S;
-    simulate(&Scenario::from_spec(spec, "paper-fig3", None).unwrap())
+    simulate(&Scenario::from_spec(spec, "paper-fig3", None).unwrap()).unwrap()
 }
 
 fn columns(r: &TrajectoryRow) -> [f64; 16] {
@@ -111,19 +111,50 @@ fn lockstep_equals_offline_and_real_time_equals_lockstep_until_the_first_miss() 
     let realtime = trajectory::read_csv(&rt_dir.join(pout::TRAJECTORY_CSV)).unwrap();
     let plant = PlantStatsFile::read(&rt_dir.join(pout::STATS_TOML)).unwrap();
     let ctrl = ControllerStatsFile::read(&rt_dir.join(cout::STATS_TOML)).unwrap();
-    assert_eq!(realtime.len(), lockstep.len());
-    // Row k records the torque answering state k; a miss at tick m changes row m on.
-    let equal_rows = plant.stats.first_miss_tick.map_or(realtime.len(), |m| m as usize);
+    let s = &plant.stats;
+    assert_eq!(realtime.len() as u64, s.states_published, "one row per tick run");
+    assert_eq!(s.states_published + s.skipped_ticks, ticks + 1, "every tick run or skipped (an overrun)");
+    // Row k records the torque answering state k; a miss at tick m changes
+    // row m on, a skip (the plant woke a period late) the rows after it.
+    let first_skip = realtime.iter().zip(&lockstep).position(|(a, b)| a.t != b.t).unwrap_or(realtime.len());
+    let equal_rows = s.first_miss_tick.map_or(realtime.len(), |m| m as usize).min(first_skip);
     let d = max_diff(&realtime, &lockstep, equal_rows);
     println!(
-        "real time vs lockstep: max difference {d:e} over the {equal_rows} rows before the first miss ({} misses)",
-        plant.stats.deadline_misses
+        "real time vs lockstep: max difference {d:e} over the {equal_rows} rows before the first miss or skip \
+         ({} misses, {} overruns skipping {} ticks)",
+        s.deadline_misses, s.overruns, s.skipped_ticks
     );
     assert!(d <= 1e-12, "real time differs from lockstep before the first miss by {d:e}");
-    assert_eq!(plant.stats.states_published, ticks + 1);
-    assert_eq!(ctrl.stats.states_received, ticks + 1, "the controller saw every state");
+    assert_eq!(ctrl.stats.states_received, s.states_published, "the controller saw every state");
     assert_eq!(ctrl.stats.seq_gaps, 0, "no state lost");
-    assert_eq!(plant.stats.seq_gaps, 0, "every state answered, in time or late");
-    assert_eq!(plant.stats.answered_in_time + plant.stats.deadline_misses, ticks + 1);
+    assert_eq!(ctrl.stats.skipped_ticks, s.skipped_ticks, "the controller names the skips as skips");
+    assert_eq!(s.seq_gaps, 0, "every state answered, in time or late");
+    assert_eq!(s.answered_in_time + s.deadline_misses, s.states_published);
     check_histograms(&rt_dir, &plant, &ctrl);
+}
+
+/// `--apply next-tick`: the torque answering state k is applied at tick k + 1.
+/// The two processes in lockstep equal `balbot sim` with the same one-period
+/// delay, and the delay is really there (the run differs from same-tick).
+#[test]
+fn next_tick_lockstep_equals_the_delayed_offline_run() {
+    let dir = tempfile::tempdir().unwrap();
+    balbot_run(dir.path(), &instance("next"), &["--lockstep", "--apply", "next-tick"]);
+    let got = trajectory::read_csv(&dir.path().join(pout::TRAJECTORY_CSV)).unwrap();
+    let mut spec = Scenario::builtin("paper-fig3").unwrap().unwrap().spec;
+    spec.mode = ControlMode::Sampled;
+    spec.duration_s = DURATION_S;
+    spec.plant.apply = balbot_interfaces::ApplyMode::NextTick;
+    let delayed = simulate(&Scenario::from_spec(spec, "paper-fig3", None).unwrap()).unwrap();
+    assert_eq!(got.len(), delayed.len());
+    let d = max_diff(&got, &delayed, delayed.len());
+    let same_tick = offline_sampled();
+    let delay_effect = max_diff(&got, &same_tick, same_tick.len());
+    println!("next-tick lockstep vs delayed offline run: {d:e}; vs the same-tick run: {delay_effect:e}");
+    assert!(d <= 1e-12, "next-tick lockstep differs from the offline run by {d:e}");
+    assert!(delay_effect > 1e-9, "the one-period delay must show");
+    assert_eq!(got[0].tau1, 0.0, "no command before the first answer");
+    let plant = PlantStatsFile::read(&dir.path().join(pout::STATS_TOML)).unwrap();
+    assert_eq!(plant.stats.apply, "next-tick");
+    assert_eq!(plant.stats.answered_in_time, plant.stats.states_published);
 }

@@ -7,6 +7,7 @@ use anyhow::{anyhow, Result};
 use balbot_interfaces::clock::monotonic_ns;
 use balbot_interfaces::latency::Latency;
 use balbot_interfaces::services::{self, ServiceNames, WaitMode};
+use balbot_interfaces::wait::EventWait;
 use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
 use iceoryx2::prelude::PortFactory;
 
@@ -25,6 +26,7 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
     let torque_event = services::event_service(&node, &names.torque_ready)?;
     let listener = torque_event.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let rt = args.realtime();
+    let wait = EventWait::calibrated();
     let start_wait = monotonic_ns();
     while torque.dynamic_config().number_of_publishers() == 0 || state.dynamic_config().number_of_subscribers() == 0 {
         if monotonic_ns() - start_wait > 10_000_000_000 {
@@ -69,7 +71,9 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
             }
             match args.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
-                WaitMode::Event => services::wait_for_event(&listener, deadline - now),
+                WaitMode::Event => {
+                    wait.until(&listener, deadline);
+                }
             }
         }
     }
@@ -92,6 +96,7 @@ pub fn pong(args: &PeerArgs) -> Result<()> {
         .map_err(|e| anyhow!("{e:?}"))?;
     let publisher = torque.publisher_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let rt = args.realtime();
+    let wait = EventWait::calibrated();
     let mut served = 0;
     let idle_limit = monotonic_ns() + (args.duration * 1e9) as u64 + 20_000_000_000;
     loop {
@@ -118,7 +123,9 @@ pub fn pong(args: &PeerArgs) -> Result<()> {
         }
         match args.wait {
             WaitMode::Spin => core::hint::spin_loop(),
-            WaitMode::Event => services::wait_for_event(&listener, 100_000_000),
+            WaitMode::Event => {
+                wait.until(&listener, monotonic_ns() + 100_000_000);
+            }
         }
     }
 }

@@ -16,9 +16,9 @@ pub struct ControllerArgs {
     /// How to wait for the state: event (block) or spin (busy-poll).
     #[arg(long, default_value = "event")]
     pub wait: WaitMode,
-    /// Spin mode: sleep through this share of each period before spinning
-    /// [0, 1). Default: 0 (spin throughout), or 0.5 under SCHED_FIFO with the
-    /// kernel's RT throttling on.
+    /// Spin mode: after taking a state, sleep through this share of its
+    /// period before spinning for the next [0, 1). Default: 0 (spin
+    /// throughout), or 0.5 under SCHED_FIFO with the kernel's RT throttling on.
     #[arg(long)]
     pub spin_guard: Option<f64>,
     /// Keep serving after the plant's final state (default: exit with it).

@@ -8,6 +8,7 @@ pub mod controller;
 pub mod law;
 pub mod output;
 pub mod process;
+pub mod screen;
 
 pub use controller::Controller;
 pub use law::{Law, LawOutput, LawStatus};

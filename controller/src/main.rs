@@ -50,13 +50,18 @@ fn run(args: ControllerArgs) -> Result<()> {
         state_timeout_periods: args.state_timeout_periods,
         fall_limit_rad: args.fall_limit,
     };
-    let mut lp = ControllerLoop::new(cfg, controller)?;
+    let events = output::event_sink("balbot-controller").context("starting the message writer")?;
+    let mut lp = ControllerLoop::new(cfg, controller, events)?;
     lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);
     lp.stats.rss_end_kb = rss_kb();
+    let record_error = lp.finish_records();
     output::write_all(&args.out, &lp.stats, &lp.latency, &rt.describe())
         .with_context(|| format!("writing results to {}", args.out.display()))?;
     result?;
+    if let Some(e) = record_error {
+        bail!("writing messages: {e}");
+    }
     let s = &lp.stats;
     eprintln!(
         "balbot-controller: {} states, {} torques, {} seq gaps, {} rejected ({})",

@@ -1,9 +1,11 @@
-//! What the controller process leaves behind: its histograms as `.hgrm`, its
-//! counters as TOML and a latency table. Written after the loop.
+//! What the controller process leaves behind: its messages, printed by the
+//! event writer as they happen; its histograms (`.hgrm` to read, `.hdr` to
+//! merge), its counters as TOML and a latency table, written after the loop.
 
-use crate::process::{ControllerLatency, ControllerStats};
-use balbot_interfaces::latency::{table, StatsFile};
-use std::io;
+use crate::process::{ControllerEvent, ControllerLatency, ControllerStats, EVENT_RING_CAPACITY};
+use balbot_interfaces::latency::{table, Latency, StatsFile};
+use balbot_interfaces::record::{RecordSink, RecordWriter};
+use std::io::{self, Write};
 use std::path::Path;
 
 pub const COMPUTE_HGRM: &str = "controller-compute.hgrm";
@@ -16,6 +18,39 @@ pub const REPORT_TXT: &str = "controller-report.txt";
 /// `transport` percentiles [ns], real-time set-up.
 pub type ControllerStatsFile = StatsFile<ControllerStats>;
 
+/// Each histogram's name in the stats file and its file.
+pub const HISTOGRAM_FILES: [(&str, &str); 3] =
+    [("compute", COMPUTE_HGRM), ("receive_to_publish", RECEIVE_TO_PUBLISH_HGRM), ("transport", TRANSPORT_HGRM)];
+
+/// The histograms with their names and files, in [`HISTOGRAM_FILES`] order.
+pub fn histograms(latency: &ControllerLatency) -> [(&'static str, &'static str, &Latency); 3] {
+    let h = [&latency.compute, &latency.receive_to_publish, &latency.transport];
+    [0, 1, 2].map(|i| (HISTOGRAM_FILES[i].0, HISTOGRAM_FILES[i].1, h[i]))
+}
+
+/// Prints the controller's messages on stderr, off the loop.
+pub struct EventPrinter {
+    pub program: String,
+}
+
+impl RecordWriter<ControllerEvent> for EventPrinter {
+    fn write(&mut self, e: &ControllerEvent) -> io::Result<()> {
+        if let Some(line) = e.describe() {
+            eprintln!("{}: {line}", self.program);
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        io::stderr().flush()
+    }
+}
+
+/// The event ring and its printer.
+pub fn event_sink(program: &str) -> io::Result<RecordSink<ControllerEvent>> {
+    RecordSink::spawn("balbot-messages", EVENT_RING_CAPACITY, EventPrinter { program: program.to_string() })
+}
+
 pub fn latency_table(latency: &ControllerLatency) -> String {
     table(&[
         ("controller compute (law step)", latency.compute.percentiles()),
@@ -26,19 +61,13 @@ pub fn latency_table(latency: &ControllerLatency) -> String {
 
 pub fn write_all(dir: &Path, stats: &ControllerStats, latency: &ControllerLatency, rt: &str) -> io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    latency.compute.write_hgrm(&dir.join(COMPUTE_HGRM))?;
-    latency.receive_to_publish.write_hgrm(&dir.join(RECEIVE_TO_PUBLISH_HGRM))?;
-    latency.transport.write_hgrm(&dir.join(TRANSPORT_HGRM))?;
-    ControllerStatsFile::new(
-        rt,
-        stats.clone(),
-        &[
-            ("compute", &latency.compute),
-            ("receive_to_publish", &latency.receive_to_publish),
-            ("transport", &latency.transport),
-        ],
-    )
-    .write(&dir.join(STATS_TOML))?;
+    let hists = histograms(latency);
+    for (_, file, hist) in &hists {
+        hist.write_hgrm(&dir.join(file))?;
+        hist.write_hdr(&dir.join(file).with_extension("hdr"))?;
+    }
+    let named: Vec<(&str, &Latency)> = hists.iter().map(|(n, _, h)| (*n, *h)).collect();
+    ControllerStatsFile::new(rt, stats.clone(), &named).write(&dir.join(STATS_TOML))?;
     std::fs::write(dir.join(REPORT_TXT), latency_table(latency))?;
     Ok(())
 }

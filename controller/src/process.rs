@@ -1,17 +1,23 @@
-//! The controller process's loop: wait for a state (event or spin), validate
+//! The controller process's loop: wait for a state (event or spin), screen
 //! it, run the law, publish the torque zero-copy, wake the plant.
 //!
-//! Node, services, ports and histograms are created in
+//! Node, services, ports, histograms and the event ring are created in
 //! [`ControllerLoop::new`]; serving a state touches only preallocated
-//! memory, the IPC and the clock.
+//! memory, the IPC and the clock. Messages (outages, new sessions) leave
+//! through a lock-free ring and are printed by a writer thread, never from
+//! the loop.
 
 use crate::controller::Controller;
 use crate::law::LawStatus;
+use crate::screen::{gap, screen, spin_resume_ns, Screening};
 use balbot_interfaces::alloc_audit;
 use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
+use balbot_interfaces::cpu::CpuTime;
 use balbot_interfaces::latency::Latency;
+use balbot_interfaces::record::RecordSink;
 use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS};
+use balbot_interfaces::wait::EventWait;
+use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand};
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
@@ -24,6 +30,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Longest single block on the wake-up event, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
+/// Events the ring holds.
+pub const EVENT_RING_CAPACITY: usize = 256;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
@@ -46,9 +54,9 @@ fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> ControllerE
 pub struct ControllerConfig {
     pub names: ServiceNames,
     pub wait: WaitMode,
-    /// Spin mode only: after an answer, sleep until this share of the period
-    /// before the next state is due, then spin (0: spin all the time). Keeps
-    /// a SCHED_FIFO spinner under the kernel's RT throttling budget.
+    /// Spin mode only: after taking a state, sleep through this share of its
+    /// period, then spin for the next (0: spin all the time). Keeps a
+    /// SCHED_FIFO spinner under the kernel's RT throttling budget.
     pub spin_guard_frac: f64,
     /// Exit after answering a state flagged FINAL.
     pub exit_on_final: bool,
@@ -64,14 +72,18 @@ pub struct ControllerStats {
     pub wait: String,
     pub states_received: u64,
     pub torques_published: u64,
-    /// States never seen: jumps in the received seq.
+    /// States never seen: jumps in the received seq the plant did not flag SKIPPED.
     pub seq_gaps: u64,
+    /// Ticks the plant skipped (overruns it flagged): no state to answer.
+    pub skipped_ticks: u64,
     /// States with a seq not above the last one (repeated or backwards).
     pub stale_states: u64,
     /// States with a non-finite value (answered with zero torque, flagged).
     pub rejected_states: u64,
     /// States with a publish time stamp from the future (zero torque, flagged).
     pub future_states: u64,
+    /// States claiming a control period outside 1 µs..1 s (zero torque, flagged).
+    pub bad_period_states: u64,
     /// States of a robot that is down (zero torque, flagged STOOD_DOWN).
     pub fallen_states: u64,
     /// States flagged SAFE_MODE by the plant (η_r re-initialised on each).
@@ -86,11 +98,46 @@ pub struct ControllerStats {
     pub outages: u64,
     /// Longest gap between two states across an outage [ns].
     pub longest_outage_ns: u64,
+    /// Messages the event ring had no room for.
+    pub dropped_records: u64,
     pub final_seen: bool,
     pub stopped_by_signal: bool,
+    /// CPU time of the loop thread and of the whole process over the run [ns].
+    pub cpu_loop: CpuTime,
+    pub cpu_process: CpuTime,
     /// Resident memory before and after the loop [kB].
     pub rss_start_kb: Option<u64>,
     pub rss_end_kb: Option<u64>,
+}
+
+impl ControllerStats {
+    /// Add a later session's counters (the launcher's merged report).
+    pub fn absorb(&mut self, later: &ControllerStats) {
+        let sum = |a: &mut u64, b: u64| *a += b;
+        sum(&mut self.states_received, later.states_received);
+        sum(&mut self.torques_published, later.torques_published);
+        sum(&mut self.seq_gaps, later.seq_gaps);
+        sum(&mut self.skipped_ticks, later.skipped_ticks);
+        sum(&mut self.stale_states, later.stale_states);
+        sum(&mut self.rejected_states, later.rejected_states);
+        sum(&mut self.future_states, later.future_states);
+        sum(&mut self.bad_period_states, later.bad_period_states);
+        sum(&mut self.fallen_states, later.fallen_states);
+        sum(&mut self.safe_mode_states, later.safe_mode_states);
+        sum(&mut self.law_flags, later.law_flags);
+        sum(&mut self.reinitialisations, later.reinitialisations);
+        sum(&mut self.new_sessions, later.new_sessions);
+        sum(&mut self.outages, later.outages);
+        sum(&mut self.dropped_records, later.dropped_records);
+        self.longest_outage_ns = self.longest_outage_ns.max(later.longest_outage_ns);
+        self.final_seen |= later.final_seen;
+        self.stopped_by_signal |= later.stopped_by_signal;
+        for (a, b) in [(&mut self.cpu_loop, &later.cpu_loop), (&mut self.cpu_process, &later.cpu_process)] {
+            a.user_ns += b.user_ns;
+            a.system_ns += b.system_ns;
+        }
+        self.rss_end_kb = later.rss_end_kb;
+    }
 }
 
 /// Latency histograms of the controller side [ns].
@@ -102,6 +149,40 @@ pub struct ControllerLatency {
     pub receive_to_publish: Latency,
     /// Plant's state publish → controller takes it (IPC and wake-up).
     pub transport: Latency,
+}
+
+/// Something the controller has to say, off the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ControllerEvent {
+    #[default]
+    Nothing,
+    /// No state for `periods` periods after `last_seq`: the `count`-th outage.
+    Outage { last_seq: u64, periods: u32, count: u64 },
+    /// States again, at `seq`, after `gap_ns` without one.
+    Resumed { seq: u64, gap_ns: u64 },
+    /// A new plant publishes states (the `count`-th new session).
+    NewSession { count: u64 },
+}
+
+impl ControllerEvent {
+    /// The line the writer prints (None: not worth one).
+    pub fn describe(&self) -> Option<String> {
+        match *self {
+            ControllerEvent::Nothing => None,
+            // The first few and then every hundredth, so a flapping link cannot flood the log.
+            ControllerEvent::Outage { count, .. } if count > 3 && !count.is_multiple_of(100) => None,
+            ControllerEvent::Outage { last_seq, periods, count } => Some(format!(
+                "no state for {periods} periods after state {last_seq} (plant gone?): holding, will \
+                 re-initialise on the next state ({count} outage(s) so far)"
+            )),
+            ControllerEvent::Resumed { seq, gap_ns } => {
+                Some(format!("states again from seq {seq} after {:.1} ms", gap_ns as f64 / 1e6))
+            }
+            ControllerEvent::NewSession { count } => {
+                Some(format!("a new plant publishes states (session {count}): η_r restarts from its state"))
+            }
+        }
+    }
 }
 
 struct Ports {
@@ -120,12 +201,16 @@ pub struct ControllerLoop {
     controller: Controller,
     pub stats: ControllerStats,
     pub latency: ControllerLatency,
+    events: RecordSink<ControllerEvent>,
     last_seq: Option<u64>,
     last_origin: Option<UniquePublisherId>,
     last_receive_ns: Option<u64>,
     last_period_ns: u64,
     in_outage: bool,
-    next_due_ns: Option<u64>,
+    spin_resume_ns: Option<u64>,
+    cpu_start: Option<(CpuTime, CpuTime)>,
+    /// Coarse while the outage limit is far, precise near it.
+    event_wait: EventWait,
 }
 
 /// What serving one state did.
@@ -135,8 +220,20 @@ pub enum Served {
     Ignored,
 }
 
+/// What one step of the loop did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Step {
+    Served(Served),
+    /// Nothing waiting: it waited (until a notification, the outage limit, or a timeout).
+    Waited,
+}
+
 impl ControllerLoop {
-    pub fn new(cfg: ControllerConfig, controller: Controller) -> Result<Self, ControllerError> {
+    pub fn new(
+        cfg: ControllerConfig,
+        controller: Controller,
+        events: RecordSink<ControllerEvent>,
+    ) -> Result<Self, ControllerError> {
         let node = services::create_node("controller", &cfg.names)?;
         let state_service = services::state_service(&node, &cfg.names)?;
         let torque_service = services::torque_service(&node, &cfg.names)?;
@@ -154,6 +251,7 @@ impl ControllerLoop {
             other => ControllerError::Ipc { what: "torque publisher", detail: format!("{other:?}") },
         })?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
+        let event_wait = EventWait::calibrated();
         Ok(Self {
             cfg,
             ports: Ports {
@@ -168,12 +266,15 @@ impl ControllerLoop {
             controller,
             stats,
             latency: ControllerLatency::default(),
+            events,
             last_seq: None,
             last_origin: None,
             last_receive_ns: None,
             last_period_ns: 0,
             in_outage: false,
-            next_due_ns: None,
+            spin_resume_ns: None,
+            cpu_start: None,
+            event_wait,
         })
     }
 
@@ -186,36 +287,67 @@ impl ControllerLoop {
         loop {
             if stop.load(Ordering::Relaxed) {
                 self.stats.stopped_by_signal = true;
-                return Ok(());
+                break;
             }
-            match self.serve_next()? {
-                Some(Served::Answered { final_state: true, .. }) if self.cfg.exit_on_final => return Ok(()),
-                Some(_) => {}
-                None => {
-                    self.check_outage(monotonic_ns());
-                    self.wait_for_state();
+            if let Step::Served(Served::Answered { final_state: true, .. }) = self.step()? {
+                if self.cfg.exit_on_final {
+                    break;
                 }
             }
         }
+        self.account_cpu();
+        Ok(())
+    }
+
+    /// One step of the loop: answer the oldest waiting state, or wait for one.
+    pub fn step(&mut self) -> Result<Step, ControllerError> {
+        if self.cpu_start.is_none() {
+            self.cpu_start = Some((CpuTime::thread(), CpuTime::process()));
+        }
+        if let Some(served) = self.serve_next()? {
+            return Ok(Step::Served(served));
+        }
+        self.check_outage(monotonic_ns());
+        self.wait_for_state();
+        Ok(Step::Waited)
+    }
+
+    /// CPU used since the first step, into the stats.
+    pub fn account_cpu(&mut self) {
+        if let Some((thread, process)) = self.cpu_start {
+            self.stats.cpu_loop = CpuTime::thread().since(&thread);
+            self.stats.cpu_process = CpuTime::process().since(&process);
+        }
+    }
+
+    /// Stop the event writer; returns its first write error.
+    pub fn finish_records(&mut self) -> Option<String> {
+        self.stats.dropped_records = self.events.dropped();
+        self.events.finish().error
+    }
+
+    /// The outage limit: when silence since `last_receive_ns` becomes an outage [ns].
+    fn outage_deadline_ns(&self) -> Option<u64> {
+        let last = self.last_receive_ns?;
+        let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
+        Some(last.saturating_add(limit))
     }
 
     /// No state for `state_timeout_periods`: the plant is gone or stalled.
     /// Nothing is published meanwhile; the next state re-initialises η_r.
     fn check_outage(&mut self, now_ns: u64) {
-        let (Some(last), false) = (self.last_receive_ns, self.in_outage) else { return };
-        let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
-        if now_ns.saturating_sub(last) > limit {
+        if self.in_outage {
+            return;
+        }
+        let Some(deadline) = self.outage_deadline_ns() else { return };
+        if now_ns > deadline {
             self.in_outage = true;
             self.stats.outages += 1;
-            // Off the hot path (nothing to serve); the first few and then every
-            // hundredth, so a flapping link cannot flood the log.
-            if self.stats.outages <= 3 || self.stats.outages.is_multiple_of(100) {
-                eprintln!(
-                    "balbot-controller: no state for {} periods (plant gone?): holding, will re-initialise \
-                     on the next state ({} outage(s) so far)",
-                    self.cfg.state_timeout_periods, self.stats.outages
-                );
-            }
+            self.events.push(ControllerEvent::Outage {
+                last_seq: self.last_seq.unwrap_or(0),
+                periods: self.cfg.state_timeout_periods,
+                count: self.stats.outages,
+            });
         }
     }
 
@@ -227,13 +359,18 @@ impl ControllerLoop {
         match self.cfg.wait {
             WaitMode::Event => {
                 // Wake by the outage limit at the latest, so an outage is seen in time.
-                let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
-                let timeout = if limit > 0 { limit.min(MAX_EVENT_WAIT_NS) } else { MAX_EVENT_WAIT_NS };
-                services::wait_for_event(&self.ports.state_ready, timeout);
+                let now = monotonic_ns();
+                let cap = now + MAX_EVENT_WAIT_NS;
+                let until = match self.outage_deadline_ns() {
+                    Some(d) if !self.in_outage => d.saturating_add(1).min(cap),
+                    _ => cap,
+                };
+                self.event_wait.until(&self.ports.state_ready, until);
             }
             WaitMode::Spin => {
-                if let Some(due) = self.next_due_ns.take() {
-                    sleep_until_ns(due);
+                // At most one period (a trusted one): a stop request is seen in time.
+                if let Some(resume) = self.spin_resume_ns.take() {
+                    sleep_until_ns(resume);
                 }
                 core::hint::spin_loop();
             }
@@ -254,7 +391,31 @@ impl ControllerLoop {
         self.serve(&sample, origin, receive_ns).map(Some)
     }
 
-    /// Validate one state, run the law, publish and notify.
+    /// A new plant (restarted, or a hardware adapter taking over) starts a
+    /// new session: its seq restarts, and η_r must start from its state.
+    fn follow_session(&mut self, origin: UniquePublisherId) {
+        if self.last_origin.is_some_and(|o| o != origin) {
+            self.stats.new_sessions += 1;
+            self.last_seq = None;
+            self.controller.reset();
+            self.events.push(ControllerEvent::NewSession { count: self.stats.new_sessions });
+        }
+        self.last_origin = Some(origin);
+    }
+
+    /// A state after silence: end the outage (η_r restarts from this state).
+    fn end_outage(&mut self, seq: u64, receive_ns: u64) {
+        let gap_ns = self.last_receive_ns.map_or(0, |last| receive_ns.saturating_sub(last));
+        if self.in_outage {
+            self.in_outage = false;
+            self.controller.reset();
+            self.stats.longest_outage_ns = self.stats.longest_outage_ns.max(gap_ns);
+            self.events.push(ControllerEvent::Resumed { seq, gap_ns });
+        }
+        self.last_receive_ns = Some(receive_ns);
+    }
+
+    /// Screen one state, run the law, publish and notify.
     pub fn serve(
         &mut self,
         sample: &StateSample,
@@ -262,62 +423,47 @@ impl ControllerLoop {
         receive_ns: u64,
     ) -> Result<Served, ControllerError> {
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
-        let mut flags = 0;
-
-        // A new plant (restarted, or a hardware adapter taking over) starts a
-        // new session: its seq restarts, and η_r must start from its state.
-        if self.last_origin.is_some_and(|o| o != origin) {
-            self.stats.new_sessions += 1;
-            self.last_seq = None;
-            self.controller.reset();
+        self.follow_session(origin);
+        let verdict = screen(sample, receive_ns, self.last_seq, self.cfg.fall_limit_rad);
+        if verdict == Screening::Stale {
+            self.stats.stale_states += 1;
+            return Ok(Served::Ignored);
         }
-        self.last_origin = Some(origin);
-        if let Some(last) = self.last_seq {
-            if sample.seq <= last {
-                self.stats.stale_states += 1;
-                return Ok(Served::Ignored);
-            }
-            self.stats.seq_gaps += sample.seq - last - 1;
-        }
+        let (lost, skipped) = gap(sample, self.last_seq);
+        self.stats.seq_gaps += lost;
+        self.stats.skipped_ticks += skipped;
         self.last_seq = Some(sample.seq);
-        if self.in_outage {
-            self.in_outage = false;
-            self.controller.reset();
-            if let Some(last) = self.last_receive_ns {
-                self.stats.longest_outage_ns = self.stats.longest_outage_ns.max(receive_ns.saturating_sub(last));
-            }
-        }
-        self.last_receive_ns = Some(receive_ns);
-        if sample.period_ns > 0 {
+        self.end_outage(sample.seq, receive_ns);
+        if verdict.is_trusted() {
             self.last_period_ns = sample.period_ns;
         }
-
-        // A NaN α is caught below as non-finite; here only a real tilt counts.
-        let down = sample.has(state_flags::FALLEN) || sample.q[5].abs() > self.cfg.fall_limit_rad;
-        let from_future = sample.publish_time_ns > receive_ns + FUTURE_TOLERANCE_NS;
         if sample.has(state_flags::SAFE_MODE) {
             // The drives ignore us and the state drifts: restart η_r from each
             // state, so tracking resumes from where the robot is.
             self.stats.safe_mode_states += 1;
             self.controller.reset();
         }
+
+        let mut flags = 0;
         let was_initialised = self.controller.is_initialised();
         let t0 = monotonic_ns();
-        let out = if !sample.is_finite() {
-            self.stats.rejected_states += 1;
-            flags |= torque_flags::INPUT_REJECTED;
-            Default::default()
-        } else if from_future {
-            self.stats.future_states += 1;
-            flags |= torque_flags::INPUT_REJECTED;
-            Default::default()
-        } else if down {
-            self.stats.fallen_states += 1;
-            self.controller.reset();
-            flags |= torque_flags::STOOD_DOWN;
-            Default::default()
-        } else {
-            self.controller.step(&sample.state(), sample.plant_time_s())
+        let out = match verdict {
+            Screening::Accept => self.controller.step(&sample.state(), sample.plant_time_s()),
+            Screening::Down => {
+                self.stats.fallen_states += 1;
+                self.controller.reset();
+                flags |= torque_flags::STOOD_DOWN;
+                Default::default()
+            }
+            rejected => {
+                match rejected {
+                    Screening::NonFinite => self.stats.rejected_states += 1,
+                    Screening::FromFuture => self.stats.future_states += 1,
+                    _ => self.stats.bad_period_states += 1,
+                }
+                flags |= torque_flags::INPUT_REJECTED;
+                Default::default()
+            }
         };
         let t1 = monotonic_ns();
         self.latency.compute.record_ns(t1.saturating_sub(t0));
@@ -342,9 +488,9 @@ impl ControllerLoop {
         };
 
         let torque_pub = &self.ports.torque_pub;
-        let mut command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
+        let command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
         let publish_ns = monotonic_ns();
-        command.payload_mut().write(TorqueCommand {
+        let command = command.write_payload(TorqueCommand {
             seq: sample.seq,
             tau_nm: tau.into(),
             receive_time_ns: receive_ns,
@@ -355,18 +501,15 @@ impl ControllerLoop {
             flags,
             reserved: 0,
         });
-        // SAFETY: the payload was fully written just above.
-        let command = unsafe { command.assume_init() };
         command.send().map_err(ipc("send torque"))?;
         self.ports.torque_ready.notify().map_err(ipc("notify torque"))?;
         self.stats.torques_published += 1;
         self.latency.receive_to_publish.record_ns(monotonic_ns().saturating_sub(receive_ns));
 
-        // Spin mode: the next state is due one period after this one was
-        // published; sleep through the first part of the wait.
-        if self.cfg.wait == WaitMode::Spin && self.cfg.spin_guard_frac > 0.0 && !sample.has(state_flags::LOCKSTEP) {
-            let period = sample.period_ns as f64;
-            self.next_due_ns = Some(sample.publish_time_ns + (period * (1.0 - self.cfg.spin_guard_frac)) as u64);
+        // Spin mode: sleep through the first part of the wait for the next
+        // state — timed from our own clock, only after a trusted state.
+        if self.cfg.wait == WaitMode::Spin && verdict.is_trusted() && !sample.has(state_flags::LOCKSTEP) {
+            self.spin_resume_ns = spin_resume_ns(receive_ns, sample.period_ns, self.cfg.spin_guard_frac);
         }
         let final_state = sample.has(state_flags::FINAL);
         self.stats.final_seen |= final_state;

@@ -118,6 +118,35 @@ impl Latency {
     pub fn write_hgrm(&self, path: &Path) -> std::io::Result<()> {
         std::fs::write(path, self.to_hgrm())
     }
+
+    /// The histogram itself, in HdrHistogram's V2 encoding (`.hdr`), so runs
+    /// of several processes or sessions can be merged exactly.
+    pub fn write_hdr(&self, path: &Path) -> std::io::Result<()> {
+        use hdrhistogram::serialization::Serializer as _;
+        let mut bytes = Vec::new();
+        hdrhistogram::serialization::V2Serializer::new()
+            .serialize(&self.hist, &mut bytes)
+            .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))?;
+        std::fs::write(path, bytes)
+    }
+
+    /// A `.hdr` file read back.
+    pub fn read_hdr(path: &Path) -> std::io::Result<Self> {
+        let bytes = std::fs::read(path)?;
+        let hist: Histogram<u64> = hdrhistogram::serialization::Deserializer::new()
+            .deserialize(&mut bytes.as_slice())
+            .map_err(|e| std::io::Error::other(format!("{}: not a V2 histogram: {e:?}", path.display())))?;
+        let mut merged = Self::new();
+        merged.add(&Self { hist });
+        Ok(merged)
+    }
+
+    /// Add every value of `other` (saturating at the range, like `record_ns`).
+    pub fn add(&mut self, other: &Latency) {
+        for v in other.hist.iter_recorded() {
+            let _ = self.hist.record_n(v.value_iterated_to().min(MAX_TRACKABLE_NS), v.count_at_value());
+        }
+    }
 }
 
 /// An `.hgrm` file read back.
@@ -240,6 +269,23 @@ mod tests {
         assert_eq!(parsed.rows.last().unwrap().2, 10_000);
         assert!((parsed.max_us - 1000.0).abs() < 1.0, "{}", parsed.max_us);
         assert!(parsed.rows.windows(2).all(|w| w[0].1 <= w[1].1 && w[0].2 <= w[1].2));
+    }
+
+    #[test]
+    fn hdr_files_round_trip_and_merge() {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut a, mut b) = (Latency::new(), Latency::new());
+        (1..=1000u64).for_each(|i| a.record_ns(i * 1000));
+        (1..=3000u64).for_each(|i| b.record_ns(i * 7));
+        a.write_hdr(&dir.path().join("a.hdr")).unwrap();
+        let back = Latency::read_hdr(&dir.path().join("a.hdr")).unwrap();
+        assert_eq!(back.percentiles(), a.percentiles());
+        let mut merged = back;
+        merged.add(&b);
+        assert_eq!(merged.count(), 4000);
+        assert_eq!(merged.percentiles().max_ns, a.percentiles().max_ns);
+        std::fs::write(dir.path().join("bad.hdr"), b"not a histogram").unwrap();
+        assert!(Latency::read_hdr(&dir.path().join("bad.hdr")).is_err());
     }
 
     #[test]

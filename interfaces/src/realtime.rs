@@ -3,8 +3,8 @@
 //! not permit it, so balbot runs (with honest figures) on any Linux box.
 
 use thread_priority::{
-    set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy, ThreadPriority,
-    ThreadPriorityValue, ThreadSchedulePolicy,
+    set_thread_priority_and_policy, thread_native_id, NormalThreadSchedulePolicy, RealtimeThreadSchedulePolicy,
+    ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
 };
 
 /// Stack touched before the loop so its pages are resident [bytes].
@@ -159,6 +159,27 @@ pub fn setup_current_thread(req: &RtRequest) -> RtStatus {
         }
     }
     status
+}
+
+/// Give the calling thread back to the default scheduler on every CPU: a
+/// helper thread (record writer) must not inherit the SCHED_FIFO priority
+/// and the pinning of the loop thread that spawned it. Best effort.
+pub fn demote_current_thread() {
+    let _ = set_thread_priority_and_policy(
+        thread_native_id(),
+        ThreadPriority::Crossplatform(ThreadPriorityValue::try_from(0u8).unwrap_or_default()),
+        ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
+    );
+    let all = core_affinity::get_core_ids().unwrap_or_default();
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET only writes
+    // inside it for ids below CPU_SETSIZE.
+    unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        for core in all.iter().filter(|c| c.id < libc::CPU_SETSIZE as usize) {
+            libc::CPU_SET(core.id, &mut set);
+        }
+        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
 }
 
 /// Touch the stack the loop will use, so its pages are mapped and locked.

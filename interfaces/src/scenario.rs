@@ -25,6 +25,40 @@ pub enum ControlMode {
     Continuous,
 }
 
+/// When the plant applies the torque answering state k.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ApplyMode {
+    /// Within tick k, if the answer comes before the deadline (a share of the
+    /// period): no delay, half a period for the controller.
+    #[default]
+    SameTick,
+    /// At tick k + 1, as a drive on a cyclic fieldbus applies the command at
+    /// the next sync (EtherCAT CSP/CST, CANopen SYNC): the controller gets the
+    /// whole period, the loop one period of delay.
+    NextTick,
+}
+
+impl ApplyMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            ApplyMode::SameTick => "same-tick",
+            ApplyMode::NextTick => "next-tick",
+        }
+    }
+}
+
+impl std::str::FromStr for ApplyMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "same-tick" => Ok(ApplyMode::SameTick),
+            "next-tick" => Ok(ApplyMode::NextTick),
+            other => Err(format!("unknown apply mode `{other}` (same-tick, next-tick)")),
+        }
+    }
+}
+
 /// Which torque-free row the controller's kinematic level uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -64,6 +98,9 @@ pub struct PlantSpec {
     /// Ground friction coefficient; overrides the robot's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction_mu: Option<f64>,
+    /// When the torque answering a state is applied.
+    #[serde(default)]
+    pub apply: ApplyMode,
 }
 
 /// Initial state; every field defaults to zero (upright, at rest, at the origin).
@@ -123,6 +160,7 @@ pub struct ScenarioSpec {
     pub name: String,
     #[serde(default)]
     pub description: String,
+    /// Run length [s]; 0 runs until stopped (SIGINT/SIGTERM), two processes only.
     pub duration_s: f64,
     pub control_period_s: f64,
     /// Integrator steps per control period.
@@ -201,9 +239,15 @@ impl Scenario {
     fn validate(&self) -> Result<(), ConfigError> {
         let o = self.origin.as_str();
         let s = &self.spec;
-        positive(o, "duration_s", s.duration_s)?;
+        if !(s.duration_s.is_finite() && s.duration_s >= 0.0) {
+            return Err(ConfigError::new(
+                o,
+                "duration_s",
+                format!("must be a finite number of seconds >= 0 (0: until stopped), got {}", s.duration_s),
+            ));
+        }
         positive(o, "control_period_s", s.control_period_s)?;
-        if s.control_period_s > s.duration_s {
+        if s.duration_s > 0.0 && s.control_period_s > s.duration_s {
             return Err(ConfigError::new(o, "control_period_s", "must not exceed duration_s"));
         }
         if s.control_period_s < 1e-6 {
@@ -218,6 +262,9 @@ impl Scenario {
         }
         if s.substeps == 0 || s.substeps > MAX_SUBSTEPS {
             return Err(ConfigError::new(o, "substeps", format!("must be in 1..={MAX_SUBSTEPS}, got {}", s.substeps)));
+        }
+        if s.plant.apply == ApplyMode::NextTick && s.mode == ControlMode::Continuous {
+            return Err(ConfigError::new(o, "plant.apply", "a one-period delay needs mode = \"sampled\""));
         }
         if s.plant.realistic && s.mode == ControlMode::Continuous {
             return Err(ConfigError::new(o, "plant.realistic", "drive and sensor models need mode = \"sampled\""));
@@ -295,9 +342,18 @@ impl Scenario {
         (self.spec.control_period_s * 1e9).round() as u64
     }
 
-    /// Number of control periods in the run.
-    pub fn ticks(&self) -> u64 {
-        (self.spec.duration_s / self.spec.control_period_s).round() as u64
+    /// Number of control periods in the run; None runs until stopped.
+    pub fn ticks(&self) -> Option<u64> {
+        (self.spec.duration_s > 0.0).then(|| (self.spec.duration_s / self.spec.control_period_s).round() as u64)
+    }
+
+    /// The run has no end of its own (`duration_s = 0`).
+    pub fn is_unbounded(&self) -> bool {
+        self.spec.duration_s == 0.0
+    }
+
+    pub fn apply(&self) -> ApplyMode {
+        self.spec.plant.apply
     }
 
     /// The same scenario with another duration (validated again).
@@ -372,14 +428,17 @@ reference = { kind = "constant", value = 0.0 }
         assert_eq!(s.spec.substeps, DEFAULT_SUBSTEPS);
         assert_eq!(s.spec.mode, ControlMode::Sampled);
         assert_eq!(s.row_form(), Actuation::Body);
-        assert_eq!(s.ticks(), 1000);
+        assert_eq!(s.ticks(), Some(1000));
+        assert_eq!(s.apply(), ApplyMode::SameTick);
     }
 
     #[test]
     fn errors_name_the_key() {
         let cases = [
             (MINIMAL.replace("k_p = 100.0", "k_p = -1.0"), "controller.gains.k_p"),
-            (MINIMAL.replace("duration_s = 1.0", "duration_s = 0.0"), "duration_s"),
+            (MINIMAL.replace("duration_s = 1.0", "duration_s = -1.0"), "duration_s"),
+            (MINIMAL.replace("duration_s = 1.0", "duration_s = nan"), "duration_s"),
+            (MINIMAL.replace("\"body\" }", "\"body\", apply = \"later\" }"), "plant.apply"),
             (MINIMAL.replace("\"nxtway-gs\"", "\"nope\""), "robot.preset"),
             (MINIMAL.replace("[controller]", "[open_loop]\ntau1 = { kind = \"constant\", value = 0.0 }\ntau2 = { kind = \"constant\", value = 0.0 }\n[controller]"), "open_loop"),
         ];
@@ -402,6 +461,15 @@ reference = { kind = "constant", value = 0.0 }
     fn malformed_toml_gives_a_line() {
         let err = Scenario::from_toml_str("name = \"x\"\nduration_s = = 1\n", "bad.toml", None).unwrap_err();
         assert!(err.reason.contains("line 2"), "{err}");
+    }
+
+    #[test]
+    fn zero_duration_runs_until_stopped() {
+        let s = Scenario::from_toml_str(&MINIMAL.replace("duration_s = 1.0", "duration_s = 0.0"), "t", None).unwrap();
+        assert!(s.is_unbounded());
+        assert_eq!(s.ticks(), None);
+        let s = Scenario::from_toml_str(MINIMAL, "t", None).unwrap();
+        assert_eq!(s.with_duration(0.0).unwrap().ticks(), None);
     }
 
     #[test]

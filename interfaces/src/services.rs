@@ -192,22 +192,6 @@ pub fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventServi
         })
 }
 
-/// Shortest wait handed to iceoryx2 [ns]. iceoryx2 0.10 turns the timeout
-/// into a `timeval` for SO_RCVTIMEO with whole microseconds, and a zero
-/// `timeval` means *block forever*: a sub-microsecond timeout would hang
-/// the loop until the peer's next notification — forever if the peer died.
-pub const MIN_EVENT_WAIT_NS: u64 = 1_000;
-
-/// Wait on `listener` for at most `timeout_ns`; returns at once for a
-/// timeout below [`MIN_EVENT_WAIT_NS`] (the caller re-checks its deadline).
-#[inline]
-pub fn wait_for_event(listener: &iceoryx2::port::listener::Listener<ipc::Service>, timeout_ns: u64) {
-    if timeout_ns >= MIN_EVENT_WAIT_NS {
-        // A signal or a failed wait only ends this wait early; callers loop.
-        let _ = listener.timed_wait(|_| {}, core::time::Duration::from_nanos(timeout_ns));
-    }
-}
-
 /// A node for one balbot process. Signal handling stays with the process
 /// (its loop checks a flag), so iceoryx2 installs none.
 pub fn create_node(role: &str, names: &ServiceNames) -> Result<Node<ipc::Service>, ServiceError> {
@@ -227,23 +211,6 @@ pub fn create_node(role: &str, names: &ServiceNames) -> Result<Node<ipc::Service
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// iceoryx2 0.10 blocks forever on a sub-microsecond timeout; ours returns.
-    #[test]
-    fn sub_microsecond_wait_returns() {
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            let names = ServiceNames::new(&format!("subus-{}", std::process::id())).unwrap();
-            let node = create_node("subus", &names).unwrap();
-            let event = event_service(&node, &names.state_ready).unwrap();
-            let listener = event.listener_builder().create().unwrap();
-            for timeout_ns in [0, 1, 500, 999, 1_000, 20_000] {
-                wait_for_event(&listener, timeout_ns);
-            }
-            tx.send(()).unwrap();
-        });
-        assert!(rx.recv_timeout(std::time::Duration::from_secs(10)).is_ok(), "a short wait never returned");
-    }
 
     #[test]
     fn names_live_under_the_instance() {

@@ -30,6 +30,10 @@ pub mod state_flags {
     pub const LOCKSTEP: u32 = 1 << 4;
     /// The last sample of the run: the plant stops after it.
     pub const FINAL: u32 = 1 << 5;
+    /// The plant woke one or more whole periods late and skipped the ticks
+    /// between the previous state's seq and this one's (an overrun): a seq
+    /// gap with this flag is a skip, one without it a lost sample.
+    pub const SKIPPED: u32 = 1 << 6;
 }
 
 /// Bits of [`TorqueCommand::flags`].

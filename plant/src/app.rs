@@ -6,7 +6,7 @@
 use crate::backend::Backend;
 use crate::cli::PlantArgs;
 use crate::output;
-use crate::process::{PlantConfig, PlantLoop, DEFAULT_SPIN_MARGIN_NS};
+use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
 use balbot_interfaces::realtime::{rss_kb, termination_flag};
@@ -28,44 +28,67 @@ pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Resu
     }
 }
 
-/// The whole plant process for already parsed arguments.
-pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
-    let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
+/// Microseconds from the command line to nanoseconds, or an error naming the option.
+fn micros(option: &str, us: f64) -> Result<u64> {
+    if !(us.is_finite() && us >= 0.0) {
+        bail!("{option} must be a number of microseconds >= 0, got {us}");
+    }
+    Ok((us * 1e3) as u64)
+}
+
+/// Everything the loop needs, validated, before any shared memory exists.
+pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
     if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
         bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
     }
-    let watchdog = watchdog_config(&args)?;
     if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
         bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
     }
-    let names = ServiceNames::new(&args.instance)?;
+    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
+        bail!("--startup-timeout must be a positive number of seconds, got {}", args.startup_timeout);
+    }
     let period_ns = scenario.period_ns();
-    let cfg = PlantConfig {
-        names,
+    let apply_margin_ns = match args.apply_margin_us {
+        Some(us) => micros("--apply-margin-us", us)?,
+        None => DEFAULT_APPLY_MARGIN_NS.min(period_ns / 20),
+    };
+    if apply_margin_ns >= period_ns {
+        bail!("--apply-margin-us must be shorter than the period ({} us)", period_ns / 1000);
+    }
+    Ok(PlantConfig {
+        names: ServiceNames::new(&args.instance)?,
         period_ns,
         ticks: scenario.ticks(),
         deadline_ns: (period_ns as f64 * args.deadline_frac) as u64,
+        apply: args.apply.unwrap_or(scenario.apply()),
+        apply_margin_ns,
         wait: args.wait,
         lockstep: args.lockstep,
         spin_margin_ns: match args.spin_margin_us {
-            Some(us) if us >= 0.0 && us.is_finite() => (us * 1e3) as u64,
-            Some(us) => bail!("--spin-margin-us must be >= 0, got {us}"),
+            Some(us) => micros("--spin-margin-us", us)?,
             None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
         fall_limit_rad: args.fall_limit,
-        watchdog,
+        watchdog: watchdog_config(args)?,
         command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
-    };
+    })
+}
 
+/// The whole plant process for already parsed arguments.
+pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
+    let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
+    let cfg = config(&args, &scenario)?;
     let stop = termination_flag().context("installing signal handlers")?;
-
     let rearm = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
 
     let backend = make(&scenario)?;
-    // After the loop preallocated its buffers, so mlockall faults them in now.
-    let mut plant = PlantLoop::new(cfg, backend)?;
+    let model = Model::new(scenario.robot);
+    let sinks = output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.period_ns)
+        .with_context(|| format!("opening the record files in {}", args.out.display()))?;
+    // After the loop and its rings exist, so mlockall faults them in now.
+    let mut plant = PlantLoop::new(cfg, backend, sinks)?;
     let rt = args.rt.apply(program, args.wait == WaitMode::Spin);
     plant.set_rearm_flag(rearm);
     plant.stats.rss_start_kb = rss_kb();
@@ -73,18 +96,22 @@ pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenar
     plant.stats.rss_end_kb = rss_kb();
 
     // Whatever happened, keep what was recorded.
-    let model = Model::new(scenario.robot);
-    let rows = output::trajectory(&model, scenario.actuation(), plant.records());
-    output::write_all(&args.out, &rows, &plant.stats, &plant.latency, &rt.describe())
+    let record_error = plant.finish_records();
+    output::write_all(&args.out, &plant.stats, &plant.latency, &rt.describe())
         .with_context(|| format!("writing results to {}", args.out.display()))?;
     result?;
+    if let Some(e) = record_error {
+        bail!("the record files in {} are incomplete: {e}", args.out.display());
+    }
     let s = &plant.stats;
     eprintln!(
-        "{program}: {} states, {} answered in time, {} deadline misses, {} seq gaps ({})",
+        "{program}: {} states, {} answered in time, {} deadline misses, {} skipped, {} seq gaps, {} records dropped ({})",
         s.states_published,
         s.answered_in_time,
         s.deadline_misses,
+        s.skipped_ticks,
         s.seq_gaps,
+        s.dropped_records,
         rt.describe()
     );
     Ok(())

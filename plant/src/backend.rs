@@ -26,9 +26,12 @@ pub trait Backend {
     /// The controller answered: enable the drives (torque flows from here on).
     fn activate(&mut self) -> Result<(), BackendError>;
 
-    /// The state at the start of this tick. Hot path: no allocation, no blocking
-    /// beyond the device read itself.
-    fn read(&mut self) -> Result<RobotState, BackendError>;
+    /// The state at the start of tick `tick` (plant time `tick` × period).
+    /// Ticks come in order but may skip after an overrun: a real robot has
+    /// moved on by itself; a simulator must advance over the skipped periods
+    /// under the command it holds. Hot path: no allocation, no blocking beyond
+    /// the device read itself.
+    fn read(&mut self, tick: u64) -> Result<RobotState, BackendError>;
 
     /// Command `tau_nm` for the coming period; returns what the drives apply.
     /// Hot path.

@@ -2,6 +2,7 @@
 
 use balbot_interfaces::realtime::RtArgs;
 use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
+use balbot_interfaces::ApplyMode;
 use clap::Parser;
 use std::path::PathBuf;
 
@@ -16,12 +17,21 @@ pub struct PlantArgs {
     /// Tick rate [Hz]; overrides the scenario's control period.
     #[arg(long)]
     pub rate: Option<f64>,
-    /// Run length [s]; overrides the scenario's duration.
-    #[arg(long)]
+    /// Run length [s]; overrides the scenario's duration. 0: until SIGINT/SIGTERM.
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Answer deadline as a share of the period.
+    /// When the torque answering state k is applied: `same-tick` (within
+    /// tick k, by the deadline) or `next-tick` (at tick k + 1, as a fieldbus
+    /// drive). Overrides the scenario's `plant.apply`.
+    #[arg(long)]
+    pub apply: Option<ApplyMode>,
+    /// `same-tick`: answer deadline as a share of the period.
     #[arg(long, default_value_t = 0.5)]
     pub deadline_frac: f64,
+    /// `next-tick`: the answer is due this long before the next tick [us].
+    /// Default: min(20 us, a twentieth of the period).
+    #[arg(long)]
+    pub apply_margin_us: Option<f64>,
     /// How to wait for the torque: event (block) or spin (busy-poll).
     #[arg(long, default_value = "event")]
     pub wait: WaitMode,

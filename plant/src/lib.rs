@@ -5,10 +5,12 @@
 pub mod app;
 pub mod backend;
 pub mod cli;
+pub mod command;
 pub mod drive;
 pub mod integrator;
 pub mod output;
 pub mod process;
+pub mod records;
 pub mod sensors;
 pub mod sim_backend;
 pub mod simulator;

@@ -1,24 +1,35 @@
-//! The plant process's loop: the robot's clock. Every tick k it publishes
-//! state k (loaned in shared memory, written in place, sent), wakes the
-//! controller, waits for the torque that answers seq k until the deadline,
-//! applies it (or holds the previous one and counts a miss), and sleeps to
-//! the absolute time of tick k + 1.
+//! The plant process's loop: the robot's clock. Every tick k it reads the
+//! backend, publishes state k (loaned in shared memory, written in place,
+//! sent), wakes the controller, and applies a torque:
 //!
-//! Everything that allocates — node, services, ports, the record buffer —
-//! happens in [`PlantLoop::new`]; the tick itself only touches preallocated
-//! memory, the IPC and the clock.
+//! - `same-tick`: the answer to state k, if it comes before the deadline (a
+//!   share of the period), else the previous torque held (a miss);
+//! - `next-tick`: the answer to state k − 1, which had until tick k (less a
+//!   small margin) to come — a cyclic fieldbus drive's timing.
+//!
+//! The clock never waits on its peer: every wait for an answer ends at its
+//! deadline within the OS timer's lateness (`wait::EventWait`),
+//! answered or not. A wake-up one or more whole periods late skips the
+//! missed ticks (counted, flagged SKIPPED on the next state) instead of
+//! firing them back to back; the backend moves on over the real elapsed
+//! time. Everything that allocates — node, services, ports, the record
+//! rings — happens in [`PlantLoop::new`]; a tick only touches preallocated
+//! memory, the IPC and the clock, and hands its record to a ring.
 
 use crate::backend::{Backend, BackendError};
+use crate::command::{judge, Verdict};
+use crate::records::{PlantEvent, TickRecord};
 use crate::trajectory::ControlTrace;
 use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
 use balbot_interfaces::alloc_audit;
 use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
+use balbot_interfaces::cpu::CpuTime;
 use balbot_interfaces::latency::Latency;
+use balbot_interfaces::record::RecordSink;
 use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wire::{
-    plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS,
-};
-use balbot_interfaces::RobotState;
+use balbot_interfaces::wait::{self, EventWait};
+use balbot_interfaces::wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
+use balbot_interfaces::{ApplyMode, RobotState};
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -39,8 +50,16 @@ const LOCKSTEP_ANSWER_TIMEOUT_NS: u64 = 5_000_000_000;
 /// the RT throttling budget) [ns]. Covers a VM's typical timer
 /// wake-up latency.
 pub const DEFAULT_SPIN_MARGIN_NS: u64 = 200_000;
-/// Longest single block on the wake-up event, so a stop request is seen.
+/// `next-tick`: the answer to state k must be in by tick k + 1 less this
+/// margin, unless told otherwise (capped at a twentieth of the period) [ns].
+/// It leaves the plant time to take the sample before the tick it applies at.
+pub const DEFAULT_APPLY_MARGIN_NS: u64 = 20_000;
+/// Longest single block on the wake-up event in lockstep, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
+/// Tick records the ring holds: 3.3 s at 10 kHz of slack for a stalled disk.
+pub const TICK_RING_CAPACITY: usize = 32_768;
+/// Events the ring holds (safe-mode transitions, overruns).
+pub const EVENT_RING_CAPACITY: usize = 1_024;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
@@ -70,10 +89,14 @@ fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> PlantError 
 pub struct PlantConfig {
     pub names: ServiceNames,
     pub period_ns: u64,
-    /// Ticks after tick 0; the run publishes states 0..=ticks (the last one FINAL).
-    pub ticks: u64,
-    /// Answer deadline after the tick's scheduled start [ns].
+    /// Ticks after tick 0; the run publishes states 0..=ticks (the last one
+    /// FINAL). None: until stopped.
+    pub ticks: Option<u64>,
+    /// `same-tick`: answer deadline after the tick's scheduled start [ns].
     pub deadline_ns: u64,
+    pub apply: ApplyMode,
+    /// `next-tick`: the answer is due this long before the next tick [ns].
+    pub apply_margin_ns: u64,
     pub wait: WaitMode,
     /// Wait for every answer, no clock: as fast as both processes go.
     pub lockstep: bool,
@@ -89,14 +112,28 @@ pub struct PlantConfig {
     pub command_limit_nm: Option<f64>,
 }
 
+impl PlantConfig {
+    /// When the answer to the state of the tick scheduled at `scheduled_ns` is due.
+    pub fn answer_deadline_ns(&self, scheduled_ns: u64) -> u64 {
+        match self.apply {
+            ApplyMode::SameTick => scheduled_ns + self.deadline_ns,
+            ApplyMode::NextTick => scheduled_ns + self.period_ns - self.apply_margin_ns.min(self.period_ns),
+        }
+    }
+}
+
 /// Counters of one run.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantStats {
     pub period_ns: u64,
+    /// When each answer is due, after the tick it answers [ns].
     pub deadline_ns: u64,
+    pub apply: String,
     pub wait: String,
     pub lockstep: bool,
-    /// States published (ticks + 1 for a full run).
+    /// CLOCK_MONOTONIC of tick 0's scheduled start [ns] (0 before the clock started).
+    pub clock_start_ns: u64,
+    /// States published (ticks + 1 for a full run, less skipped ticks).
     pub states_published: u64,
     /// Answers received before their deadline.
     pub answered_in_time: u64,
@@ -104,6 +141,9 @@ pub struct PlantStats {
     pub deadline_misses: u64,
     /// First tick that missed, if any.
     pub first_miss_tick: Option<u64>,
+    /// Wake-ups one or more whole periods late, and the ticks they skipped.
+    pub overruns: u64,
+    pub skipped_ticks: u64,
     /// Answers that arrived after their deadline (ignored).
     pub late_answers: u64,
     /// Answers for a seq never published (ignored).
@@ -130,19 +170,53 @@ pub struct PlantStats {
     pub fallen_ticks: u64,
     /// Ticks for which no answer arrived at all, in time or late.
     pub seq_gaps: u64,
+    /// Tick records the ring had no room for: rows missing from trajectory.csv.
+    pub dropped_records: u64,
+    /// Events the ring had no room for: lines missing from plant-events.csv.
+    pub dropped_events: u64,
     pub stopped_by_signal: bool,
+    /// CPU time of the loop thread and of the whole process over the run [ns].
+    pub cpu_loop: CpuTime,
+    pub cpu_process: CpuTime,
     /// Resident memory before and after the loop [kB].
     pub rss_start_kb: Option<u64>,
     pub rss_end_kb: Option<u64>,
 }
 
-/// What one tick recorded (contact forces are computed after the run).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct TickRecord {
-    pub t_s: f64,
-    pub state: RobotState,
-    pub tau_nm: Vector2<f64>,
-    pub trace: Option<ControlTrace>,
+impl PlantStats {
+    /// Add a later session's counters (the launcher's merged report).
+    pub fn absorb(&mut self, later: &PlantStats) {
+        let sum = |a: &mut u64, b: u64| *a += b;
+        sum(&mut self.states_published, later.states_published);
+        sum(&mut self.answered_in_time, later.answered_in_time);
+        sum(&mut self.deadline_misses, later.deadline_misses);
+        sum(&mut self.overruns, later.overruns);
+        sum(&mut self.skipped_ticks, later.skipped_ticks);
+        sum(&mut self.late_answers, later.late_answers);
+        sum(&mut self.foreign_answers, later.foreign_answers);
+        sum(&mut self.rejected_commands, later.rejected_commands);
+        sum(&mut self.future_commands, later.future_commands);
+        sum(&mut self.clamped_commands, later.clamped_commands);
+        sum(&mut self.safe_mode_entries, later.safe_mode_entries);
+        sum(&mut self.safe_mode_exits, later.safe_mode_exits);
+        sum(&mut self.safe_mode_ticks, later.safe_mode_ticks);
+        sum(&mut self.flagged_commands, later.flagged_commands);
+        sum(&mut self.saturated_ticks, later.saturated_ticks);
+        sum(&mut self.fallen_ticks, later.fallen_ticks);
+        sum(&mut self.seq_gaps, later.seq_gaps);
+        sum(&mut self.dropped_records, later.dropped_records);
+        sum(&mut self.dropped_events, later.dropped_events);
+        self.first_miss_tick = self.first_miss_tick.or(later.first_miss_tick);
+        self.first_safe_tick = self.first_safe_tick.or(later.first_safe_tick);
+        self.last_resume_tick = later.last_resume_tick.or(self.last_resume_tick);
+        self.longest_invalid_streak = self.longest_invalid_streak.max(later.longest_invalid_streak);
+        self.stopped_by_signal |= later.stopped_by_signal;
+        for (a, b) in [(&mut self.cpu_loop, &later.cpu_loop), (&mut self.cpu_process, &later.cpu_process)] {
+            a.user_ns += b.user_ns;
+            a.system_ns += b.system_ns;
+        }
+        self.rss_end_kb = later.rss_end_kb;
+    }
 }
 
 /// Latency histograms of the plant side [ns].
@@ -152,6 +226,21 @@ pub struct PlantLatency {
     pub round_trip: Latency,
     /// Actual wake-up − scheduled tick start.
     pub jitter: Latency,
+    /// Wake-up after an unanswered deadline − the deadline.
+    pub deadline_overshoot: Latency,
+}
+
+/// Where the loop's records go.
+pub struct PlantSinks {
+    pub ticks: RecordSink<TickRecord>,
+    pub events: RecordSink<PlantEvent>,
+}
+
+impl PlantSinks {
+    /// Records to nowhere (tests).
+    pub fn discard() -> std::io::Result<Self> {
+        Ok(Self { ticks: RecordSink::discard(1024)?, events: RecordSink::discard(64)? })
+    }
 }
 
 struct Ports {
@@ -172,24 +261,44 @@ pub struct Answer {
     pub receive_ns: u64,
 }
 
+/// next-tick: a tick whose answer is still to come.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    seq: u64,
+    publish_ns: u64,
+    scheduled_ns: u64,
+    /// Its row, waiting for the trace the answer carries.
+    record: TickRecord,
+}
+
+/// The plant's decision for one period: what the drives get.
+#[derive(Debug, Clone, Copy, Default)]
+struct Decision {
+    command: Vector2<f64>,
+    trace: Option<ControlTrace>,
+}
+
 pub struct PlantLoop<B: Backend> {
     cfg: PlantConfig,
     ports: Ports,
     backend: B,
     pub stats: PlantStats,
     pub latency: PlantLatency,
-    records: Vec<TickRecord>,
+    sinks: PlantSinks,
     held_tau: Vector2<f64>,
-    last_flags: u32,
-    final_seq: u64,
+    /// Flags the next state carries (decided or applied since the last one).
+    next_flags: u32,
+    final_seq: Option<u64>,
     watchdog: Watchdog,
     invalid_streak: u64,
+    last_valid_tick: Option<u64>,
     rearm: Option<std::sync::Arc<AtomicBool>>,
+    event_wait: EventWait,
 }
 
 impl<B: Backend> PlantLoop<B> {
-    /// Configure the backend, create node, services and ports, preallocate.
-    pub fn new(cfg: PlantConfig, mut backend: B) -> Result<Self, PlantError> {
+    /// Configure the backend, create node, services and ports.
+    pub fn new(cfg: PlantConfig, mut backend: B, sinks: PlantSinks) -> Result<Self, PlantError> {
         backend.configure(cfg.period_ns)?;
         let node = services::create_node("plant", &cfg.names)?;
         let state_service = services::state_service(&node, &cfg.names)?;
@@ -207,13 +316,14 @@ impl<B: Backend> PlantLoop<B> {
         let torque_ready = torque_event.listener_builder().create().map_err(ipc("torque listener"))?;
         let stats = PlantStats {
             period_ns: cfg.period_ns,
-            deadline_ns: cfg.deadline_ns,
+            deadline_ns: cfg.answer_deadline_ns(0),
+            apply: cfg.apply.name().to_string(),
             wait: cfg.wait.name().to_string(),
             lockstep: cfg.lockstep,
             ..PlantStats::default()
         };
-        let records = Vec::with_capacity(cfg.ticks as usize + 1);
-        let cfg_watchdog = cfg.watchdog;
+        let watchdog = Watchdog::new(cfg.watchdog);
+        let event_wait = EventWait::calibrated();
         Ok(Self {
             final_seq: cfg.ticks,
             cfg,
@@ -230,12 +340,14 @@ impl<B: Backend> PlantLoop<B> {
             backend,
             stats,
             latency: PlantLatency::default(),
-            records,
+            sinks,
             held_tau: Vector2::zeros(),
-            last_flags: 0,
-            watchdog: Watchdog::new(cfg_watchdog),
+            next_flags: 0,
+            watchdog,
             invalid_streak: 0,
+            last_valid_tick: None,
             rearm: None,
+            event_wait,
         })
     }
 
@@ -246,10 +358,6 @@ impl<B: Backend> PlantLoop<B> {
 
     pub fn backend(&self) -> &B {
         &self.backend
-    }
-
-    pub fn records(&self) -> &[TickRecord] {
-        &self.records
     }
 
     /// A controller publishes torques on this instance and subscribes to its
@@ -277,55 +385,165 @@ impl<B: Backend> PlantLoop<B> {
         Ok(())
     }
 
-    /// The whole run: wait for a controller, tick to the end or until `stop`.
+    /// The whole run: wait for a controller, tick to the end or until `stop`,
+    /// then let the record writers finish.
     pub fn run(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         self.wait_for_controller(stop)?;
         self.backend.activate()?;
+        let (cpu_loop, cpu_process) = (CpuTime::thread(), CpuTime::process());
         let result = self.ticks(stop);
+        self.stats.cpu_loop = CpuTime::thread().since(&cpu_loop);
+        self.stats.cpu_process = CpuTime::process().since(&cpu_process);
         self.backend.deactivate();
         result
     }
 
+    /// Stop the record writers once everything is in the rings; returns the
+    /// first write error, if any.
+    pub fn finish_records(&mut self) -> Option<String> {
+        self.stats.dropped_records = self.sinks.ticks.dropped();
+        self.stats.dropped_events = self.sinks.events.dropped();
+        let ticks = self.sinks.ticks.finish();
+        let events = self.sinks.events.finish();
+        ticks.error.or(events.error)
+    }
+
+    fn is_final(&self, seq: u64) -> bool {
+        self.final_seq.is_some_and(|f| seq >= f)
+    }
+
     fn ticks(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         let period = self.cfg.period_ns;
+        wait::drain_events(&self.ports.torque_ready);
         // First tick one period from now: the controller is connected and warm.
         let start = monotonic_ns() + period;
+        self.stats.clock_start_ns = start;
+        self.sinks.events.push(PlantEvent::ClockStarted { clock_start_ns: start });
         let mut seq = 0u64;
+        // next-tick: the tick before, whose answer is collected at this one.
+        let mut previous: Option<Pending> = None;
         loop {
-            if stop.load(Ordering::Relaxed) && seq < self.final_seq {
+            if stop.load(Ordering::Relaxed) && !self.is_final(seq) {
                 // Finish cleanly: this tick becomes the last one.
-                self.final_seq = seq;
+                self.final_seq = Some(seq);
                 self.stats.stopped_by_signal = true;
             }
-            let scheduled = start + seq * period;
-            let deadline = if self.cfg.lockstep {
-                None
-            } else {
+            let mut scheduled = start + seq * period;
+            if !self.cfg.lockstep {
                 self.sleep_until_tick(scheduled);
-                self.latency.jitter.record_ns(monotonic_ns().saturating_sub(scheduled));
-                Some(scheduled + self.cfg.deadline_ns)
+                let now = monotonic_ns();
+                if let Some(skip) = self.overrun(seq, now.saturating_sub(scheduled) / period) {
+                    seq += skip;
+                    scheduled = start + seq * period;
+                }
+                self.latency.jitter.record_ns(now.saturating_sub(scheduled));
+            }
+            let state = self.backend.read(seq)?;
+            let decision = match self.cfg.apply {
+                ApplyMode::SameTick => None,
+                // The answer to the previous state was due by now; before the
+                // first answer the drives hold zero.
+                ApplyMode::NextTick => Some(match previous.take() {
+                    Some(p) => self.collect_previous(p, &state, stop)?,
+                    None => Decision::default(),
+                }),
             };
-            let state = self.backend.read()?;
             let publish_ns = self.publish_state(seq, &state)?;
-            let answer = self.await_answer(seq, deadline, stop)?;
-            self.finish_tick(seq, &state, publish_ns, answer)?;
-            if seq >= self.final_seq {
+            let decision = match decision {
+                Some(d) => d,
+                None => {
+                    let deadline = (!self.cfg.lockstep).then(|| scheduled + self.cfg.deadline_ns);
+                    let answer = self.await_answer(seq, deadline, stop)?;
+                    self.decide(seq, publish_ns, answer, &state)
+                }
+            };
+            let applied = self.apply(&decision, &state)?;
+            let record = self.tick_record(seq, &state, applied, decision.trace);
+            match self.cfg.apply {
+                ApplyMode::SameTick => {
+                    self.sinks.ticks.push(record);
+                }
+                // The row waits for the trace of this state's answer.
+                ApplyMode::NextTick => previous = Some(Pending { seq, publish_ns, scheduled_ns: scheduled, record }),
+            }
+            if self.is_final(seq) {
                 break;
             }
             seq += 1;
         }
-        // Answers still in flight count as late, not lost: collect them for a
-        // few periods (off the clock: the run is over).
-        let settle_until = monotonic_ns() + 4 * period;
+        if let Some(p) = previous {
+            // The final state's answer is never applied, but counted and recorded.
+            if !self.cfg.lockstep {
+                self.sleep_until_tick(p.scheduled_ns + period);
+            }
+            let state = p.record.state;
+            self.collect_previous(p, &state, stop)?;
+        }
+        self.collect_late_answers();
+        Ok(())
+    }
+
+    /// next-tick: the answer to the previous tick's state, due by this tick
+    /// less the margin: judge it, record that tick's row with its trace.
+    fn collect_previous(&mut self, p: Pending, state: &RobotState, stop: &AtomicBool) -> Result<Decision, PlantError> {
+        let answer = if self.cfg.lockstep {
+            self.await_answer(p.seq, None, stop)?
+        } else {
+            self.collect_answer(p.seq, self.cfg.answer_deadline_ns(p.scheduled_ns))
+        };
+        let decision = self.decide(p.seq, p.publish_ns, answer, state);
+        self.sinks.ticks.push(TickRecord { trace: decision.trace, ..p.record });
+        Ok(decision)
+    }
+
+    /// next-tick, real time: the answer to `seq` if it is in, published by
+    /// `deadline_ns` (an answer published later is late, even if it made it
+    /// in before this tick woke). No wait: this tick's own wake-up is the
+    /// deadline's timer, so a tick costs one timer event, not two.
+    fn collect_answer(&mut self, seq: u64, deadline_ns: u64) -> Option<Answer> {
+        let now = monotonic_ns();
+        match self.poll_answer(seq) {
+            Some(a) if a.command.publish_time_ns <= deadline_ns => Some(a),
+            late => {
+                if late.is_some() {
+                    self.stats.late_answers += 1;
+                }
+                self.latency.deadline_overshoot.record_ns(now.saturating_sub(deadline_ns));
+                None
+            }
+        }
+    }
+
+    /// Woke `periods_late` whole periods after tick `seq`'s start: skip to the
+    /// latest tick boundary (never past the final tick). Returns the ticks skipped.
+    fn overrun(&mut self, seq: u64, periods_late: u64) -> Option<u64> {
+        let skip = match self.final_seq {
+            Some(f) => periods_late.min(f.saturating_sub(seq)),
+            None => periods_late,
+        };
+        if skip == 0 {
+            return None;
+        }
+        self.stats.overruns += 1;
+        self.stats.skipped_ticks += skip;
+        self.next_flags |= state_flags::SKIPPED;
+        self.sinks.events.push(PlantEvent::Overrun { tick: seq + skip, skipped: skip });
+        Some(skip)
+    }
+
+    /// Answers still in flight count as late, not lost: collect them for a
+    /// few periods (off the clock: the run is over).
+    fn collect_late_answers(&mut self) {
+        let settle_until = monotonic_ns() + 4 * self.cfg.period_ns;
+        let after_last = self.final_seq.map_or(u64::MAX, |f| f + 1);
         while self.stats.answered_in_time + self.stats.late_answers < self.stats.states_published
             && monotonic_ns() < settle_until
         {
-            self.drain_late(self.final_seq + 1);
+            let _ = self.poll_answer(after_last);
             std::thread::yield_now();
         }
         self.stats.seq_gaps =
             self.stats.states_published.saturating_sub(self.stats.answered_in_time + self.stats.late_answers);
-        Ok(())
     }
 
     /// Event mode: one absolute sleep. Spin mode: sleep to the margin, spin the rest.
@@ -344,20 +562,20 @@ impl<B: Backend> PlantLoop<B> {
     /// Loan a state sample, write it in place, send it, wake the controller.
     /// Returns the publish time [ns].
     pub fn publish_state(&mut self, seq: u64, state: &RobotState) -> Result<u64, PlantError> {
-        let mut flags = self.last_flags;
+        let mut flags = core::mem::take(&mut self.next_flags);
         if self.cfg.lockstep {
             flags |= state_flags::LOCKSTEP;
         }
         if state.alpha().abs() > self.cfg.fall_limit_rad {
             flags |= state_flags::FALLEN;
         }
-        if seq >= self.final_seq {
+        if self.is_final(seq) {
             flags |= state_flags::FINAL;
         }
         let state_pub = &self.ports.state_pub;
-        let mut sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(ipc("loan state"))?;
+        let sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(ipc("loan state"))?;
         let publish_ns = monotonic_ns();
-        sample.payload_mut().write(StateSample {
+        let sample = sample.write_payload(StateSample {
             seq,
             plant_time_ns: plant_time_ns(seq, self.cfg.period_ns),
             publish_time_ns: publish_ns,
@@ -368,8 +586,6 @@ impl<B: Backend> PlantLoop<B> {
             flags,
             reserved: 0,
         });
-        // SAFETY: the payload was fully written just above.
-        let sample = unsafe { sample.assume_init() };
         sample.send().map_err(ipc("send state"))?;
         self.ports.state_ready.notify().map_err(ipc("notify state"))?;
         self.stats.states_published += 1;
@@ -392,11 +608,9 @@ impl<B: Backend> PlantLoop<B> {
         found
     }
 
-    fn drain_late(&mut self, next_seq: u64) {
-        let _ = self.poll_answer(next_seq);
-    }
-
     /// Wait for the answer to `seq` until `deadline_ns` (None: lockstep).
+    /// An unanswered real-time wait ends at the deadline, within the OS
+    /// timer's lateness, in either wait mode.
     fn await_answer(
         &mut self,
         seq: u64,
@@ -409,9 +623,12 @@ impl<B: Backend> PlantLoop<B> {
                 return Ok(Some(answer));
             }
             let now = monotonic_ns();
-            let remaining = match deadline_ns {
-                Some(d) if now >= d => return Ok(None),
-                Some(d) => d - now,
+            let wait_until = match deadline_ns {
+                Some(d) if now >= d => {
+                    self.latency.deadline_overshoot.record_ns(now - d);
+                    return Ok(None);
+                }
+                Some(d) => d,
                 None => {
                     if now - started > LOCKSTEP_ANSWER_TIMEOUT_NS {
                         return Err(PlantError::LockstepTimeout {
@@ -419,52 +636,49 @@ impl<B: Backend> PlantLoop<B> {
                             timeout_s: LOCKSTEP_ANSWER_TIMEOUT_NS as f64 * 1e-9,
                         });
                     }
-                    if stop.load(Ordering::Relaxed) && seq < self.final_seq {
+                    if stop.load(Ordering::Relaxed) && !self.is_final(seq) {
                         return Ok(None);
                     }
-                    MAX_EVENT_WAIT_NS
+                    now + MAX_EVENT_WAIT_NS
                 }
             };
             match self.cfg.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
-                WaitMode::Event => services::wait_for_event(&self.ports.torque_ready, remaining.min(MAX_EVENT_WAIT_NS)),
+                WaitMode::Event => {
+                    self.event_wait.until(&self.ports.torque_ready, wait_until);
+                }
             }
         }
     }
 
-    /// Validate the answer (or hold the previous torque), run the watchdog,
-    /// apply, record, advance.
-    pub fn finish_tick(
-        &mut self,
-        seq: u64,
-        state: &RobotState,
-        publish_ns: u64,
-        answer: Option<Answer>,
-    ) -> Result<(), PlantError> {
+    /// Judge the answer (or its absence), run the watchdog: what the drives
+    /// get for the coming period, and the flags the next published state carries.
+    fn decide(&mut self, seq: u64, publish_ns: u64, answer: Option<Answer>, state: &RobotState) -> Decision {
         let mut flags = 0;
         let mut trace = None;
         let mut valid = false;
         match answer {
             Some(a) => {
                 self.stats.answered_in_time += 1;
-                self.latency.round_trip.record_ns(a.receive_ns.saturating_sub(publish_ns));
+                // same-tick: until the plant had it; next-tick: until the
+                // controller published it (the plant takes it at the next tick).
+                let answered_ns = match self.cfg.apply {
+                    ApplyMode::SameTick => a.receive_ns,
+                    ApplyMode::NextTick => a.command.publish_time_ns,
+                };
+                self.latency.round_trip.record_ns(answered_ns.saturating_sub(publish_ns));
                 let c = &a.command;
-                if !c.tau_nm.iter().all(|v| v.is_finite()) {
-                    self.stats.rejected_commands += 1;
-                } else if c.publish_time_ns > a.receive_ns + FUTURE_TOLERANCE_NS {
-                    self.stats.future_commands += 1;
-                } else {
-                    let mut tau = c.tau();
-                    if let Some(limit) = self.cfg.command_limit_nm {
-                        let clamped = tau.map(|t| t.clamp(-limit, limit));
-                        if clamped != tau {
+                match judge(c, a.receive_ns, self.cfg.command_limit_nm) {
+                    Verdict::Apply { tau_nm, clamped } => {
+                        if clamped {
                             self.stats.clamped_commands += 1;
                             flags |= state_flags::SATURATED;
                         }
-                        tau = clamped;
+                        self.held_tau = tau_nm;
+                        valid = true;
                     }
-                    self.held_tau = tau;
-                    valid = true;
+                    Verdict::NonFinite => self.stats.rejected_commands += 1,
+                    Verdict::FromFuture => self.stats.future_commands += 1,
                 }
                 if c.flags & torque_flags::ZERO_TORQUE != 0 {
                     self.stats.flagged_commands += 1;
@@ -483,6 +697,7 @@ impl<B: Backend> PlantLoop<B> {
         }
         if valid {
             self.invalid_streak = 0;
+            self.last_valid_tick = Some(seq);
         } else {
             self.invalid_streak += 1;
             self.stats.longest_invalid_streak = self.stats.longest_invalid_streak.max(self.invalid_streak);
@@ -495,10 +710,15 @@ impl<B: Backend> PlantLoop<B> {
             Transition::EnteredSafeMode => {
                 self.stats.safe_mode_entries += 1;
                 self.stats.first_safe_tick.get_or_insert(seq);
+                self.sinks
+                    .events
+                    .push(PlantEvent::SafeModeEntered { tick: seq, last_valid_tick: self.last_valid_tick });
             }
-            Transition::Resumed => {
+            Transition::Resumed { good_streak } => {
                 self.stats.safe_mode_exits += 1;
                 self.stats.last_resume_tick = Some(seq);
+                let first_valid_tick = seq + 1 - u64::from(good_streak).min(seq + 1);
+                self.sinks.events.push(PlantEvent::SafeModeLeft { tick: seq, first_valid_tick });
             }
             Transition::None => {}
         }
@@ -509,24 +729,36 @@ impl<B: Backend> PlantLoop<B> {
         } else {
             self.held_tau
         };
+        // The next state published carries them: DEADLINE_MISSED on state k
+        // says the answer to state k − 1 missed, in either apply mode.
+        self.next_flags |= flags;
+        Decision { command, trace }
+    }
 
+    /// Hand the decision to the drives; returns what they deliver.
+    fn apply(&mut self, decision: &Decision, state: &RobotState) -> Result<Vector2<f64>, PlantError> {
         if state.alpha().abs() > self.cfg.fall_limit_rad {
             self.stats.fallen_ticks += 1;
         }
-        let t_s = balbot_interfaces::wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
         // The final tick is applied too (the drives hold it until deactivate),
         // so its row carries what the drives delivered, as `balbot sim` records.
-        let applied = self.backend.write(&command)?;
+        let applied = self.backend.write(&decision.command)?;
         if applied.saturated {
-            flags |= state_flags::SATURATED;
+            self.next_flags |= state_flags::SATURATED;
             self.stats.saturated_ticks += 1;
         }
-        let applied = applied.tau_nm;
-        if self.records.len() < self.records.capacity() {
-            let recorded = self.backend.ground_truth().unwrap_or(*state);
-            self.records.push(TickRecord { t_s, state: recorded, tau_nm: applied, trace });
-        }
-        self.last_flags = flags;
-        Ok(())
+        Ok(applied.tau_nm)
+    }
+
+    fn tick_record(
+        &self,
+        seq: u64,
+        state: &RobotState,
+        tau_nm: Vector2<f64>,
+        trace: Option<ControlTrace>,
+    ) -> TickRecord {
+        let t_s = balbot_interfaces::wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
+        let recorded = self.backend.ground_truth().unwrap_or(*state);
+        TickRecord { t_s, state: recorded, tau_nm, trace }
     }
 }

@@ -11,12 +11,14 @@ pub struct SimBackend {
     sim: Simulator,
     active: bool,
     truth: RobotState,
+    /// The command the drives hold between writes [N·m].
+    held: Vector2<f64>,
 }
 
 impl SimBackend {
     pub fn new(sim: Simulator) -> Self {
         let truth = *sim.state();
-        Self { sim, active: false, truth }
+        Self { sim, active: false, truth, held: Vector2::zeros() }
     }
 
     pub fn simulator(&self) -> &Simulator {
@@ -44,7 +46,12 @@ impl Backend for SimBackend {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<RobotState, BackendError> {
+    fn read(&mut self, tick: u64) -> Result<RobotState, BackendError> {
+        // Skipped ticks (the plant woke late): the robot did not pause; the
+        // drives held the last command over them.
+        while self.sim.tick() < tick {
+            self.sim.step(&self.held);
+        }
         self.truth = *self.sim.state();
         Ok(self.sim.measure())
     }
@@ -55,8 +62,8 @@ impl Backend for SimBackend {
 
     fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
         // Inactive drives deliver nothing, but the robot still moves (falls).
-        let command = if self.active { *tau_nm } else { Vector2::zeros() };
-        Ok(self.sim.step(&command))
+        self.held = if self.active { *tau_nm } else { Vector2::zeros() };
+        Ok(self.sim.step(&self.held))
     }
 
     fn deactivate(&mut self) {

@@ -33,29 +33,46 @@ pub struct Summary {
 
 impl Summary {
     pub fn of(scenario: &Scenario, rows: &[TrajectoryRow]) -> Self {
-        let closed = rows.first().is_some_and(|r| r.e_alpha.is_some());
-        let e_eta = |r: &TrajectoryRow| r.e_eta1.unwrap_or(0.0).abs().max(r.e_eta2.unwrap_or(0.0).abs());
-        let e_alpha = |r: &TrajectoryRow| r.e_alpha.unwrap_or(0.0).abs();
-        let max = |f: &dyn Fn(&TrajectoryRow) -> f64| rows.iter().map(f).fold(0.0, f64::max);
-        let last = rows.last().copied().unwrap_or_default();
+        Self::of_rows(scenario, rows.iter().copied())
+    }
+
+    /// The summary of a stream of rows, in one pass and constant memory (a
+    /// run of days does not fit in memory; its summary does).
+    pub fn of_rows(scenario: &Scenario, rows: impl IntoIterator<Item = TrajectoryRow>) -> Self {
         let r = scenario.robot.r_m;
-        let peak_tau = max(&|x| x.tau1.abs().max(x.tau2.abs()));
-        let peak_speed = max(&|x| (x.eta1 - x.alpha_dot).abs().max((x.eta2 - x.alpha_dot).abs()));
-        let peak_mu = max(&|x| x.mu_required);
-        let min_normal = rows.iter().map(|x| x.normal1.min(x.normal2)).fold(f64::INFINITY, f64::min);
+        let e_eta = |x: &TrajectoryRow| x.e_eta1.unwrap_or(0.0).abs().max(x.e_eta2.unwrap_or(0.0).abs());
+        let e_alpha = |x: &TrajectoryRow| x.e_alpha.unwrap_or(0.0).abs();
+        let (mut count, mut closed, mut last) = (0usize, false, TrajectoryRow::default());
+        let (mut max_e_alpha, mut max_e_eta, mut peak_tau, mut peak_speed, mut peak_v, mut peak_mu) =
+            (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut min_normal = f64::INFINITY;
+        for x in rows {
+            if count == 0 {
+                closed = x.e_alpha.is_some();
+            }
+            count += 1;
+            max_e_alpha = max_e_alpha.max(e_alpha(&x));
+            max_e_eta = max_e_eta.max(e_eta(&x));
+            peak_tau = peak_tau.max(x.tau1.abs().max(x.tau2.abs()));
+            peak_speed = peak_speed.max((x.eta1 - x.alpha_dot).abs().max((x.eta2 - x.alpha_dot).abs()));
+            peak_v = peak_v.max((r * (x.eta1 + x.eta2) / 2.0).abs());
+            peak_mu = peak_mu.max(x.mu_required);
+            min_normal = min_normal.min(x.normal1.min(x.normal2));
+            last = x;
+        }
         let drive = scenario.robot.drive.unwrap_or_default();
         Self {
             scenario: scenario.name().to_string(),
-            rows: rows.len(),
+            rows: count,
             duration_s: last.t,
             final_alpha_rad: last.alpha,
             final_abs_e_alpha_rad: closed.then(|| e_alpha(&last)),
-            max_abs_e_alpha_rad: closed.then(|| max(&e_alpha)),
+            max_abs_e_alpha_rad: closed.then_some(max_e_alpha),
             final_abs_e_eta_rad_s: closed.then(|| e_eta(&last)),
-            max_abs_e_eta_rad_s: closed.then(|| max(&e_eta)),
+            max_abs_e_eta_rad_s: closed.then_some(max_e_eta),
             peak_abs_tau_nm: peak_tau,
             peak_wheel_speed_rad_s: peak_speed,
-            peak_forward_speed_m_s: max(&|x| (r * (x.eta1 + x.eta2) / 2.0).abs()),
+            peak_forward_speed_m_s: peak_v,
             peak_mu_required: peak_mu,
             min_normal_force_n: min_normal,
             within_torque_limit: drive.max_torque_nm.map(|m| peak_tau <= m * (1.0 + 1e-12)),

@@ -40,6 +40,10 @@ pub struct TrajectoryRow {
     pub normal2: f64,
     pub lateral_sum: f64,
     pub mu_required: f64,
+    /// Which plant session the row is from: 0, and 1, 2, ... after the
+    /// launcher restarted a dead plant (its `t` then continues on the run's clock).
+    #[serde(default)]
+    pub session: u32,
 }
 
 impl TrajectoryRow {
@@ -78,6 +82,7 @@ impl TrajectoryRow {
             normal2: c.normal_n[1],
             lateral_sum: c.lateral_sum_n,
             mu_required: c.mu_required,
+            session: 0,
         }
     }
 }
@@ -93,4 +98,10 @@ pub fn write_csv(path: &Path, rows: &[TrajectoryRow]) -> Result<(), csv::Error> 
 
 pub fn read_csv(path: &Path) -> Result<Vec<TrajectoryRow>, csv::Error> {
     csv::Reader::from_path(path)?.deserialize().collect()
+}
+
+/// The rows of a `trajectory.csv` one at a time (constant memory), up to
+/// the first that does not parse (a torn last line after a crash).
+pub fn stream_csv(path: &Path) -> Result<impl Iterator<Item = TrajectoryRow>, csv::Error> {
+    Ok(csv::Reader::from_path(path)?.into_deserialize().map_while(Result::ok))
 }

@@ -56,7 +56,10 @@ pub struct Watchdog {
 pub enum Transition {
     None,
     EnteredSafeMode,
-    Resumed,
+    /// Safe mode ended after `good_streak` consecutive valid commands.
+    Resumed {
+        good_streak: u32,
+    },
 }
 
 impl Watchdog {
@@ -101,7 +104,7 @@ impl Watchdog {
         if resume {
             self.safe = false;
             self.rearm_requested = false;
-            return Transition::Resumed;
+            return Transition::Resumed { good_streak: self.good_streak };
         }
         Transition::None
     }
@@ -138,7 +141,7 @@ mod tests {
         assert_eq!(w.tick(false), Transition::None, "a bad one restarts the count");
         assert_eq!(w.tick(true), Transition::None);
         assert_eq!(w.tick(true), Transition::None);
-        assert_eq!(w.tick(true), Transition::Resumed);
+        assert_eq!(w.tick(true), Transition::Resumed { good_streak: 3 });
         assert!(!w.is_safe());
     }
 
@@ -154,7 +157,7 @@ mod tests {
         }
         w.request_rearm();
         assert_eq!(w.tick(false), Transition::None, "re-arm waits for a valid command");
-        assert_eq!(w.tick(true), Transition::Resumed);
+        assert_eq!(w.tick(true), Transition::Resumed { good_streak: 1 });
     }
 
     #[test]

@@ -43,8 +43,22 @@ pub fn sigterm(child: &Child) {
     unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
 }
 
-/// Wait for exit (SIGKILL after `limit`); return the output.
+/// Wait for exit (SIGKILL after `limit`); return the output. The pipes are
+/// read while it runs: a child that writes more than a pipe holds must not
+/// block on it.
 pub fn finish(mut child: Child, limit: Duration) -> Output {
+    use std::io::Read;
+    let drain = |pipe: Option<Box<dyn Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut buf);
+            }
+            buf
+        })
+    };
+    let out = drain(child.stdout.take().map(|p| Box::new(p) as Box<dyn Read + Send>));
+    let err = drain(child.stderr.take().map(|p| Box::new(p) as Box<dyn Read + Send>));
     let start = Instant::now();
     while child.try_wait().unwrap().is_none() {
         if start.elapsed() > limit {
@@ -53,7 +67,8 @@ pub fn finish(mut child: Child, limit: Duration) -> Output {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    child.wait_with_output().unwrap()
+    let status = child.wait().unwrap();
+    Output { status, stdout: out.join().unwrap(), stderr: err.join().unwrap() }
 }
 
 pub fn stderr(o: &Output) -> String {
@@ -142,4 +157,60 @@ pub fn wait_until(limit: Duration, mut cond: impl FnMut() -> bool) -> bool {
 pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> T {
     toml::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The pid of the running `binary` whose command line names robot `instance`.
+pub fn pid_of(binary: &str, instance: &str) -> Option<i32> {
+    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let is_binary = args.first().is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
+        if is_binary && args.windows(2).any(|w| w[0] == "--instance" && w[1] == instance) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// Resident memory of process `pid` [kB].
+pub fn rss_kb(pid: i32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status.lines().find(|l| l.starts_with("VmRSS:"))?.split_whitespace().nth(1)?.parse().ok()
+}
+
+pub fn signal_pid(pid: i32, sig: libc::c_int) {
+    // SAFETY: kill(2) on a process this test started (directly or through balbot run).
+    unsafe { libc::kill(pid, sig) };
+}
+
+/// The newest state seq on robot `instance`, from a subscriber of its own.
+pub struct Tick {
+    sub: iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, StateSample, ()>,
+    _service: services::StateService,
+    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    last: Option<StateSample>,
+}
+
+impl Tick {
+    pub fn attach(instance: &str) -> Self {
+        let names = ServiceNames::new(instance).unwrap();
+        let node = services::create_node("tick-probe", &names).unwrap();
+        let service = services::state_service(&node, &names).unwrap();
+        let sub = service.subscriber_builder().create().unwrap();
+        Self { sub, _service: service, _node: node, last: None }
+    }
+
+    /// The newest state seen so far.
+    pub fn poll(&mut self) -> Option<StateSample> {
+        while let Ok(Some(s)) = self.sub.receive() {
+            self.last = Some(*s);
+        }
+        self.last
+    }
+
+    /// Wait until a state with seq >= `seq` was published (false after `limit`).
+    pub fn wait_for(&mut self, seq: u64, limit: Duration) -> bool {
+        wait_until(limit, || self.poll().is_some_and(|s| s.seq >= seq))
+    }
 }

@@ -51,15 +51,24 @@ struct RawReading {
 struct LoopbackDevice {
     sim: Simulator,
     enabled: bool,
+    last_torque: Vector2<f64>,
 }
 
 impl LoopbackDevice {
     fn open(sim: Simulator) -> Result<Self, BackendError> {
-        Ok(Self { sim, enabled: false })
+        Ok(Self { sim, enabled: false, last_torque: Vector2::zeros() })
     }
 
     fn enable(&mut self, on: bool) {
         self.enabled = on;
+    }
+
+    /// A real device's time runs by itself; the stand-in's simulator must be
+    /// brought to the tick the loop asks about (ticks skip after an overrun).
+    fn catch_up(&mut self, tick: u64) {
+        while self.sim.tick() < tick {
+            self.sim.step(&self.last_torque);
+        }
     }
 
     fn read_raw(&mut self) -> RawReading {
@@ -75,9 +84,9 @@ impl LoopbackDevice {
 
     /// Send current setpoints [A]; the device integrates one period.
     fn write_current(&mut self, amps: [f64; 2]) -> Applied {
-        let tau =
+        self.last_torque =
             if self.enabled { Vector2::new(amps[0], amps[1]) * TORQUE_CONSTANT_NM_PER_A } else { Vector2::zeros() };
-        self.sim.step(&tau)
+        self.sim.step(&self.last_torque)
     }
 
     /// Pose from odometry; a real adapter integrates the wheel angles.
@@ -121,8 +130,9 @@ impl Backend for AdapterBackend {
         Ok(())
     }
 
-    fn read(&mut self) -> Result<RobotState, BackendError> {
+    fn read(&mut self, tick: u64) -> Result<RobotState, BackendError> {
         let device = self.device()?;
+        device.catch_up(tick);
         let raw = device.read_raw();
         let (x, y, theta) = device.odometry();
         let rad = |counts: f64| counts / ENCODER_CPR * 2.0 * PI;
