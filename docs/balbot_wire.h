@@ -23,6 +23,7 @@
 #define BALBOT_STATE_DEADLINE_MISSED (1u << 3)
 #define BALBOT_STATE_LOCKSTEP (1u << 4)
 #define BALBOT_STATE_FINAL (1u << 5)
+#define BALBOT_STATE_SKIPPED (1u << 6) /* ticks before this one were skipped (overrun) */
 
 /* TorqueCommand.flags */
 #define BALBOT_TORQUE_SINGULAR (1u << 0)
@@ -33,7 +34,7 @@
 
 /* Plant -> controller, once per tick. 112 bytes, alignment 8. */
 typedef struct balbot_state_sample {
-    uint64_t seq;             /* tick number, strictly increasing from 0 */
+    uint64_t seq;             /* tick number from 0; skips only where SKIPPED */
     uint64_t plant_time_ns;   /* seq x period */
     uint64_t publish_time_ns; /* CLOCK_MONOTONIC at publish */
     double q[6];              /* x [m], y [m], theta, phi1, phi2, alpha [rad] */

@@ -45,6 +45,12 @@ enum Command {
         /// Scenario to run.
         #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
         scenario: String,
+        /// When the plant applies the torque (overrides the scenario's).
+        #[arg(long)]
+        apply: Option<ApplyMode>,
+        /// How both processes wait for each other: event or spin.
+        #[arg(long, default_value = "event")]
+        wait: WaitMode,
         #[arg(long, default_value = "out/soak")]
         out: PathBuf,
     },
@@ -175,7 +181,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Soak { minutes, rate, scenario, out } => {
+        Command::Soak { minutes, rate, scenario, apply, wait, out } => {
             if !(minutes.is_finite() && minutes > 0.0) {
                 anyhow::bail!("--minutes must be positive, got {minutes}");
             }
@@ -183,9 +189,9 @@ fn run(cli: Cli) -> Result<()> {
                 scenario,
                 rate: Some(rate),
                 duration: Some(minutes * 60.0),
-                apply: None,
+                apply,
                 respawn: 0,
-                wait: WaitMode::Event,
+                wait,
                 lockstep: false,
                 deadline_frac: 0.5,
                 out: out.clone(),

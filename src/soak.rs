@@ -60,6 +60,15 @@ pub fn verdict(dir: &Path, minutes: f64) -> Result<SoakVerdict> {
         plant.safe_mode_ticks,
         ctrl.outages
     );
+    let _ = writeln!(
+        text,
+        "  overruns {} skipping {} ticks ({:.4} % of the run); records dropped: {} trajectory rows, {} events",
+        plant.overruns,
+        plant.skipped_ticks,
+        100.0 * plant.skipped_ticks as f64 / (plant.states_published + plant.skipped_ticks).max(1) as f64,
+        plant.dropped_records,
+        plant.dropped_events
+    );
     let passed = p_flat && c_flat && lost == 0;
     let _ = writeln!(text, "  verdict: {}", if passed { "PASS (memory flat, nothing lost)" } else { "FAIL" });
     Ok(SoakVerdict { text, passed })

@@ -3,8 +3,9 @@
 //! asserted (those belong to the report, not to a test on a noisy machine).
 //! Reads the report CI made (BALBOT_BENCH_DIR) or makes its own.
 
+use balbot_bench::mechanism::WakeMechanism;
 use balbot_bench::peer::PeerResult;
-use balbot_bench::suite::cells;
+use balbot_bench::suite::{cells, mechanism_dir, MECHANISM_RATES_HZ};
 use balbot_interfaces::latency::Hgrm;
 use balbot_plant::output::PlantStatsFile;
 use std::path::PathBuf;
@@ -26,7 +27,18 @@ fn quick_bench_report_is_complete() {
         }
     };
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for section in ["## Machine", "## Compute floor", "## Cells", "## Ratios", "## Timing budget", "## Targets"] {
+    for section in [
+        "## Machine",
+        "## Compute floor",
+        "## Cells",
+        "## Apply modes side by side",
+        "## Waiting mechanisms",
+        "## CPU per tick",
+        "## Ratios",
+        "## Timing budget",
+        "## The clock under a frozen controller",
+        "## Targets",
+    ] {
         assert!(report.contains(section), "report lacks {section}");
     }
     for name in ["compute-controller-step.hgrm", "compute-plant-step.hgrm"] {
@@ -38,11 +50,19 @@ fn quick_bench_report_is_complete() {
         let tag = cell.tag();
         assert!(report.contains(&format!("### {tag}")), "report lacks cell {tag}");
         let c = dir.join("cells").join(&tag);
-        let plant = PlantStatsFile::read(&c.join("balbot/plant-stats.toml")).unwrap();
-        let ticks = plant.stats.states_published;
-        assert!(ticks > 100, "{tag}: {ticks} ticks");
-        let rtt = Hgrm::read(&c.join("balbot/plant-round-trip.hgrm")).unwrap();
-        assert_eq!(rtt.total_count + plant.stats.deadline_misses, ticks, "{tag}: every tick answered or missed");
+        for (run, apply) in [("balbot", "same-tick"), ("balbot-next-tick", "next-tick")] {
+            let plant = PlantStatsFile::read(&c.join(run).join("plant-stats.toml")).unwrap();
+            assert_eq!(plant.stats.apply, apply, "{tag} {run}");
+            let ticks = plant.stats.states_published;
+            assert!(ticks > 100, "{tag} {run}: {ticks} ticks");
+            let rtt = Hgrm::read(&c.join(run).join("plant-round-trip.hgrm")).unwrap();
+            assert_eq!(
+                rtt.total_count + plant.stats.deadline_misses,
+                ticks,
+                "{tag} {run}: every tick answered or missed"
+            );
+            assert!(plant.stats.cpu_process.total_ns() > 0, "{tag} {run}: CPU accounted");
+        }
         for floor in ["transport-floor", "uds-loop", "timer-floor"] {
             let r = PeerResult::read(&c, floor).unwrap_or_else(|e| panic!("{tag} {floor}: {e}"));
             let h = Hgrm::read(&c.join(format!("{floor}.hgrm"))).unwrap();
@@ -54,8 +74,28 @@ fn quick_bench_report_is_complete() {
                 assert_eq!(r.latency.count, r.ticks, "{tag} timer: every wake-up recorded");
             }
         }
+        let timer = PeerResult::read(&c, "timer-floor").unwrap();
+        assert!(timer.misses_next_tick <= timer.misses, "{tag}: the later deadline is overrun less often");
         let png = std::fs::read(c.join("percentiles.png")).unwrap();
         assert!(png.starts_with(b"\x89PNG"), "{tag} plot");
         assert!(report.contains(&format!("cells/{tag}/percentiles.png")));
     }
+    for rate in MECHANISM_RATES_HZ {
+        for m in WakeMechanism::ALL {
+            let d = mechanism_dir(&dir, m, rate);
+            let (ping, deadline) = (PeerResult::read(&d, "ping").unwrap(), PeerResult::read(&d, "deadline").unwrap());
+            assert_eq!(ping.latency.count + ping.misses, ping.ticks, "{} {rate}: answered or missed", m.name());
+            assert!(deadline.ticks > 10 && deadline.latency.count == deadline.ticks, "{} {rate}", m.name());
+            assert!(
+                report.contains(&format!("| {rate:.0} Hz | {} |", m.name())),
+                "report lacks {} at {rate}",
+                m.name()
+            );
+        }
+    }
+    let fault: balbot_bench::faults::FaultTiming =
+        toml::from_str(&std::fs::read_to_string(dir.join("clock-under-fault/clock-under-fault.toml")).unwrap())
+            .unwrap();
+    assert!(fault.served_jitter.count > 100 && fault.frozen_jitter.count > 100, "{fault:?}");
+    assert!(fault.frozen_overshoot.count > 0, "unanswered deadlines while frozen: {fault:?}");
 }

@@ -26,9 +26,9 @@ int main(void) {
     F(balbot_torque_command, e_alpha_rad) F(balbot_torque_command, e_eta_rad_s)
     F(balbot_torque_command, flags) F(balbot_torque_command, reserved)
     printf("state_type %s\ntorque_type %s\n", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME);
-    printf("flag.SAFE_MODE %u\nflag.SATURATED %u\nflag.FALLEN %u\nflag.DEADLINE_MISSED %u\nflag.LOCKSTEP %u\nflag.FINAL %u\n",
+    printf("flag.SAFE_MODE %u\nflag.SATURATED %u\nflag.FALLEN %u\nflag.DEADLINE_MISSED %u\nflag.LOCKSTEP %u\nflag.FINAL %u\nflag.SKIPPED %u\n",
         BALBOT_STATE_SAFE_MODE, BALBOT_STATE_SATURATED, BALBOT_STATE_FALLEN, BALBOT_STATE_DEADLINE_MISSED,
-        BALBOT_STATE_LOCKSTEP, BALBOT_STATE_FINAL);
+        BALBOT_STATE_LOCKSTEP, BALBOT_STATE_FINAL, BALBOT_STATE_SKIPPED);
     printf("flag.SINGULAR %u\nflag.INPUT_REJECTED %u\nflag.OUTPUT_INVALID %u\nflag.REINITIALISED %u\nflag.STOOD_DOWN %u\n",
         BALBOT_TORQUE_SINGULAR, BALBOT_TORQUE_INPUT_REJECTED, BALBOT_TORQUE_OUTPUT_INVALID,
         BALBOT_TORQUE_REINITIALISED, BALBOT_TORQUE_STOOD_DOWN);
@@ -98,6 +98,7 @@ fn c_header_matches_the_rust_layout() {
         ("DEADLINE_MISSED", state_flags::DEADLINE_MISSED),
         ("LOCKSTEP", state_flags::LOCKSTEP),
         ("FINAL", state_flags::FINAL),
+        ("SKIPPED", state_flags::SKIPPED),
         ("SINGULAR", torque_flags::SINGULAR),
         ("INPUT_REJECTED", torque_flags::INPUT_REJECTED),
         ("OUTPUT_INVALID", torque_flags::OUTPUT_INVALID),

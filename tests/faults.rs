@@ -30,9 +30,10 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
         "balbot-plant",
         &["balance-body", "--instance", &inst, "--duration", "6", "--watchdog-periods", "3", "--out", &out("p")],
     );
-    std::thread::sleep(Duration::from_millis(2000));
+    assert!(Tick::attach(&inst).wait_for(2000, Duration::from_secs(30)), "the run never reached tick 2000");
     let kill_ns = balbot_interfaces::clock::monotonic_ns();
     kill9(&mut first);
+    // The controller stays away for 300 ms: the injected fault, not a wait.
     std::thread::sleep(Duration::from_millis(300));
     let second = spawn("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c2")]);
     let plant_out = finish(plant, Duration::from_secs(20));
@@ -88,9 +89,10 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
     let controller = spawn("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c")]);
     let mut first =
         spawn("balbot-plant", &["balance-body", "--instance", &inst, "--duration", "30", "--out", &out("p1")]);
-    std::thread::sleep(Duration::from_millis(1500));
+    assert!(Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
     kill9(&mut first);
     let killed_at = Instant::now();
+    // The plant stays away for 500 ms: the injected fault, not a wait.
     std::thread::sleep(Duration::from_millis(500));
     let second = spawn("balbot-plant", &["balance-body", "--instance", &inst, "--duration", "2", "--out", &out("p2")]);
     let second_out = finish(second, Duration::from_secs(20));
@@ -196,23 +198,39 @@ fn state(seq: u64) -> StateSample {
 }
 
 /// Each bad state kind is answered with zero torque and a flag (or ignored,
-/// for a stale seq), counted, and never reaches the law.
-#[test]
-fn bad_states_are_rejected_and_never_propagated() {
-    let inst = unique_instance("bad-state");
+/// for a stale seq), counted, and never reaches the law; a seq jump is a
+/// loss unless the plant flagged it SKIPPED.
+fn bad_states_are_rejected(wait: &str) {
+    let inst = unique_instance(&format!("bad-state-{wait}"));
     let dir = tempfile::tempdir().unwrap();
     let fake = FakePlant::new(&inst);
     let monitor = Monitor::start(&inst);
     let controller = spawn(
         "balbot-controller",
-        &["balance-body", "--instance", &inst, "--out", dir.path().to_str().unwrap(), "--fall-limit", "1.2"],
+        &[
+            "balance-body",
+            "--instance",
+            &inst,
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--fall-limit",
+            "1.2",
+            "--wait",
+            wait,
+            // Spin mode sleeps through half of each period: the guard must
+            // run on the controller's clock, not on a sample's time stamp.
+            "--spin-guard",
+            "0.5",
+        ],
     );
     fake.wait_for_controller();
-    let wait = Duration::from_secs(2);
+    // Far longer than any answer takes; far shorter than the 5 s a spin
+    // guard timed from a future stamp would sleep.
+    let wait_for = Duration::from_secs(2);
     let quiet = Duration::from_millis(200);
 
     fake.send(state(0));
-    let a = fake.answer(0, wait).expect("answer to a valid state");
+    let a = fake.answer(0, wait_for).expect("answer to a valid state");
     assert!(a.has(torque_flags::REINITIALISED) && a.flags & torque_flags::ZERO_TORQUE == 0, "{a:?}");
 
     let mut cases: Vec<(&str, StateSample, u32)> = Vec::new();
@@ -234,32 +252,58 @@ fn bad_states_are_rejected_and_never_propagated() {
     let mut s = state(6);
     s.publish_time_ns += 5_000_000_000;
     cases.push(("time stamp 5 s in the future", s, torque_flags::INPUT_REJECTED));
+    let mut s = state(7);
+    s.period_ns = u64::MAX;
+    cases.push(("a period of 584 years", s, torque_flags::INPUT_REJECTED));
     for (what, sample, flag) in &cases {
         fake.send(*sample);
-        let a = fake.answer(sample.seq, wait).unwrap_or_else(|| panic!("no answer to {what}"));
+        let a = fake.answer(sample.seq, wait_for).unwrap_or_else(|| panic!("{wait}: no answer to {what} in time"));
         assert!(a.has(*flag), "{what}: flags {:#x}", a.flags);
         assert_eq!(a.tau_nm, [0.0, 0.0], "{what}");
-        println!("{what}: answered with zero torque, flags {:#x}", a.flags);
+        println!("{wait}: {what}: answered with zero torque, flags {:#x}", a.flags);
     }
     // Repeated and backwards seqs are stale: no answer.
-    fake.send(state(6));
-    assert!(fake.answer(6, quiet).is_none(), "a repeated seq must not be answered");
+    fake.send(state(7));
+    assert!(fake.answer(7, quiet).is_none(), "a repeated seq must not be answered");
     fake.send(state(2));
     assert!(fake.answer(2, quiet).is_none(), "a backwards seq must not be answered");
-    // A valid state again: the law runs, η_r restarted after the fall.
-    let mut last = state(7);
+    // Jumps: 8..=9 lost (no flag), 11..=14 skipped by the plant (flagged).
+    fake.send(state(10));
+    let a = fake.answer(10, wait_for).expect("answer after a jump");
+    assert!(a.flags & torque_flags::ZERO_TORQUE == 0, "{a:?}");
+    let mut skip = state(15);
+    skip.flags = state_flags::SKIPPED;
+    fake.send(skip);
+    assert!(fake.answer(15, wait_for).is_some(), "answer after a flagged skip");
+    // A valid state again: the law runs.
+    let mut last = state(16);
     last.flags = state_flags::FINAL;
     fake.send(last);
-    let a = fake.answer(7, wait).expect("answer after the bad ones");
-    assert!(a.flags & torque_flags::ZERO_TORQUE == 0 && a.has(torque_flags::REINITIALISED), "{a:?}");
+    let a = fake.answer(16, wait_for).expect("answer after the bad ones");
+    assert!(a.flags & torque_flags::ZERO_TORQUE == 0, "{a:?}");
     assert!(a.tau_nm.iter().all(|v| v.is_finite()) && a.tau_nm != [0.0, 0.0]);
 
     let out = finish(controller, Duration::from_secs(5));
     assert_success("controller", &out);
     let rec = monitor.stop();
     let c = ControllerStatsFile::read(&dir.path().join("controller-stats.toml")).unwrap().stats;
-    assert_eq!((c.rejected_states, c.future_states, c.fallen_states, c.stale_states), (3, 1, 2, 2), "{c:?}");
+    assert_eq!(
+        (c.rejected_states, c.future_states, c.bad_period_states, c.fallen_states, c.stale_states),
+        (3, 1, 1, 2, 2),
+        "{c:?}"
+    );
+    assert_eq!((c.seq_gaps, c.skipped_ticks), (2, 4), "a gap is a loss, a flagged one a skip: {c:?}");
     assert_all_torques_finite(&rec);
+}
+
+#[test]
+fn bad_states_are_rejected_and_never_propagated() {
+    bad_states_are_rejected("event");
+}
+
+#[test]
+fn bad_states_are_rejected_by_a_spinning_controller_without_stalling_it() {
+    bad_states_are_rejected("spin");
 }
 
 /// A stand-in controller answering the real plant (lockstep) with bad

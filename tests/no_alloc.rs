@@ -150,6 +150,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
             spin_guard_frac: 0.0,
             exit_on_final: true,
             state_timeout_periods: 10,
+            min_outage_ns: 20_000_000,
             fall_limit_rad: std::f64::consts::FRAC_PI_2,
         };
         let law = Controller::for_scenario(&controller_scenario).unwrap();
@@ -213,9 +214,15 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
     };
     let dir = tempfile::tempdir().unwrap();
     let model = balbot_interfaces::Model::new(scenario.robot);
-    let sinks =
-        balbot_plant::output::sinks_to_dir(dir.path(), model, scenario.actuation(), "no-alloc plant", cfg.period_ns)
-            .unwrap();
+    let sinks = balbot_plant::output::sinks_to_dir(
+        dir.path(),
+        model,
+        scenario.actuation(),
+        "no-alloc plant",
+        cfg.period_ns,
+        true,
+    )
+    .unwrap();
     let mut plant = PlantLoop::new(cfg, backend, sinks).unwrap();
     let stop = AtomicBool::new(false);
     let before = audit(false);

@@ -4,7 +4,10 @@
 //! are in `benches/step.rs`.
 
 pub mod compute_floor;
+pub mod deadline_floor;
+pub mod faults;
 pub mod machine;
+pub mod mechanism;
 pub mod peer;
 pub mod pingpong;
 pub mod report;

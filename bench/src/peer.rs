@@ -1,6 +1,7 @@
 //! What every bench peer process shares: its options, its real-time set-up,
 //! and the file it leaves (`<name>.hgrm` plus `<name>.toml` with counts).
 
+use crate::mechanism::WakeMechanism;
 use balbot_interfaces::latency::{Latency, Percentiles};
 use balbot_interfaces::realtime::{RtArgs, RtStatus};
 use balbot_interfaces::services::WaitMode;
@@ -26,6 +27,9 @@ pub struct PeerArgs {
     /// File stem of the outputs.
     #[arg(long)]
     pub name: String,
+    /// Event mode: how to wait for the peer with a deadline.
+    #[arg(long, value_enum, default_value_t = WakeMechanism::Balbot)]
+    pub mechanism: WakeMechanism,
 }
 
 impl PeerArgs {
@@ -37,9 +41,16 @@ impl PeerArgs {
         (self.duration * self.rate).round() as u64
     }
 
-    /// The deadline the plant uses: half a period after the tick.
+    /// The deadline the plant uses in same-tick mode: half a period after the tick.
     pub fn deadline_ns(&self) -> u64 {
         self.period_ns() / 2
+    }
+
+    /// The deadline the plant uses in next-tick mode: the next tick, less
+    /// the default apply margin.
+    pub fn next_tick_deadline_ns(&self) -> u64 {
+        let p = self.period_ns();
+        p - balbot_plant::process::DEFAULT_APPLY_MARGIN_NS.min(p / 20)
     }
 
     pub fn realtime(&self) -> RtStatus {
@@ -55,29 +66,50 @@ pub struct PeerResult {
     pub ticks: u64,
     /// Ticks whose answer (or wake-up) came after the deadline.
     pub misses: u64,
+    /// Timer floor: wake-ups later than the next-tick deadline (the next
+    /// tick less the apply margin).
+    #[serde(default)]
+    pub misses_next_tick: u64,
     pub latency: Percentiles,
     pub realtime: String,
+    /// CPU the process used over the measurement (user + system) [ns].
+    #[serde(default)]
+    pub cpu_ns: u64,
+    /// Why the measurement ended early, if it did (a peer that vanished).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// What a peer hands to [`PeerResult::write`].
+pub struct Measured<'a> {
+    pub ticks: u64,
+    pub misses: u64,
+    pub misses_next_tick: u64,
+    pub latency: &'a Latency,
+    pub cpu: balbot_interfaces::cpu::CpuTime,
+    pub note: Option<String>,
 }
 
 impl PeerResult {
-    pub fn write(
-        dir: &Path,
-        name: &str,
-        ticks: u64,
-        misses: u64,
-        latency: &Latency,
-        rt: &RtStatus,
-    ) -> std::io::Result<()> {
+    pub fn write(dir: &Path, name: &str, m: Measured<'_>, rt: &RtStatus) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
-        latency.write_hgrm(&dir.join(format!("{name}.hgrm")))?;
+        m.latency.write_hgrm(&dir.join(format!("{name}.hgrm")))?;
         let r = PeerResult {
             name: name.to_string(),
-            ticks,
-            misses,
-            latency: latency.percentiles(),
+            ticks: m.ticks,
+            misses: m.misses,
+            misses_next_tick: m.misses_next_tick,
+            latency: m.latency.percentiles(),
             realtime: rt.describe(),
+            cpu_ns: m.cpu.total_ns(),
+            note: m.note,
         };
         std::fs::write(dir.join(format!("{name}.toml")), toml::to_string(&r).map_err(std::io::Error::other)?)
+    }
+
+    /// CPU per tick (or served sample) [µs].
+    pub fn cpu_per_tick_us(&self) -> f64 {
+        self.cpu_ns as f64 / self.ticks.max(1) as f64 / 1e3
     }
 
     pub fn read(dir: &Path, name: &str) -> std::io::Result<Self> {

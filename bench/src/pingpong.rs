@@ -1,15 +1,21 @@
 //! The transport floor: a raw iceoryx2 ping-pong between two processes with
 //! balbot's payload types, services, QoS and wake modes — the plant's tick
-//! and deadline, without physics or law.
+//! and deadline, without physics or law. With `--mechanism` it also shows
+//! what each way of waiting costs (`mechanism.rs`).
 
-use crate::peer::{sleep_to_tick, PeerArgs, PeerResult};
+use crate::mechanism::Waiter;
+use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Result};
 use balbot_interfaces::clock::monotonic_ns;
+use balbot_interfaces::cpu::CpuTime;
 use balbot_interfaces::latency::Latency;
 use balbot_interfaces::services::{self, ServiceNames, WaitMode};
-use balbot_interfaces::wait::EventWait;
 use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
 use iceoryx2::prelude::PortFactory;
+
+/// How long a side waits for its peer to appear, or to go on, before it
+/// writes what it has and ends [ns].
+const PEER_PATIENCE_NS: u64 = 10_000_000_000;
 
 /// The plant's side: publish at each tick, wait for the echo until the deadline.
 pub fn ping(args: &PeerArgs) -> Result<()> {
@@ -26,10 +32,10 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
     let torque_event = services::event_service(&node, &names.torque_ready)?;
     let listener = torque_event.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let rt = args.realtime();
-    let wait = EventWait::calibrated();
+    let waiter = Waiter::new(args.mechanism);
     let start_wait = monotonic_ns();
     while torque.dynamic_config().number_of_publishers() == 0 || state.dynamic_config().number_of_subscribers() == 0 {
-        if monotonic_ns() - start_wait > 10_000_000_000 {
+        if monotonic_ns() - start_wait > PEER_PATIENCE_NS {
             return Err(anyhow!("no pong on {}", args.instance));
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
@@ -37,23 +43,23 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
     let (period, ticks) = (args.period_ns(), args.ticks());
     let mut rtt = Latency::new();
     let mut misses = 0;
+    let cpu = CpuTime::process();
     let start = monotonic_ns() + period;
     for seq in 0..=ticks {
         let scheduled = start + seq * period;
         sleep_to_tick(scheduled, args.wait, period);
         let deadline = scheduled + args.deadline_ns();
-        let mut sample = publisher.loan_uninit().map_err(|e| anyhow!("{e:?}"))?;
+        let sample = publisher.loan_uninit().map_err(|e| anyhow!("{e:?}"))?;
         let sent = monotonic_ns();
         let flags = if seq == ticks { state_flags::FINAL } else { 0 };
-        sample.payload_mut().write(StateSample {
+        let sample = sample.write_payload(StateSample {
             seq,
             publish_time_ns: sent,
             period_ns: period,
             flags,
             ..Default::default()
         });
-        // SAFETY: written above.
-        unsafe { sample.assume_init() }.send().map_err(|e| anyhow!("{e:?}"))?;
+        sample.send().map_err(|e| anyhow!("{e:?}"))?;
         notifier.notify().map_err(|e| anyhow!("{e:?}"))?;
         let mut answered = false;
         loop {
@@ -72,16 +78,19 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
             match args.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
                 WaitMode::Event => {
-                    wait.until(&listener, deadline);
+                    waiter.until(&listener, deadline);
                 }
             }
         }
     }
-    PeerResult::write(&args.out, &args.name, ticks + 1, misses, &rtt, &rt)?;
+    let cpu = CpuTime::process().since(&cpu);
+    let m = Measured { ticks: ticks + 1, misses, misses_next_tick: 0, latency: &rtt, cpu, note: None };
+    PeerResult::write(&args.out, &args.name, m, &rt)?;
     Ok(())
 }
 
-/// The controller's side: echo every state at once, exit after FINAL.
+/// The controller's side: echo every state at once, end after FINAL (or
+/// when the plant has been gone for a while: what was served is kept).
 pub fn pong(args: &PeerArgs) -> Result<()> {
     let names = ServiceNames::new(&args.instance)?;
     let node = services::create_node("pong", &names)?;
@@ -96,36 +105,44 @@ pub fn pong(args: &PeerArgs) -> Result<()> {
         .map_err(|e| anyhow!("{e:?}"))?;
     let publisher = torque.publisher_builder().create().map_err(|e| anyhow!("{e:?}"))?;
     let rt = args.realtime();
-    let wait = EventWait::calibrated();
+    let waiter = Waiter::new(args.mechanism);
     let mut served = 0;
-    let idle_limit = monotonic_ns() + (args.duration * 1e9) as u64 + 20_000_000_000;
-    loop {
+    let cpu = CpuTime::process();
+    let mut last_seen = monotonic_ns() + (args.duration * 1e9) as u64;
+    let note = 'serve: loop {
         while let Ok(Some(s)) = subscriber.receive() {
             let s = *s;
-            let mut t = publisher.loan_uninit().map_err(|e| anyhow!("{e:?}"))?;
-            t.payload_mut().write(TorqueCommand { seq: s.seq, publish_time_ns: monotonic_ns(), ..Default::default() });
-            // SAFETY: written above.
-            unsafe { t.assume_init() }.send().map_err(|e| anyhow!("{e:?}"))?;
+            last_seen = monotonic_ns();
+            let t = publisher.loan_uninit().map_err(|e| anyhow!("{e:?}"))?;
+            let t =
+                t.write_payload(TorqueCommand { seq: s.seq, publish_time_ns: monotonic_ns(), ..Default::default() });
+            t.send().map_err(|e| anyhow!("{e:?}"))?;
             notifier.notify().map_err(|e| anyhow!("{e:?}"))?;
             served += 1;
             if s.has(state_flags::FINAL) {
-                PeerResult::write(&args.out, &args.name, served, 0, &Latency::new(), &rt)?;
-                return Ok(());
+                break 'serve None;
             }
             // As balbot's controller: under RT throttling, spin only the
             // second half of each period.
             if args.wait == WaitMode::Spin && rt.throttled() {
-                balbot_interfaces::clock::sleep_until_ns(s.publish_time_ns + s.period_ns / 2);
+                balbot_interfaces::clock::sleep_until_ns(last_seen + s.period_ns / 2);
             }
         }
-        if monotonic_ns() > idle_limit {
-            return Err(anyhow!("ping never finished"));
+        if state.dynamic_config().number_of_publishers() == 0 && served > 0 {
+            break 'serve Some("the ping side is gone".to_string());
+        }
+        if monotonic_ns() > last_seen + PEER_PATIENCE_NS {
+            break 'serve Some(format!("no state for {} s", PEER_PATIENCE_NS / 1_000_000_000));
         }
         match args.wait {
             WaitMode::Spin => core::hint::spin_loop(),
             WaitMode::Event => {
-                wait.until(&listener, monotonic_ns() + 100_000_000);
+                waiter.until(&listener, monotonic_ns() + 100_000_000);
             }
         }
-    }
+    };
+    let cpu = CpuTime::process().since(&cpu);
+    let m = Measured { ticks: served, misses: 0, misses_next_tick: 0, latency: &Latency::new(), cpu, note };
+    PeerResult::write(&args.out, &args.name, m, &rt)?;
+    Ok(())
 }

@@ -1,13 +1,16 @@
 //! `balbot bench`: the matrix (rates × wake modes × scheduling), each cell
-//! measured as balbot and beside its floors in the same run — transport
-//! floor, Unix-socket loop, OS timer floor (and cyclictest where installed)
-//! — plus the compute floor once. Results: one folder per cell, report.md.
+//! measured as balbot in both apply modes and beside its floors in the same
+//! run — transport floor, Unix-socket loop, OS timer floor (and cyclictest
+//! where installed); once per run the compute floor, the waiting mechanisms
+//! side by side, and the clock under a frozen controller. Results: one
+//! folder per cell and per measurement, report.md.
 
 use crate::compute_floor;
+use crate::mechanism::WakeMechanism;
 use crate::report;
 use anyhow::{bail, Context, Result};
 use balbot_interfaces::services::WaitMode;
-use balbot_interfaces::Scenario;
+use balbot_interfaces::{ApplyMode, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -17,6 +20,10 @@ pub const SCENARIO: &str = "balance-body";
 /// SCHED_FIFO priority of the real-time cells.
 pub const RT_PRIORITY: u8 = 80;
 pub const RATES_HZ: [f64; 3] = [1000.0, 5000.0, 10000.0];
+/// The rates the waiting mechanisms are compared at (event mode, default scheduling).
+pub const MECHANISM_RATES_HZ: [f64; 2] = [1000.0, 10000.0];
+/// Steps of the progress bar per cell: balbot twice, three floors.
+const STEPS_PER_CELL: u64 = 5;
 
 #[derive(Debug, Clone)]
 pub struct SuiteSpec {
@@ -25,16 +32,18 @@ pub struct SuiteSpec {
     pub duration_s: f64,
     /// Iterations of the compute floor.
     pub compute_iterations: u64,
+    /// Length of each run of the clock-under-fault measurement [s].
+    pub fault_run_s: f64,
     pub quick: bool,
 }
 
 impl SuiteSpec {
     pub fn quick(out: PathBuf) -> Self {
-        Self { out, duration_s: 0.4, compute_iterations: 50_000, quick: true }
+        Self { out, duration_s: 0.4, compute_iterations: 50_000, fault_run_s: 2.0, quick: true }
     }
 
     pub fn full(out: PathBuf) -> Self {
-        Self { out, duration_s: 10.0, compute_iterations: 1_000_000, quick: false }
+        Self { out, duration_s: 10.0, compute_iterations: 1_000_000, fault_run_s: 8.0, quick: false }
     }
 }
 
@@ -69,26 +78,54 @@ pub fn cells() -> Vec<Cell> {
     v
 }
 
-fn sibling(name: &str) -> Result<PathBuf> {
+/// Where balbot's run of `apply` mode goes inside a cell's folder.
+pub fn balbot_dir(apply: ApplyMode) -> &'static str {
+    match apply {
+        ApplyMode::SameTick => "balbot",
+        ApplyMode::NextTick => "balbot-next-tick",
+    }
+}
+
+/// The folder of one mechanism's measurements at `rate_hz`.
+pub fn mechanism_dir(out: &Path, mechanism: WakeMechanism, rate_hz: f64) -> PathBuf {
+    out.join("mechanisms").join(format!("{:.0}hz-{}", rate_hz, mechanism.name()))
+}
+
+pub fn sibling(name: &str) -> Result<PathBuf> {
     balbot_interfaces::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
-fn peer(role: &str, cell: &Cell, instance: &str, dir: &Path, name: &str, duration: f64, cpu: usize) -> Result<Child> {
-    let mut cmd = Command::new(sibling("balbot-bench-peer")?);
-    cmd.arg(role)
-        .args(["--instance", instance, "--name", name, "--wait", cell.wait.name()])
-        .arg("--rate")
-        .arg(cell.rate_hz.to_string())
-        .arg("--duration")
-        .arg(duration.to_string())
-        .arg("--out")
-        .arg(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    if cell.rt {
-        cmd.args(["--priority", &RT_PRIORITY.to_string(), "--cpu", &cpu.to_string()]);
+/// One bench peer process.
+struct Peer<'a> {
+    role: &'a str,
+    cell: &'a Cell,
+    instance: &'a str,
+    dir: &'a Path,
+    name: &'a str,
+    duration_s: f64,
+    cpu: usize,
+    mechanism: WakeMechanism,
+}
+
+impl Peer<'_> {
+    fn spawn(&self) -> Result<Child> {
+        let mut cmd = Command::new(sibling("balbot-bench-peer")?);
+        cmd.arg(self.role)
+            .args(["--instance", self.instance, "--name", self.name, "--wait", self.cell.wait.name()])
+            .args(["--mechanism", self.mechanism.name()])
+            .arg("--rate")
+            .arg(self.cell.rate_hz.to_string())
+            .arg("--duration")
+            .arg(self.duration_s.to_string())
+            .arg("--out")
+            .arg(self.dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        if self.cell.rt {
+            cmd.args(["--priority", &RT_PRIORITY.to_string(), "--cpu", &self.cpu.to_string()]);
+        }
+        cmd.spawn().with_context(|| format!("starting balbot-bench-peer {}", self.role))
     }
-    cmd.spawn().with_context(|| format!("starting balbot-bench-peer {role}"))
 }
 
 fn finish(child: Child, what: &str) -> Result<()> {
@@ -99,48 +136,65 @@ fn finish(child: Child, what: &str) -> Result<()> {
     Ok(())
 }
 
-fn pair(first: Child, second: Child, what: &str) -> Result<()> {
-    let a = finish(second, what);
-    let b = finish(first, what);
+/// Two peers that meet on one instance: the server first, then the client.
+fn pair(server: Peer<'_>, client: Peer<'_>, what: &str) -> Result<()> {
+    let s = server.spawn()?;
+    let c = client.spawn()?;
+    let a = finish(c, what);
+    let b = finish(s, what);
     a.and(b)
+}
+
+fn balbot_run(cell: &Cell, apply: ApplyMode, instance: &str, dir: &Path, duration_s: f64) -> Result<()> {
+    let mut cmd = Command::new(sibling("balbot")?);
+    cmd.args(["run", SCENARIO, "--wait", cell.wait.name(), "--apply", apply.name(), "--instance", instance])
+        .args(["--respawn", "0"])
+        .arg("--rate")
+        .arg(cell.rate_hz.to_string())
+        .arg("--duration")
+        .arg(duration_s.to_string())
+        .arg("--out")
+        .arg(dir.join(balbot_dir(apply)))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    if cell.rt {
+        cmd.arg("--rt");
+    }
+    finish(cmd.spawn()?, &format!("balbot run ({})", apply.name()))
 }
 
 fn run_cell(cell: &Cell, dir: &Path, spec: &SuiteSpec, bar: &ProgressBar) -> Result<()> {
     std::fs::create_dir_all(dir)?;
     let base = format!("bench{}-{}", std::process::id(), cell.tag());
     let d = spec.duration_s;
-
-    bar.set_message(format!("{} balbot", cell.tag()));
-    let mut cmd = Command::new(sibling("balbot")?);
-    cmd.args(["run", SCENARIO, "--wait", cell.wait.name(), "--instance", &format!("{base}-b")])
-        .arg("--rate")
-        .arg(cell.rate_hz.to_string())
-        .arg("--duration")
-        .arg(d.to_string())
-        .arg("--out")
-        .arg(dir.join("balbot"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    if cell.rt {
-        cmd.arg("--rt");
+    for (apply, tag) in [(ApplyMode::SameTick, "b"), (ApplyMode::NextTick, "n")] {
+        bar.set_message(format!("{} balbot {}", cell.tag(), apply.name()));
+        balbot_run(cell, apply, &format!("{base}-{tag}"), dir, d)?;
+        bar.inc(1);
     }
-    finish(cmd.spawn()?, "balbot run")?;
-    bar.inc(1);
 
+    let peer = |role, instance, name, cpu| Peer {
+        role,
+        cell,
+        instance,
+        dir,
+        name,
+        duration_s: d,
+        cpu,
+        mechanism: WakeMechanism::Balbot,
+    };
     bar.set_message(format!("{} transport floor", cell.tag()));
-    let pong = peer("pong", cell, &format!("{base}-t"), dir, "transport-pong", d, 1)?;
-    let ping = peer("ping", cell, &format!("{base}-t"), dir, "transport-floor", d, 0)?;
-    pair(pong, ping, "transport floor")?;
+    let t = format!("{base}-t");
+    pair(peer("pong", &t, "transport-pong", 1), peer("ping", &t, "transport-floor", 0), "transport floor")?;
     bar.inc(1);
 
     bar.set_message(format!("{} unix-socket loop", cell.tag()));
-    let ctl = peer("uds-controller", cell, &format!("{base}-u"), dir, "uds-controller", d, 1)?;
-    let plant = peer("uds-plant", cell, &format!("{base}-u"), dir, "uds-loop", d, 0)?;
-    pair(ctl, plant, "unix-socket loop")?;
+    let u = format!("{base}-u");
+    pair(peer("uds-controller", &u, "uds-controller", 1), peer("uds-plant", &u, "uds-loop", 0), "unix-socket loop")?;
     bar.inc(1);
 
     bar.set_message(format!("{} OS timer floor", cell.tag()));
-    finish(peer("timer", cell, &format!("{base}-x"), dir, "timer-floor", d, 0)?, "timer floor")?;
+    finish(peer("timer", &format!("{base}-x"), "timer-floor", 0).spawn()?, "timer floor")?;
     if let Some(c) = crate::timer_floor::cyclictest(
         cell.period_ns() / 1000,
         if cell.rt { RT_PRIORITY } else { 0 },
@@ -153,11 +207,39 @@ fn run_cell(cell: &Cell, dir: &Path, spec: &SuiteSpec, bar: &ProgressBar) -> Res
     Ok(())
 }
 
+/// Each waiting mechanism at each comparison rate: a ping-pong (what a
+/// notified wake costs) and the deadline floor (how late an unanswered one ends).
+fn run_mechanisms(spec: &SuiteSpec, bar: &ProgressBar) -> Result<()> {
+    for rate_hz in MECHANISM_RATES_HZ {
+        let cell = Cell { rate_hz, wait: WaitMode::Event, rt: false };
+        for mechanism in WakeMechanism::ALL {
+            bar.set_message(format!("waiting mechanism {} at {rate_hz:.0} Hz", mechanism.name()));
+            let dir = mechanism_dir(&spec.out, mechanism, rate_hz);
+            std::fs::create_dir_all(&dir)?;
+            let instance = format!("bench{}-m{rate_hz:.0}-{}", std::process::id(), mechanism.name());
+            let peer = |role, name| Peer {
+                role,
+                cell: &cell,
+                instance: &instance,
+                dir: &dir,
+                name,
+                duration_s: spec.duration_s,
+                cpu: 0,
+                mechanism,
+            };
+            pair(peer("pong", "pong"), peer("ping", "ping"), "mechanism ping-pong")?;
+            finish(peer("deadline", "deadline").spawn()?, "deadline floor")?;
+            bar.inc(1);
+        }
+    }
+    Ok(())
+}
+
 /// Run the whole suite; returns the path of report.md.
 pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let cells = cells();
-    let steps = cells.len() as u64 * 4;
+    let steps = cells.len() as u64 * STEPS_PER_CELL + (MECHANISM_RATES_HZ.len() * WakeMechanism::ALL.len()) as u64 + 1;
     let bar = ProgressBar::new(steps);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}, ETA {eta}] {msg}")
@@ -172,9 +254,20 @@ pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
         let dir = spec.out.join("cells").join(cell.tag());
         run_cell(cell, &dir, spec, &bar).with_context(|| format!("cell {}", cell.tag()))?;
     }
+    run_mechanisms(spec, &bar)?;
+    bar.set_message("clock under a frozen controller");
+    let first = cells.first().map(|c| spec.out.join("cells").join(c.tag())).context("no cells")?;
+    let fault = crate::faults::measure(
+        &spec.out.join("clock-under-fault"),
+        &first,
+        &format!("bench{}-fault", std::process::id()),
+        spec.fault_run_s,
+    )
+    .context("clock under a frozen controller")?;
+    bar.inc(1);
     bar.finish_with_message("done");
     let path = spec.out.join("report.md");
-    let text = report::render(spec, &cells, &floor)?;
+    let text = report::render(spec, &cells, &floor, &fault)?;
     std::fs::write(&path, text)?;
     Ok(path)
 }

@@ -2,29 +2,40 @@
 //! loop's rate and priority (what cyclictest measures), and cyclictest
 //! itself where rt-tests is installed.
 
-use crate::peer::{sleep_to_tick, PeerArgs, PeerResult};
+use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::Result;
 use balbot_interfaces::clock::monotonic_ns;
+use balbot_interfaces::cpu::CpuTime;
 use balbot_interfaces::latency::Latency;
 use serde::{Deserialize, Serialize};
 use std::process::Command;
 
 /// Wake-up lateness of `ticks` absolute sleeps; a wake-up later than the
-/// plant's deadline (half a period) counts as an overrun.
+/// plant's deadline counts as an overrun — at half a period (same-tick) and
+/// at the next tick less the margin (next-tick).
 pub fn run(args: &PeerArgs) -> Result<()> {
     let rt = args.realtime();
     let (period, ticks) = (args.period_ns(), args.ticks());
     let mut late = Latency::new();
-    let mut overruns = 0;
+    let (mut overruns, mut overruns_next_tick) = (0, 0);
+    let cpu = CpuTime::process();
     let start = monotonic_ns() + period;
     for k in 0..=ticks {
         let lateness = sleep_to_tick(start + k * period, args.wait, period);
         late.record_ns(lateness);
-        if lateness >= args.deadline_ns() {
-            overruns += 1;
-        }
+        overruns += u64::from(lateness >= args.deadline_ns());
+        overruns_next_tick += u64::from(lateness >= args.next_tick_deadline_ns());
     }
-    PeerResult::write(&args.out, &args.name, ticks + 1, overruns, &late, &rt)?;
+    let cpu = CpuTime::process().since(&cpu);
+    let m = Measured {
+        ticks: ticks + 1,
+        misses: overruns,
+        misses_next_tick: overruns_next_tick,
+        latency: &late,
+        cpu,
+        note: None,
+    };
+    PeerResult::write(&args.out, &args.name, m, &rt)?;
     Ok(())
 }
 

@@ -4,10 +4,11 @@
 //! receive with a timeout; `spin`: non-blocking receive in a busy loop) and
 //! histograms; every sample is copied through the kernel twice per tick.
 
-use crate::peer::{sleep_to_tick, PeerArgs, PeerResult};
+use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Context, Result};
 use balbot_controller::Controller;
 use balbot_interfaces::clock::monotonic_ns;
+use balbot_interfaces::cpu::CpuTime;
 use balbot_interfaces::latency::Latency;
 use balbot_interfaces::services::WaitMode;
 use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
@@ -19,6 +20,8 @@ use std::time::Duration;
 
 /// The scenario both sides run.
 pub const SCENARIO: &str = "balance-body";
+/// How long a side waits for its peer before it writes what it has and ends.
+const PEER_PATIENCE: Duration = Duration::from_secs(10);
 
 fn socket_path(instance: &str, side: &str) -> PathBuf {
     std::env::temp_dir().join(format!("balbot-uds-{instance}-{side}.sock"))
@@ -81,6 +84,7 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
     let mut misses = 0;
     let mut held = nalgebra::Vector2::zeros();
     let mut buf = [0u8; 256];
+    let cpu = CpuTime::process();
     let start = monotonic_ns() + period;
     for seq in 0..=ticks {
         let scheduled = start + seq * period;
@@ -102,7 +106,12 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
             flags: if seq == ticks { state_flags::FINAL } else { 0 },
             reserved: 0,
         };
-        let _ = sock.send(as_bytes(&sample));
+        if !send_state(&sock, &sample, seq == ticks) {
+            // The controller's queue is full (it fell behind): this tick is lost.
+            misses += 1;
+            sim.step(&held);
+            continue;
+        }
         loop {
             let now = monotonic_ns();
             if now >= deadline {
@@ -126,8 +135,29 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
         sim.step(&held);
     }
     let _ = std::fs::remove_file(socket_path(&args.instance, "plant"));
-    PeerResult::write(&args.out, &args.name, ticks + 1, misses, &rtt, &rt)?;
+    let cpu = CpuTime::process().since(&cpu);
+    let m = Measured { ticks: ticks + 1, misses, misses_next_tick: 0, latency: &rtt, cpu, note: None };
+    PeerResult::write(&args.out, &args.name, m, &rt)?;
     Ok(())
+}
+
+/// Send one state; the final one must arrive (the controller ends on it),
+/// so it is retried for a while. False when the state could not be sent.
+fn send_state(sock: &UnixDatagram, sample: &StateSample, last: bool) -> bool {
+    if sock.send(as_bytes(sample)).is_ok() {
+        return true;
+    }
+    if !last {
+        return false;
+    }
+    let give_up = std::time::Instant::now() + PEER_PATIENCE;
+    while std::time::Instant::now() < give_up {
+        std::thread::sleep(Duration::from_millis(1));
+        if sock.send(as_bytes(sample)).is_ok() {
+            return true;
+        }
+    }
+    false
 }
 
 /// The controller side: the real law, one answer per state.
@@ -138,22 +168,28 @@ pub fn controller(args: &PeerArgs) -> Result<()> {
     let rt = args.realtime();
     sock.set_nonblocking(args.wait == WaitMode::Spin)?;
     if args.wait == WaitMode::Event {
-        sock.set_read_timeout(Some(Duration::from_secs(30)))?;
+        sock.set_read_timeout(Some(Duration::from_secs(1)))?;
     }
     let mut buf = [0u8; 256];
     let mut compute = Latency::new();
     let mut served = 0;
-    let give_up = monotonic_ns() + (args.duration * 1e9) as u64 + 30_000_000_000;
-    loop {
+    let cpu = CpuTime::process();
+    let mut last_seen = monotonic_ns() + (args.duration * 1e9) as u64;
+    let note = loop {
         let Some(s) = recv::<StateSample>(&sock, &mut buf) else {
-            if monotonic_ns() > give_up {
-                return Err(anyhow!("UDS plant never finished"));
+            // The plant may have given up on a full queue: keep what was served.
+            if monotonic_ns() > last_seen + PEER_PATIENCE.as_nanos() as u64 {
+                break Some(format!(
+                    "no state for {} s: the plant ended without its final state",
+                    PEER_PATIENCE.as_secs()
+                ));
             }
             if args.wait == WaitMode::Spin {
                 core::hint::spin_loop();
             }
             continue;
         };
+        last_seen = monotonic_ns();
         let t0 = monotonic_ns();
         let out = controller.step(&s.state(), s.plant_time_s());
         compute.record_ns(monotonic_ns() - t0);
@@ -166,14 +202,16 @@ pub fn controller(args: &PeerArgs) -> Result<()> {
         let _ = sock.send_to(as_bytes(&reply), socket_path(&args.instance, "plant"));
         served += 1;
         if s.has(state_flags::FINAL) {
-            break;
+            break None;
         }
         // As balbot's controller: under RT throttling, spin only the second half of each period.
         if args.wait == WaitMode::Spin && rt.throttled() {
-            balbot_interfaces::clock::sleep_until_ns(s.publish_time_ns + s.period_ns / 2);
+            balbot_interfaces::clock::sleep_until_ns(last_seen + s.period_ns / 2);
         }
-    }
+    };
     let _ = std::fs::remove_file(socket_path(&args.instance, "controller"));
-    PeerResult::write(&args.out, &args.name, served, 0, &compute, &rt)?;
+    let cpu = CpuTime::process().since(&cpu);
+    let m = Measured { ticks: served, misses: 0, misses_next_tick: 0, latency: &compute, cpu, note };
+    PeerResult::write(&args.out, &args.name, m, &rt)?;
     Ok(())
 }

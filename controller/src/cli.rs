@@ -29,6 +29,10 @@ pub struct ControllerArgs {
     /// plant's watchdog, so a stall that the drives ride out is no outage.
     #[arg(long, default_value_t = 20)]
     pub state_timeout_periods: u32,
+    /// ... and for at least this long [ms]: a host stall of a few
+    /// milliseconds is no outage.
+    #[arg(long, default_value_t = 20.0)]
+    pub state_timeout_min_ms: f64,
     /// |α| beyond which the robot is down and gets zero torque [rad].
     #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
     pub fall_limit: f64,

@@ -34,11 +34,16 @@ fn run(args: ControllerArgs) -> Result<()> {
     if args.state_timeout_periods == 0 {
         bail!("--state-timeout-periods must be at least 1");
     }
+    if !(args.state_timeout_min_ms.is_finite() && args.state_timeout_min_ms >= 0.0) {
+        bail!("--state-timeout-min-ms must be a number of milliseconds >= 0, got {}", args.state_timeout_min_ms);
+    }
     if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
         bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
     }
     let names = ServiceNames::new(&args.instance)?;
     let stop = termination_flag().context("installing signal handlers")?;
+    // The message writer first: it must not inherit the loop's real-time set-up.
+    let events = output::event_sink("balbot-controller").context("starting the message writer")?;
     // Before the ports exist: the plant starts its clock once our torque
     // publisher appears, so we must be ready by then.
     let rt = args.rt.apply("balbot-controller", args.wait == WaitMode::Spin);
@@ -48,9 +53,9 @@ fn run(args: ControllerArgs) -> Result<()> {
         spin_guard_frac: args.spin_guard.unwrap_or(if rt.throttled() { 0.5 } else { 0.0 }),
         exit_on_final: !args.keep_running,
         state_timeout_periods: args.state_timeout_periods,
+        min_outage_ns: (args.state_timeout_min_ms * 1e6) as u64,
         fall_limit_rad: args.fall_limit,
     };
-    let events = output::event_sink("balbot-controller").context("starting the message writer")?;
     let mut lp = ControllerLoop::new(cfg, controller, events)?;
     lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);

@@ -60,8 +60,12 @@ pub struct ControllerConfig {
     pub spin_guard_frac: f64,
     /// Exit after answering a state flagged FINAL.
     pub exit_on_final: bool,
-    /// No state for this many periods counts as an outage (plant gone).
+    /// No state for this many periods counts as an outage (plant gone) ...
     pub state_timeout_periods: u32,
+    /// ... and for at least this long [ns]: an outage means the plant is
+    /// gone, not that the host stalled a few milliseconds (which the plant's
+    /// watchdog rides out); at high rates this also keeps the wait coarse.
+    pub min_outage_ns: u64,
     /// |α| beyond which the robot is down: zero torque [rad].
     pub fall_limit_rad: f64,
 }
@@ -156,8 +160,8 @@ pub struct ControllerLatency {
 pub enum ControllerEvent {
     #[default]
     Nothing,
-    /// No state for `periods` periods after `last_seq`: the `count`-th outage.
-    Outage { last_seq: u64, periods: u32, count: u64 },
+    /// No state for `periods` periods (at least `limit_ns`) after `last_seq`: the `count`-th outage.
+    Outage { last_seq: u64, periods: u32, limit_ns: u64, count: u64 },
     /// States again, at `seq`, after `gap_ns` without one.
     Resumed { seq: u64, gap_ns: u64 },
     /// A new plant publishes states (the `count`-th new session).
@@ -171,9 +175,10 @@ impl ControllerEvent {
             ControllerEvent::Nothing => None,
             // The first few and then every hundredth, so a flapping link cannot flood the log.
             ControllerEvent::Outage { count, .. } if count > 3 && !count.is_multiple_of(100) => None,
-            ControllerEvent::Outage { last_seq, periods, count } => Some(format!(
-                "no state for {periods} periods after state {last_seq} (plant gone?): holding, will \
-                 re-initialise on the next state ({count} outage(s) so far)"
+            ControllerEvent::Outage { last_seq, periods, limit_ns, count } => Some(format!(
+                "no state for {periods} periods ({:.1} ms) after state {last_seq} (plant gone?): holding, will \
+                 re-initialise on the next state ({count} outage(s) so far)",
+                limit_ns as f64 / 1e6
             )),
             ControllerEvent::Resumed { seq, gap_ns } => {
                 Some(format!("states again from seq {seq} after {:.1} ms", gap_ns as f64 / 1e6))
@@ -330,7 +335,7 @@ impl ControllerLoop {
     fn outage_deadline_ns(&self) -> Option<u64> {
         let last = self.last_receive_ns?;
         let limit = self.last_period_ns.saturating_mul(u64::from(self.cfg.state_timeout_periods));
-        Some(last.saturating_add(limit))
+        Some(last.saturating_add(limit.max(self.cfg.min_outage_ns)))
     }
 
     /// No state for `state_timeout_periods`: the plant is gone or stalled.
@@ -346,6 +351,7 @@ impl ControllerLoop {
             self.events.push(ControllerEvent::Outage {
                 last_seq: self.last_seq.unwrap_or(0),
                 periods: self.cfg.state_timeout_periods,
+                limit_ns: deadline.saturating_sub(self.last_receive_ns.unwrap_or(deadline)),
                 count: self.stats.outages,
             });
         }

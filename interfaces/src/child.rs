@@ -52,6 +52,28 @@ pub fn describe(status: &ExitStatus) -> String {
     }
 }
 
+/// The pid of a running `binary` whose command line names robot `instance`
+/// (`--instance NAME`): how a harness finds the processes `balbot run`
+/// started, to inject faults into them.
+pub fn find_process(binary: &str, instance: &str) -> Option<i32> {
+    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let is_binary = args.first().is_some_and(|a| a.rsplit('/').next() == Some(binary));
+        if is_binary && args.windows(2).any(|w| w[0] == "--instance" && w[1] == instance) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+/// Send `sig` to process `pid`.
+pub fn signal_pid(pid: i32, sig: libc::c_int) {
+    // SAFETY: kill(2) with a pid and a signal number; failure only means it is gone.
+    unsafe { libc::kill(pid, sig) };
+}
+
 fn signal_name(sig: i32) -> &'static str {
     match sig {
         libc::SIGKILL => "SIGKILL",

@@ -14,6 +14,7 @@ pub mod gains;
 pub mod latency;
 pub mod model;
 pub mod params;
+pub mod probe;
 pub mod realtime;
 pub mod record;
 pub mod scenario;

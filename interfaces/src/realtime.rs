@@ -101,6 +101,8 @@ pub fn rt_runtime_us() -> Option<i64> {
 /// reported in `warnings` (and should be printed by the caller).
 pub fn setup_current_thread(req: &RtRequest) -> RtStatus {
     let mut status = RtStatus { rt_runtime_us: rt_runtime_us(), ..RtStatus::default() };
+    // Before pinning: helper threads return to this set.
+    let _ = process_affinity();
 
     // Normal threads' timers may fire up to 50 µs late by default (timer
     // slack, merged wake-ups); an absolute-deadline loop wants them exact.
@@ -161,25 +163,40 @@ pub fn setup_current_thread(req: &RtRequest) -> RtStatus {
     status
 }
 
-/// Give the calling thread back to the default scheduler on every CPU: a
-/// helper thread (record writer) must not inherit the SCHED_FIFO priority
-/// and the pinning of the loop thread that spawned it. Best effort.
+/// The CPUs the process may run on, as it started (before any loop thread
+/// pinned itself): a service manager's `CPUAffinity=` or `taskset`.
+fn process_affinity() -> libc::cpu_set_t {
+    static INITIAL: std::sync::OnceLock<libc::cpu_set_t> = std::sync::OnceLock::new();
+    *INITIAL.get_or_init(|| {
+        // SAFETY: a zeroed cpu_set_t is a valid empty set for sched_getaffinity to fill.
+        let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
+        // SAFETY: valid pointer and size; on failure the set stays empty and is not used.
+        let rc = unsafe { libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+        if rc != 0 {
+            for core in core_affinity::get_core_ids().unwrap_or_default() {
+                if core.id < libc::CPU_SETSIZE as usize {
+                    // SAFETY: id below CPU_SETSIZE: the write stays inside the set.
+                    unsafe { libc::CPU_SET(core.id, &mut set) };
+                }
+            }
+        }
+        set
+    })
+}
+
+/// Give the calling thread back to the default scheduler on the CPUs the
+/// process started with: a helper thread (record writer) must not inherit
+/// the SCHED_FIFO priority and the pinning of the loop thread that spawned
+/// it. Best effort.
 pub fn demote_current_thread() {
     let _ = set_thread_priority_and_policy(
         thread_native_id(),
         ThreadPriority::Crossplatform(ThreadPriorityValue::try_from(0u8).unwrap_or_default()),
         ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Other),
     );
-    let all = core_affinity::get_core_ids().unwrap_or_default();
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET only writes
-    // inside it for ids below CPU_SETSIZE.
-    unsafe {
-        let mut set: libc::cpu_set_t = core::mem::zeroed();
-        for core in all.iter().filter(|c| c.id < libc::CPU_SETSIZE as usize) {
-            libc::CPU_SET(core.id, &mut set);
-        }
-        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set);
-    }
+    let set = process_affinity();
+    // SAFETY: a valid cpu_set_t and its size; failure leaves the affinity as it was.
+    unsafe { libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) };
 }
 
 /// Touch the stack the loop will use, so its pages are mapped and locked.

@@ -85,8 +85,9 @@ pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenar
 
     let backend = make(&scenario)?;
     let model = Model::new(scenario.robot);
-    let sinks = output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.period_ns)
-        .with_context(|| format!("opening the record files in {}", args.out.display()))?;
+    let sinks =
+        output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.period_ns, !args.no_trajectory)
+            .with_context(|| format!("opening the record files in {}", args.out.display()))?;
     // After the loop and its rings exist, so mlockall faults them in now.
     let mut plant = PlantLoop::new(cfg, backend, sinks)?;
     let rt = args.rt.apply(program, args.wait == WaitMode::Spin);

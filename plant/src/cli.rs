@@ -45,6 +45,10 @@ pub struct PlantArgs {
     /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
     #[arg(long, default_value = "out/plant")]
     pub out: PathBuf,
+    /// Do not write trajectory.csv (a service that runs for days; record
+    /// with `balbot record` instead). Events and counters are still written.
+    #[arg(long)]
+    pub no_trajectory: bool,
     #[command(flatten)]
     pub rt: RtArgs,
     /// Wait this long for a controller before giving up [s].

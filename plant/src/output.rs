@@ -97,22 +97,26 @@ impl RecordWriter<PlantEvent> for EventWriter {
     }
 }
 
-/// Record rings whose writers stream into `dir`.
+/// Record rings whose writers stream into `dir` (without `trajectory.csv`
+/// when `trajectory` is false).
 pub fn sinks_to_dir(
     dir: &Path,
     model: Model,
     form: Actuation,
     program: &str,
     period_ns: u64,
+    trajectory: bool,
 ) -> io::Result<PlantSinks> {
     std::fs::create_dir_all(dir)?;
-    let trajectory = TrajectoryWriter { model, form, csv: csv_writer(&dir.join(TRAJECTORY_CSV))? };
     let events =
         EventWriter { program: program.to_string(), period_ns, csv: csv_writer(&dir.join(EVENTS_CSV))?, seen: [0; 2] };
-    Ok(PlantSinks {
-        ticks: RecordSink::spawn("balbot-trajectory", TICK_RING_CAPACITY, trajectory)?,
-        events: RecordSink::spawn("balbot-events", EVENT_RING_CAPACITY, events)?,
-    })
+    let ticks = if trajectory {
+        let writer = TrajectoryWriter { model, form, csv: csv_writer(&dir.join(TRAJECTORY_CSV))? };
+        RecordSink::spawn("balbot-trajectory", TICK_RING_CAPACITY, writer)?
+    } else {
+        RecordSink::discard(TICK_RING_CAPACITY)?
+    };
+    Ok(PlantSinks { ticks, events: RecordSink::spawn("balbot-events", EVENT_RING_CAPACITY, events)? })
 }
 
 pub fn latency_table(latency: &PlantLatency) -> String {

@@ -161,16 +161,7 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> T {
 
 /// The pid of the running `binary` whose command line names robot `instance`.
 pub fn pid_of(binary: &str, instance: &str) -> Option<i32> {
-    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
-        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else { continue };
-        let Ok(cmdline) = std::fs::read(entry.path().join("cmdline")) else { continue };
-        let args: Vec<String> = cmdline.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
-        let is_binary = args.first().is_some_and(|a| a.ends_with(&format!("/{binary}")) || a == binary);
-        if is_binary && args.windows(2).any(|w| w[0] == "--instance" && w[1] == instance) {
-            return Some(pid);
-        }
-    }
-    None
+    balbot_interfaces::child::find_process(binary, instance)
 }
 
 /// Resident memory of process `pid` [kB].
@@ -179,38 +170,22 @@ pub fn rss_kb(pid: i32) -> Option<u64> {
     status.lines().find(|l| l.starts_with("VmRSS:"))?.split_whitespace().nth(1)?.parse().ok()
 }
 
-pub fn signal_pid(pid: i32, sig: libc::c_int) {
-    // SAFETY: kill(2) on a process this test started (directly or through balbot run).
-    unsafe { libc::kill(pid, sig) };
-}
+#[allow(unused_imports)]
+pub use balbot_interfaces::child::signal_pid;
 
-/// The newest state seq on robot `instance`, from a subscriber of its own.
-pub struct Tick {
-    sub: iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, StateSample, ()>,
-    _service: services::StateService,
-    _node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    last: Option<StateSample>,
-}
+/// The newest state on a robot, from a subscriber of its own.
+pub struct Tick(balbot_interfaces::probe::Probe);
 
 impl Tick {
     pub fn attach(instance: &str) -> Self {
-        let names = ServiceNames::new(instance).unwrap();
-        let node = services::create_node("tick-probe", &names).unwrap();
-        let service = services::state_service(&node, &names).unwrap();
-        let sub = service.subscriber_builder().create().unwrap();
-        Self { sub, _service: service, _node: node, last: None }
+        Self(balbot_interfaces::probe::Probe::attach(instance).unwrap())
     }
 
-    /// The newest state seen so far.
     pub fn poll(&mut self) -> Option<StateSample> {
-        while let Ok(Some(s)) = self.sub.receive() {
-            self.last = Some(*s);
-        }
-        self.last
+        self.0.newest()
     }
 
-    /// Wait until a state with seq >= `seq` was published (false after `limit`).
     pub fn wait_for(&mut self, seq: u64, limit: Duration) -> bool {
-        wait_until(limit, || self.poll().is_some_and(|s| s.seq >= seq))
+        self.0.wait_for(seq, limit)
     }
 }

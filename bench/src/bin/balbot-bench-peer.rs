@@ -3,7 +3,7 @@
 //! loop), and the OS timer floor.
 
 use balbot_bench::peer::PeerArgs;
-use balbot_bench::{pingpong, timer_floor, uds_loop};
+use balbot_bench::{deadline_floor, pingpong, timer_floor, uds_loop};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
@@ -25,6 +25,8 @@ enum Role {
     UdsController(PeerArgs),
     /// OS timer floor: absolute-deadline sleeps.
     Timer(PeerArgs),
+    /// Deadline floor: waits nobody answers, per waiting mechanism.
+    Deadline(PeerArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -34,6 +36,7 @@ fn main() -> std::process::ExitCode {
         Role::UdsPlant(a) => uds_loop::plant(&a),
         Role::UdsController(a) => uds_loop::controller(&a),
         Role::Timer(a) => timer_floor::run(&a),
+        Role::Deadline(a) => deadline_floor::run(&a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
