@@ -3,8 +3,8 @@
 //! own so a restarted process never overwrites what the dead one recorded.
 
 use anyhow::{Context, Result};
-use balbot_interfaces::services::WaitMode;
-use balbot_interfaces::ApplyMode;
+use balbot_model::ApplyMode;
+use balbot_runtime::WaitMode;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 
@@ -59,7 +59,7 @@ pub fn session_dir(out: &Path, role: Role, n: u32) -> PathBuf {
 
 /// A sibling binary of the running `balbot` (cargo puts them side by side).
 pub fn sibling_binary(name: &str) -> Result<PathBuf> {
-    balbot_interfaces::binaries::sibling(name).map_err(anyhow::Error::msg)
+    balbot_runtime::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &Path) {

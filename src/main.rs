@@ -3,9 +3,10 @@
 use anyhow::{Context, Result};
 use balbot::launch::LaunchSpec;
 use balbot::{offline, plot, report};
-use balbot_interfaces::services::{ServiceNames, WaitMode, DEFAULT_INSTANCE};
-use balbot_interfaces::{builtin, ApplyMode, Scenario};
+use balbot_model::{builtin, ApplyMode, Scenario};
 use balbot_plant::{trajectory, Summary};
+use balbot_runtime::WaitMode;
+use balbot_wire::services::{ServiceNames, DEFAULT_INSTANCE};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
@@ -62,12 +63,21 @@ enum Command {
         /// The controller's scenario.
         #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
         scenario: String,
+        /// How long to serve the plant normally before the other phases [s].
+        #[arg(long, default_value_t = 3.0)]
+        duration: f64,
         /// The plant's watchdog setting [periods].
         #[arg(long, default_value_t = 3)]
         watchdog_periods: u64,
         /// The plant's resume setting [good commands].
         #[arg(long, default_value_t = 3)]
         resume_after: u64,
+        /// The plant's fall limit: FALLEN must be set exactly beyond it [rad].
+        #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+        fall_limit: f64,
+        /// The drive's peak torque [N m] (default: the scenario robot's).
+        #[arg(long)]
+        peak_torque: Option<f64>,
         /// Where to write the plant's log.
         #[arg(long, default_value = "out/check-plant.log")]
         log: PathBuf,
@@ -168,12 +178,40 @@ fn run(cli: Cli) -> Result<()> {
             println!("wrote {}", report.display());
             Ok(())
         }
-        Command::CheckPlant { instance, scenario, watchdog_periods, resume_after, log, command } => {
+        Command::CheckPlant {
+            instance,
+            scenario,
+            duration,
+            watchdog_periods,
+            resume_after,
+            fall_limit,
+            peak_torque,
+            log,
+            command,
+        } => {
+            if !(duration.is_finite() && duration >= 0.5) {
+                anyhow::bail!("--duration must be at least 0.5 s, got {duration}");
+            }
+            if !(fall_limit.is_finite() && fall_limit > 0.0) {
+                anyhow::bail!("--fall-limit must be a positive angle in rad, got {fall_limit}");
+            }
+            if let Some(p) = peak_torque.filter(|p| !(p.is_finite() && *p > 0.0)) {
+                anyhow::bail!("--peak-torque must be a positive torque in N m, got {p}");
+            }
             if let Some(dir) = log.parent() {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             }
-            let spec =
-                balbot::check_plant::CheckSpec { instance, scenario, watchdog_periods, resume_after, log, command };
+            let spec = balbot::check_plant::CheckSpec {
+                instance,
+                scenario,
+                duration_s: duration,
+                watchdog_periods,
+                resume_after,
+                fall_limit_rad: fall_limit,
+                peak_torque_nm: peak_torque,
+                log,
+                command,
+            };
             let checks = balbot::check_plant::check_plant(&spec)?;
             print!("{}", balbot::check_plant::render(&checks));
             if checks.iter().any(|c| !c.passed) {
@@ -276,7 +314,7 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         respawn: args.respawn,
     };
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
-    let stop = balbot_interfaces::realtime::termination_flag().context("installing signal handlers")?;
+    let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
     let outcome =
         balbot::supervisor::supervise(&spec, &names, scenario.ticks(), scenario.spec.control_period_s, &stop)?;
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;

@@ -12,10 +12,10 @@
 use crate::launch::{session_dir, Role};
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_interfaces::latency::{Latency, StatsFile};
 use balbot_plant::output::{self as pout, PlantStatsFile};
 use balbot_plant::records::EventRow;
 use balbot_plant::TrajectoryRow;
+use balbot_runtime::latency::{Latency, StatsFile};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::collections::BTreeMap;

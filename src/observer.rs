@@ -5,9 +5,10 @@
 //! it never writes, and the loop does not wait for it.
 
 use anyhow::{anyhow, Result};
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::services::{self, ServiceNames};
-use balbot_interfaces::wire::state_flags;
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::ports::MonitorPorts;
+use balbot_wire::services::ServiceNames;
+use balbot_wire::state_flags;
 use iceoryx2::identifiers::UniquePublisherId;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -55,24 +56,17 @@ impl Observer {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let (names, v, s) = (names.clone(), Arc::clone(&view), Arc::clone(&stop));
         let handle = std::thread::Builder::new().name("balbot-observer".into()).spawn(move || {
-            let ports = (|| -> Result<_> {
-                let node = services::create_node("launcher", &names)?;
-                let state = services::state_service(&node, &names)?;
-                let torque = services::torque_service(&node, &names)?;
-                let states = state.subscriber_builder().create().map_err(|e| anyhow!("state subscriber: {e:?}"))?;
-                let torques = torque.subscriber_builder().create().map_err(|e| anyhow!("torque subscriber: {e:?}"))?;
-                Ok((node, state, torque, states, torques))
-            })();
-            let (_node, _state, _torque, states, torques) = match ports {
+            let ports = match MonitorPorts::open("launcher", &names) {
                 Ok(p) => {
                     let _ = ready_tx.send(Ok(()));
                     p
                 }
                 Err(e) => {
-                    let _ = ready_tx.send(Err(e));
+                    let _ = ready_tx.send(Err(anyhow::Error::from(e)));
                     return;
                 }
             };
+            let (states, torques) = (&ports.state, &ports.torque);
             let (mut plant, mut controller): (Option<UniquePublisherId>, Option<UniquePublisherId>) = (None, None);
             while !s.load(Ordering::Relaxed) {
                 let mut snap = *v.lock().unwrap_or_else(|p| p.into_inner());

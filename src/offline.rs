@@ -8,8 +8,8 @@
 //! integrates η_r with the state, as the paper's Simulink model ran.
 
 use balbot_controller::{Controller, Law, LawOutput};
-use balbot_interfaces::state::STATE_DIM;
-use balbot_interfaces::{ApplyMode, ControlMode, Model, RobotState, Scenario};
+use balbot_model::state::STATE_DIM;
+use balbot_model::{ApplyMode, ControlMode, Model, RobotState, Scenario};
 use balbot_plant::integrator::rk4_span;
 use balbot_plant::{ControlTrace, Drive, Simulator, TrajectoryRow};
 use nalgebra::{SVector, Vector2};

@@ -6,10 +6,10 @@
 use crate::merge::{read_stats, Merged};
 use crate::supervisor::Outcome;
 use anyhow::{Context, Result};
-use balbot_interfaces::latency::{table, Percentiles};
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
 use balbot_plant::output as plant_out;
 use balbot_plant::{trajectory, Summary};
+use balbot_runtime::latency::{table, Percentiles};
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -9,8 +9,8 @@ use crate::launch::{spawn, LaunchSpec, Role};
 use crate::observer::Observer;
 use crate::status::StatusLine;
 use anyhow::Result;
-use balbot_interfaces::child::{describe, terminate};
-use balbot_interfaces::clock::monotonic_ns;
+use balbot_runtime::child::{describe, terminate};
+use balbot_wire::clock::monotonic_ns;
 use std::process::{Child, ExitStatus};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -139,7 +139,7 @@ fn covered(snap_last_seq: Option<u64>) -> u64 {
 /// launcher's own SIGINT/SIGTERM flag.
 pub fn supervise(
     spec: &LaunchSpec,
-    names: &balbot_interfaces::services::ServiceNames,
+    names: &balbot_wire::services::ServiceNames,
     total_ticks: Option<u64>,
     period_s: f64,
     stop: &AtomicBool,
@@ -184,7 +184,7 @@ pub fn supervise(
         if stop.load(Ordering::Relaxed) && !stopping {
             // The plant ends the run with a FINAL state; the controller follows it.
             stopping = true;
-            balbot_interfaces::child::signal(p, libc::SIGTERM);
+            balbot_runtime::child::signal(p, libc::SIGTERM);
         }
         if let Some(status) = p.try_wait()? {
             if status.success() || stopping {
@@ -229,7 +229,7 @@ pub fn supervise(
     // plant failed before sending one, stop it.
     if let Some(mut c) = controller.take() {
         let grace = if sup.failure.is_none() { CONTROLLER_EXIT_GRACE } else { Duration::ZERO };
-        let exited = balbot_interfaces::child::wait_for(&mut c, grace)?;
+        let exited = balbot_runtime::child::wait_for(&mut c, grace)?;
         if exited.is_none() {
             let _ = terminate(&mut c, TERM_GRACE);
         } else if let Some(status) = exited.filter(|s| !s.success()) {

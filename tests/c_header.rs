@@ -1,111 +1,162 @@
-//! docs/balbot_wire.h describes the same bytes as interfaces/src/wire.rs:
-//! a C program compiled against the header prints every size, alignment and
-//! offset, and each must equal Rust's.
+//! docs/balbot_wire.h describes the same bytes as wire/src/samples.rs: a C
+//! program compiled against the header prints every field's offset and
+//! size, both structs' size and alignment, and every constant, and each
+//! must equal Rust's. The comparison is shown to catch a changed field width
+//! that keeps every offset (a `float alpha_dot`, padded) by its own negative case.
 
-use balbot_interfaces::wire::{
-    state_flags, torque_flags, StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME,
+use balbot_wire::{
+    drive_status, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS, NO_COMMAND,
+    STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,
 };
 use std::collections::HashMap;
-use std::mem::{align_of, offset_of, size_of};
+use std::mem::{align_of, offset_of, size_of, size_of_val};
+use std::path::Path;
 use std::process::Command;
 
-const PROGRAM: &str = r#"
-#include <stdio.h>
-#include <stddef.h>
-#include <stdalign.h>
-#include "balbot_wire.h"
-#define F(T, f) printf(#T "." #f " %zu\n", offsetof(T, f));
-int main(void) {
-    printf("state.size %zu\nstate.align %zu\n", sizeof(balbot_state_sample), alignof(balbot_state_sample));
-    printf("torque.size %zu\ntorque.align %zu\n", sizeof(balbot_torque_command), alignof(balbot_torque_command));
-    F(balbot_state_sample, seq) F(balbot_state_sample, plant_time_ns) F(balbot_state_sample, publish_time_ns)
-    F(balbot_state_sample, q) F(balbot_state_sample, eta) F(balbot_state_sample, alpha_dot)
-    F(balbot_state_sample, period_ns) F(balbot_state_sample, flags) F(balbot_state_sample, reserved)
-    F(balbot_torque_command, seq) F(balbot_torque_command, tau_nm) F(balbot_torque_command, receive_time_ns)
-    F(balbot_torque_command, publish_time_ns) F(balbot_torque_command, alpha_d_rad)
-    F(balbot_torque_command, e_alpha_rad) F(balbot_torque_command, e_eta_rad_s)
-    F(balbot_torque_command, flags) F(balbot_torque_command, reserved)
-    printf("state_type %s\ntorque_type %s\n", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME);
-    printf("flag.SAFE_MODE %u\nflag.SATURATED %u\nflag.FALLEN %u\nflag.DEADLINE_MISSED %u\nflag.LOCKSTEP %u\nflag.FINAL %u\nflag.SKIPPED %u\n",
-        BALBOT_STATE_SAFE_MODE, BALBOT_STATE_SATURATED, BALBOT_STATE_FALLEN, BALBOT_STATE_DEADLINE_MISSED,
-        BALBOT_STATE_LOCKSTEP, BALBOT_STATE_FINAL, BALBOT_STATE_SKIPPED);
-    printf("flag.SINGULAR %u\nflag.INPUT_REJECTED %u\nflag.OUTPUT_INVALID %u\nflag.REINITIALISED %u\nflag.STOOD_DOWN %u\n",
-        BALBOT_TORQUE_SINGULAR, BALBOT_TORQUE_INPUT_REJECTED, BALBOT_TORQUE_OUTPUT_INVALID,
-        BALBOT_TORQUE_REINITIALISED, BALBOT_TORQUE_STOOD_DOWN);
-    return 0;
+/// (C struct, field) → (offset, size) in Rust.
+macro_rules! fields {
+    ($c:literal, $t:ty, [$($f:ident),* $(,)?]) => {{
+        let v = <$t>::default();
+        vec![$((concat!($c, ".", stringify!($f)), offset_of!($t, $f), size_of_val(&v.$f))),*]
+    }};
 }
-"#;
 
-#[test]
-fn c_header_matches_the_rust_layout() {
+fn rust_fields() -> Vec<(&'static str, usize, usize)> {
+    let mut f = fields!(
+        "balbot_state_sample",
+        StateSample,
+        [
+            seq,
+            plant_time_ns,
+            publish_time_ns,
+            q,
+            eta,
+            alpha_dot,
+            period_ns,
+            applied_seq,
+            delivered_tau_nm,
+            flags,
+            drive_status
+        ]
+    );
+    f.extend(fields!(
+        "balbot_torque_command",
+        TorqueCommand,
+        [seq, tau_nm, receive_time_ns, publish_time_ns, alpha_d_rad, e_alpha_rad, e_eta_rad_s, flags, reserved]
+    ));
+    f
+}
+
+/// (C macro, Rust value) of every numeric constant.
+fn rust_constants() -> Vec<(&'static str, u64)> {
+    vec![
+        ("BALBOT_WIRE_VERSION", u64::from(WIRE_VERSION)),
+        ("BALBOT_NO_COMMAND", NO_COMMAND),
+        ("BALBOT_FUTURE_TOLERANCE_NS", FUTURE_TOLERANCE_NS),
+        ("BALBOT_STATE_SAFE_MODE", state_flags::SAFE_MODE.into()),
+        ("BALBOT_STATE_SATURATED", state_flags::SATURATED.into()),
+        ("BALBOT_STATE_FALLEN", state_flags::FALLEN.into()),
+        ("BALBOT_STATE_DEADLINE_MISSED", state_flags::DEADLINE_MISSED.into()),
+        ("BALBOT_STATE_LOCKSTEP", state_flags::LOCKSTEP.into()),
+        ("BALBOT_STATE_FINAL", state_flags::FINAL.into()),
+        ("BALBOT_STATE_SKIPPED", state_flags::SKIPPED.into()),
+        ("BALBOT_STATE_DEFINED", state_flags::DEFINED.into()),
+        ("BALBOT_DRIVE_FAULT", drive_status::FAULT.into()),
+        ("BALBOT_DRIVE_OVER_CURRENT", drive_status::OVER_CURRENT.into()),
+        ("BALBOT_DRIVE_ENCODER_ERROR", drive_status::ENCODER_ERROR.into()),
+        ("BALBOT_DRIVE_OVER_TEMPERATURE", drive_status::OVER_TEMPERATURE.into()),
+        ("BALBOT_DRIVE_UNDER_VOLTAGE", drive_status::UNDER_VOLTAGE.into()),
+        ("BALBOT_DRIVE_DEFINED", drive_status::DEFINED.into()),
+        ("BALBOT_TORQUE_SINGULAR", torque_flags::SINGULAR.into()),
+        ("BALBOT_TORQUE_INPUT_REJECTED", torque_flags::INPUT_REJECTED.into()),
+        ("BALBOT_TORQUE_OUTPUT_INVALID", torque_flags::OUTPUT_INVALID.into()),
+        ("BALBOT_TORQUE_REINITIALISED", torque_flags::REINITIALISED.into()),
+        ("BALBOT_TORQUE_STOOD_DOWN", torque_flags::STOOD_DOWN.into()),
+        ("BALBOT_TORQUE_ZERO_TORQUE", torque_flags::ZERO_TORQUE.into()),
+        ("BALBOT_TORQUE_DEFINED", torque_flags::DEFINED.into()),
+    ]
+}
+
+/// The C program that prints what the header says, generated from the same
+/// lists the Rust side is read from (so no field or constant is left out).
+fn program() -> String {
+    let mut body = String::from(
+        "printf(\"state.size %zu\\nstate.align %zu\\n\", sizeof(balbot_state_sample), alignof(balbot_state_sample));\n\
+         printf(\"torque.size %zu\\ntorque.align %zu\\n\", sizeof(balbot_torque_command), alignof(balbot_torque_command));\n\
+         printf(\"state_type %s\\ntorque_type %s\\n\", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME);\n",
+    );
+    for (name, _, _) in rust_fields() {
+        let (t, f) = name.split_once('.').unwrap();
+        body.push_str(&format!("printf(\"{name} %zu %zu\\n\", offsetof({t}, {f}), sizeof((({t} *)0)->{f}));\n"));
+    }
+    for (c, _) in rust_constants() {
+        body.push_str(&format!("printf(\"{c} %llu\\n\", (unsigned long long)({c}));\n"));
+    }
+    format!(
+        "#include <stdio.h>\n#include <stddef.h>\n#include <stdalign.h>\n#include \"balbot_wire.h\"\n\
+         int main(void) {{\n{body}return 0;\n}}\n"
+    )
+}
+
+/// Compile the program against `header` and list every difference from Rust.
+fn mismatches(header: &str) -> Vec<String> {
     let dir = tempfile::tempdir().unwrap();
-    let src = dir.path().join("layout.c");
-    let exe = dir.path().join("layout");
-    std::fs::write(&src, PROGRAM).unwrap();
-    let docs = concat!(env!("CARGO_MANIFEST_DIR"), "/docs");
+    std::fs::write(dir.path().join("balbot_wire.h"), header).unwrap();
+    let (src, exe) = (dir.path().join("layout.c"), dir.path().join("layout"));
+    std::fs::write(&src, program()).unwrap();
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
     let o = Command::new(&cc)
-        .args(["-std=c11", "-Wall", "-Werror", "-I", docs])
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(dir.path())
         .arg(&src)
         .arg("-o")
         .arg(&exe)
         .output()
         .unwrap();
     assert!(o.status.success(), "{cc} failed:\n{}", String::from_utf8_lossy(&o.stderr));
-    let out = Command::new(&exe).output().unwrap();
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
     let c: HashMap<&str, &str> = text.lines().filter_map(|l| l.split_once(' ')).collect();
-    let n = |k: &str| c.get(k).unwrap_or_else(|| panic!("{k} missing")).parse::<usize>().unwrap();
+    let mut bad = Vec::new();
+    let mut expect = |key: &str, want: String| {
+        let got = c.get(key).copied().unwrap_or("missing");
+        if got != want {
+            bad.push(format!("{key}: {got} in C, {want} in Rust"));
+        }
+    };
+    expect("state.size", size_of::<StateSample>().to_string());
+    expect("state.align", align_of::<StateSample>().to_string());
+    expect("torque.size", size_of::<TorqueCommand>().to_string());
+    expect("torque.align", align_of::<TorqueCommand>().to_string());
+    expect("state_type", STATE_TYPE_NAME.to_string());
+    expect("torque_type", TORQUE_TYPE_NAME.to_string());
+    for (name, offset, size) in rust_fields() {
+        expect(name, format!("{offset} {size}"));
+    }
+    for (name, value) in rust_constants() {
+        expect(name, value.to_string());
+    }
+    bad
+}
 
-    assert_eq!(n("state.size"), size_of::<StateSample>());
-    assert_eq!(n("state.align"), align_of::<StateSample>());
-    assert_eq!(n("torque.size"), size_of::<TorqueCommand>());
-    assert_eq!(n("torque.align"), align_of::<TorqueCommand>());
-    let s = [
-        ("seq", offset_of!(StateSample, seq)),
-        ("plant_time_ns", offset_of!(StateSample, plant_time_ns)),
-        ("publish_time_ns", offset_of!(StateSample, publish_time_ns)),
-        ("q", offset_of!(StateSample, q)),
-        ("eta", offset_of!(StateSample, eta)),
-        ("alpha_dot", offset_of!(StateSample, alpha_dot)),
-        ("period_ns", offset_of!(StateSample, period_ns)),
-        ("flags", offset_of!(StateSample, flags)),
-        ("reserved", offset_of!(StateSample, reserved)),
-    ];
-    for (f, off) in s {
-        assert_eq!(n(&format!("balbot_state_sample.{f}")), off, "StateSample.{f}");
-    }
-    let t = [
-        ("seq", offset_of!(TorqueCommand, seq)),
-        ("tau_nm", offset_of!(TorqueCommand, tau_nm)),
-        ("receive_time_ns", offset_of!(TorqueCommand, receive_time_ns)),
-        ("publish_time_ns", offset_of!(TorqueCommand, publish_time_ns)),
-        ("alpha_d_rad", offset_of!(TorqueCommand, alpha_d_rad)),
-        ("e_alpha_rad", offset_of!(TorqueCommand, e_alpha_rad)),
-        ("e_eta_rad_s", offset_of!(TorqueCommand, e_eta_rad_s)),
-        ("flags", offset_of!(TorqueCommand, flags)),
-        ("reserved", offset_of!(TorqueCommand, reserved)),
-    ];
-    for (f, off) in t {
-        assert_eq!(n(&format!("balbot_torque_command.{f}")), off, "TorqueCommand.{f}");
-    }
-    assert_eq!(c["state_type"], STATE_TYPE_NAME);
-    assert_eq!(c["torque_type"], TORQUE_TYPE_NAME);
-    let flags = [
-        ("SAFE_MODE", state_flags::SAFE_MODE),
-        ("SATURATED", state_flags::SATURATED),
-        ("FALLEN", state_flags::FALLEN),
-        ("DEADLINE_MISSED", state_flags::DEADLINE_MISSED),
-        ("LOCKSTEP", state_flags::LOCKSTEP),
-        ("FINAL", state_flags::FINAL),
-        ("SKIPPED", state_flags::SKIPPED),
-        ("SINGULAR", torque_flags::SINGULAR),
-        ("INPUT_REJECTED", torque_flags::INPUT_REJECTED),
-        ("OUTPUT_INVALID", torque_flags::OUTPUT_INVALID),
-        ("REINITIALISED", torque_flags::REINITIALISED),
-        ("STOOD_DOWN", torque_flags::STOOD_DOWN),
-    ];
-    for (name, bit) in flags {
-        assert_eq!(n(&format!("flag.{name}")), bit as usize, "flag {name}");
-    }
+fn header() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/balbot_wire.h")).unwrap()
+}
+
+#[test]
+fn c_header_matches_the_rust_layout_field_by_field() {
+    let bad = mismatches(&header());
+    assert!(bad.is_empty(), "docs/balbot_wire.h differs from the Rust wire types:\n{}", bad.join("\n"));
+    println!("{} fields and {} constants match", rust_fields().len(), rust_constants().len());
+}
+
+/// A field made narrower keeps every offset (padding fills the gap) and the
+/// struct's size; the comparison still names it. So does a wrong constant.
+#[test]
+fn a_changed_field_width_or_constant_is_caught() {
+    let narrowed = header().replace("    double alpha_dot; ", "    float alpha_dot;  ");
+    assert_ne!(narrowed, header(), "the negative case must change the header");
+    let bad = mismatches(&narrowed);
+    assert_eq!(bad, vec!["balbot_state_sample.alpha_dot: 88 4 in C, 88 8 in Rust".to_string()]);
+    let wrong = header().replace("#define BALBOT_WIRE_VERSION 2", "#define BALBOT_WIRE_VERSION 1");
+    assert_eq!(mismatches(&wrong), vec!["BALBOT_WIRE_VERSION: 1 in C, 2 in Rust".to_string()]);
 }

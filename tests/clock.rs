@@ -5,7 +5,7 @@
 
 mod common;
 
-use balbot_interfaces::wire::{state_flags, StateSample};
+use balbot_wire::{state_flags, StateSample};
 use common::*;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

@@ -3,7 +3,7 @@
 
 use balbot::offline::simulate;
 use balbot_controller::analytic::tilt_error;
-use balbot_interfaces::{ControlMode, Scenario};
+use balbot_model::{ControlMode, Scenario};
 use balbot_plant::TrajectoryRow;
 
 fn builtin(name: &str) -> Scenario {
@@ -120,7 +120,7 @@ fn next_tick_error(name: &str, period_s: f64) -> f64 {
     spec.mode = ControlMode::Sampled;
     spec.control_period_s = period_s;
     spec.duration_s = 5.0;
-    spec.plant.apply = balbot_interfaces::ApplyMode::NextTick;
+    spec.plant.apply = balbot_model::ApplyMode::NextTick;
     let scenario = Scenario::from_spec(spec, name, None).unwrap();
     simulate(&scenario)
         .unwrap()

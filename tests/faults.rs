@@ -7,10 +7,11 @@
 mod common;
 
 use balbot_controller::output::ControllerStatsFile;
-use balbot_interfaces::services::{self, ServiceNames};
-use balbot_interfaces::wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
 use balbot_plant::output::PlantStatsFile;
 use balbot_plant::trajectory;
+use balbot_wire::ports::{ControllerPorts, PlantPorts, Services};
+use balbot_wire::services::{self, ServiceNames};
+use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
 use common::*;
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
@@ -31,7 +32,7 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
         &["balance-body", "--instance", &inst, "--duration", "6", "--watchdog-periods", "3", "--out", &out("p")],
     );
     assert!(Tick::attach(&inst).wait_for(2000, Duration::from_secs(30)), "the run never reached tick 2000");
-    let kill_ns = balbot_interfaces::clock::monotonic_ns();
+    let kill_ns = balbot_wire::clock::monotonic_ns();
     kill9(&mut first);
     // The controller stays away for 300 ms: the injected fault, not a wait.
     std::thread::sleep(Duration::from_millis(300));
@@ -134,48 +135,28 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
 /// A stand-in plant on the real services: it publishes what it is told and
 /// collects the real controller's answers.
 struct FakePlant {
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, StateSample, ()>,
-    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
-    answers: iceoryx2::port::subscriber::Subscriber<ipc::Service, TorqueCommand, ()>,
-    torque_service: services::TorqueService,
-    state_service: services::StateService,
-    _node: iceoryx2::node::Node<ipc::Service>,
+    ports: PlantPorts,
 }
 
 impl FakePlant {
     fn new(inst: &str) -> Self {
-        let names = ServiceNames::new(inst).unwrap();
-        let node = services::create_node("fake-plant", &names).unwrap();
-        let state_service = services::state_service(&node, &names).unwrap();
-        let torque_service = services::torque_service(&node, &names).unwrap();
-        let event = services::event_service(&node, &names.state_ready).unwrap();
-        Self {
-            publisher: state_service.publisher_builder().create().unwrap(),
-            notifier: event.notifier_builder().create().unwrap(),
-            answers: torque_service.subscriber_builder().create().unwrap(),
-            torque_service,
-            state_service,
-            _node: node,
-        }
+        Self { ports: PlantPorts::open("fake-plant", &ServiceNames::new(inst).unwrap()).unwrap() }
     }
 
     fn wait_for_controller(&self) {
-        assert!(wait_until(Duration::from_secs(10), || {
-            self.torque_service.dynamic_config().number_of_publishers() > 0
-                && self.state_service.dynamic_config().number_of_subscribers() > 0
-        }));
+        assert!(wait_until(Duration::from_secs(10), || self.ports.services.controller_connected()));
     }
 
     fn send(&self, s: StateSample) {
-        self.publisher.send_copy(s).unwrap();
-        self.notifier.notify().unwrap();
+        self.ports.state.send_copy(s).unwrap();
+        self.ports.state_ready.notify().unwrap();
     }
 
     /// The answer with `seq`, or None within `limit`.
     fn answer(&self, seq: u64, limit: Duration) -> Option<TorqueCommand> {
         let start = Instant::now();
         while start.elapsed() < limit {
-            while let Ok(Some(t)) = self.answers.receive() {
+            while let Ok(Some(t)) = self.ports.torque.receive() {
                 if t.seq == seq {
                     return Some(*t);
                 }
@@ -190,7 +171,7 @@ fn state(seq: u64) -> StateSample {
     StateSample {
         seq,
         plant_time_ns: plant_time_ns(seq, 1_000_000),
-        publish_time_ns: balbot_interfaces::clock::monotonic_ns(),
+        publish_time_ns: balbot_wire::clock::monotonic_ns(),
         q: [0.0, 0.0, 0.0, 0.0, 0.0, 0.02],
         period_ns: 1_000_000,
         ..Default::default()
@@ -313,13 +294,8 @@ fn bad_states_are_rejected_by_a_spinning_controller_without_stalling_it() {
 fn bad_torques_are_refused_or_clamped_by_the_plant() {
     let inst = unique_instance("bad-torque");
     let dir = tempfile::tempdir().unwrap();
-    let names = ServiceNames::new(&inst).unwrap();
-    let node = services::create_node("fake-controller", &names).unwrap();
-    let state_service = services::state_service(&node, &names).unwrap();
-    let torque_service = services::torque_service(&node, &names).unwrap();
-    let states = state_service.subscriber_builder().create().unwrap();
-    let torques = torque_service.publisher_builder().create().unwrap();
-    let wake = services::event_service(&node, &names.torque_ready).unwrap().notifier_builder().create().unwrap();
+    let fake = ControllerPorts::open("fake-controller", &ServiceNames::new(&inst).unwrap()).unwrap();
+    let (states, torques, wake) = (&fake.state, &fake.torque, &fake.torque_ready);
     let plant = spawn(
         "balbot-plant",
         &[
@@ -337,7 +313,7 @@ fn bad_torques_are_refused_or_clamped_by_the_plant() {
     let start = Instant::now();
     'serve: while start.elapsed() < Duration::from_secs(20) {
         while let Ok(Some(s)) = states.receive() {
-            let now = balbot_interfaces::clock::monotonic_ns();
+            let now = balbot_wire::clock::monotonic_ns();
             let mut t =
                 TorqueCommand { seq: s.seq, tau_nm: [0.001, 0.001], publish_time_ns: now, ..Default::default() };
             match s.seq % 6 {
@@ -377,7 +353,7 @@ fn bad_torques_are_refused_or_clamped_by_the_plant() {
     assert_eq!((p.rejected_commands, p.future_commands, p.clamped_commands), (nan, future, big));
     assert_eq!(p.foreign_answers, foreign);
     assert_eq!(p.safe_mode_entries, 0, "isolated bad commands do not trip the watchdog");
-    let limit = balbot_interfaces::RobotParams::nxtway_gs().drive.unwrap().max_torque_nm.unwrap();
+    let limit = balbot_model::RobotParams::nxtway_gs().drive.unwrap().max_torque_nm.unwrap();
     let traj = trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
     assert!(traj.iter().all(|r| r.tau1.is_finite() && r.tau2.is_finite()));
     assert!(traj.iter().all(|r| r.tau1.abs() <= limit && r.tau2.abs() <= limit));
@@ -391,18 +367,15 @@ fn second_controller_and_second_plant_are_refused() {
     let out = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
     let first =
         spawn("balbot-controller", &["balance-body", "--instance", &inst, "--keep-running", "--out", &out("c1")]);
-    let names = ServiceNames::new(&inst).unwrap();
-    let node = services::create_node("probe", &names).unwrap();
-    let torque = services::torque_service(&node, &names).unwrap();
-    assert!(wait_until(Duration::from_secs(10), || torque.dynamic_config().number_of_publishers() > 0));
+    let probe = Services::open("probe", &ServiceNames::new(&inst).unwrap()).unwrap();
+    assert!(wait_until(Duration::from_secs(10), || probe.controller_connected()));
 
     let o = run("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c2")]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("another controller already publishes torques for robot instance"), "{}", stderr(&o));
 
     let plant = spawn("balbot-plant", &["balance-body", "--instance", &inst, "--duration", "3", "--out", &out("p1")]);
-    let state = services::state_service(&node, &names).unwrap();
-    assert!(wait_until(Duration::from_secs(10), || state.dynamic_config().number_of_publishers() > 0));
+    assert!(wait_until(Duration::from_secs(10), || probe.plant_connected()));
     let o = run("balbot-plant", &["balance-body", "--instance", &inst, "--out", &out("p2")]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("another plant or hardware adapter already publishes state"), "{}", stderr(&o));
@@ -431,11 +404,11 @@ fn two_instances_run_side_by_side_without_crosstalk() {
     for (scenario, out, child) in runs {
         let o = child.wait_with_output().unwrap();
         assert_success(&scenario, &o);
-        let mut spec = balbot_interfaces::Scenario::builtin(&scenario).unwrap().unwrap().spec;
-        spec.mode = balbot_interfaces::ControlMode::Sampled;
+        let mut spec = balbot_model::Scenario::builtin(&scenario).unwrap().unwrap().spec;
+        spec.mode = balbot_model::ControlMode::Sampled;
         spec.duration_s = 2.0;
         let offline =
-            balbot::offline::simulate(&balbot_interfaces::Scenario::from_spec(spec, &scenario, None).unwrap()).unwrap();
+            balbot::offline::simulate(&balbot_model::Scenario::from_spec(spec, &scenario, None).unwrap()).unwrap();
         let got = trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         assert_eq!(got.len(), offline.len());
         let worst = got
@@ -457,13 +430,20 @@ impl OutputAsync for std::process::Command {
     }
 }
 
-/// A state sample of a different wire version on the same service.
+/// A state sample of the previous wire version (v1: 112 bytes) on the same service.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
-#[type_name("balbot::StateSample::v0")]
+#[type_name("balbot::StateSample::v1")]
 struct OldStateSample {
     seq: u64,
-    alpha: f64,
+    plant_time_ns: u64,
+    publish_time_ns: u64,
+    q: [f64; 6],
+    eta: [f64; 2],
+    alpha_dot: f64,
+    period_ns: u64,
+    flags: u32,
+    reserved: u32,
 }
 
 #[test]
@@ -480,7 +460,7 @@ fn a_peer_of_another_wire_version_is_named() {
     let o = run("balbot-controller", &["balance-body", "--instance", &inst, "--out", dir.path().to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
-    assert!(err.contains("balbot::StateSample::v0") && err.contains("balbot::StateSample::v1"), "{err}");
+    assert!(err.contains("balbot::StateSample::v1") && err.contains(balbot_wire::STATE_TYPE_NAME), "{err}");
     assert!(err.contains("wire version"), "{err}");
 }
 
@@ -491,7 +471,7 @@ fn config_errors_exit_before_any_shared_memory() {
     let inst = unique_instance("cfg");
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    let text = balbot_interfaces::builtin::scenario_text("balance-body").unwrap().replace("k_p = 100.0", "k_p = -5.0");
+    let text = balbot_model::builtin::scenario_text("balance-body").unwrap().replace("k_p = 100.0", "k_p = -5.0");
     std::fs::write(&bad, text).unwrap();
     let bad = bad.to_str().unwrap();
     let cases: Vec<(&str, Vec<&str>, Vec<&str>)> = vec![

@@ -10,17 +10,18 @@
 //! and are not counted. balbot's own allocations there must be zero.
 //!
 //! iceoryx2 0.10's `loan_uninit` itself boxes one 48-byte chunk handle per
-//! loan (see `balbot_interfaces::alloc_audit`); those are counted apart and
+//! loan (see `balbot_runtime::alloc_audit`); those are counted apart and
 //! pinned at exactly one per published sample, so any further allocation
 //! upstream shows up here too.
 
 use balbot_controller::output::event_sink;
 use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
 use balbot_controller::Controller;
-use balbot_interfaces::services::{ServiceNames, WaitMode};
-use balbot_interfaces::{ApplyMode, RobotState, Scenario};
+use balbot_model::{ApplyMode, RobotState, Scenario};
 use balbot_plant::process::{PlantConfig, PlantLoop};
 use balbot_plant::{Applied, Backend, BackendError, SimBackend, Simulator};
+use balbot_runtime::WaitMode;
+use balbot_wire::services::ServiceNames;
 use nalgebra::Vector2;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -42,21 +43,26 @@ struct Counting;
 fn count() {
     // try_with: the allocator also runs while thread-locals are torn down.
     if AUDITED.try_with(Cell::get).unwrap_or(false) {
-        let counter = if balbot_interfaces::alloc_audit::in_upstream() { &UPSTREAM } else { &OWN };
+        let counter = if balbot_runtime::alloc_audit::in_upstream() { &UPSTREAM } else { &OWN };
         let _ = counter.try_with(|c| c.set(c.get() + 1));
     }
 }
 
+// SAFETY: every call is passed on unchanged to the system allocator, which
+// upholds GlobalAlloc's contract; counting touches only thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         count();
+        // SAFETY: the caller's layout, as GlobalAlloc::alloc requires.
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: ptr came from System.alloc/realloc with this layout.
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         count();
+        // SAFETY: ptr came from System with this layout; new_size as the caller gives it.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -213,7 +219,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         reads_audited: 0,
     };
     let dir = tempfile::tempdir().unwrap();
-    let model = balbot_interfaces::Model::new(scenario.robot);
+    let model = balbot_model::Model::new(scenario.robot);
     let sinks = balbot_plant::output::sinks_to_dir(
         dir.path(),
         model,

@@ -4,7 +4,7 @@
 //! drive limits make the motion possible.
 
 use balbot::offline::simulate;
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
 use balbot_plant::Summary;
 
 fn run(name: &str) -> Summary {

@@ -69,7 +69,7 @@ fn scenarios_lists_every_builtin() {
     let o = balbot(&["scenarios"]);
     assert!(o.status.success());
     let text = String::from_utf8_lossy(&o.stdout);
-    for name in balbot_interfaces::builtin::names() {
+    for name in balbot_model::builtin::names() {
         assert!(text.contains(name), "{name} missing from\n{text}");
     }
 }
@@ -87,7 +87,7 @@ fn expect_error(file: &Path, must_contain: &[&str]) {
 #[test]
 fn bad_scenario_and_robot_files_name_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
-    let good = balbot_interfaces::builtin::scenario_text("balance-body").unwrap();
+    let good = balbot_model::builtin::scenario_text("balance-body").unwrap();
     let write = |name: &str, text: &str| {
         let p = dir.path().join(name);
         std::fs::write(&p, text).unwrap();
@@ -107,7 +107,7 @@ fn bad_scenario_and_robot_files_name_file_and_key() {
     expect_error(&p, &["zero-gain.toml", "controller.gains.k_d", "> 0"]);
 
     // A robot file with a negative mass, referenced from a scenario.
-    let mut robot = toml::to_string(&balbot_interfaces::RobotParams::nxtway_gs()).unwrap();
+    let mut robot = toml::to_string(&balbot_model::RobotParams::nxtway_gs()).unwrap();
     robot = robot.replace("m_b_kg = 0.6", "m_b_kg = -0.6");
     write("robot.toml", &robot);
     let p = write(

@@ -6,7 +6,7 @@
 
 mod common;
 
-use balbot_interfaces::services::ServiceNames;
+use balbot_wire::services::ServiceNames;
 use common::*;
 use iceoryx2::prelude::*;
 use std::path::Path;

@@ -5,10 +5,10 @@
 
 use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_interfaces::latency::Hgrm;
-use balbot_interfaces::{ControlMode, Scenario};
+use balbot_model::{ControlMode, Scenario};
 use balbot_plant::output::{self as pout, PlantStatsFile};
 use balbot_plant::{trajectory, TrajectoryRow};
+use balbot_runtime::latency::Hgrm;
 use std::path::Path;
 use std::process::Command;
 
@@ -144,7 +144,7 @@ fn next_tick_lockstep_equals_the_delayed_offline_run() {
     let mut spec = Scenario::builtin("paper-fig3").unwrap().unwrap().spec;
     spec.mode = ControlMode::Sampled;
     spec.duration_s = DURATION_S;
-    spec.plant.apply = balbot_interfaces::ApplyMode::NextTick;
+    spec.plant.apply = balbot_model::ApplyMode::NextTick;
     let delayed = simulate(&Scenario::from_spec(spec, "paper-fig3", None).unwrap()).unwrap();
     assert_eq!(got.len(), delayed.len());
     let d = max_diff(&got, &delayed, delayed.len());

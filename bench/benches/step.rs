@@ -3,7 +3,7 @@
 //! `cargo bench -p balbot-bench --bench step`
 
 use balbot_controller::Controller;
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
 use balbot_plant::Simulator;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::Vector2;
@@ -44,7 +44,7 @@ fn plant_step(c: &mut Criterion) {
 
 /// The clock every latency figure is read from.
 fn clock(c: &mut Criterion) {
-    c.bench_function("clock_gettime(CLOCK_MONOTONIC)", |b| b.iter(balbot_interfaces::clock::monotonic_ns));
+    c.bench_function("clock_gettime(CLOCK_MONOTONIC)", |b| b.iter(balbot_wire::clock::monotonic_ns));
 }
 
 criterion_group!(benches, controller_step, plant_step, clock);

@@ -3,10 +3,10 @@
 //! the loops see).
 
 use balbot_controller::Controller;
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
 use balbot_plant::Simulator;
+use balbot_runtime::latency::Latency;
+use balbot_wire::clock::monotonic_ns;
 
 pub struct ComputeFloor {
     pub controller_step: Latency,

@@ -7,11 +7,11 @@
 use crate::mechanism::Waiter;
 use crate::peer::{Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Result};
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::services::{self, ServiceNames};
-use balbot_interfaces::wait::Wake;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::services::{self, ServiceNames};
+use balbot_wire::wait::Wake;
 
 /// Unanswered waits of half a period, for at most `args.duration` seconds
 /// (a mechanism that oversleeps by jiffies gets fewer).

@@ -1,10 +1,10 @@
 //! The ways a process can wait for its peer's wake-up event with a deadline,
 //! side by side, so the benchmark can say why balbot waits the way it does
-//! (`balbot_interfaces::wait`): what each costs per wake, and how late each
+//! (`balbot_wire::wait`): what each costs per wake, and how late each
 //! ends a wait nobody answers.
 
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::wait::{EventWait, Wake};
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::wait::{EventWait, Wake};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 

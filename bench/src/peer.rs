@@ -2,9 +2,9 @@
 //! and the file it leaves (`<name>.hgrm` plus `<name>.toml` with counts).
 
 use crate::mechanism::WakeMechanism;
-use balbot_interfaces::latency::{Latency, Percentiles};
-use balbot_interfaces::realtime::{RtArgs, RtStatus};
-use balbot_interfaces::services::WaitMode;
+use balbot_runtime::latency::{Latency, Percentiles};
+use balbot_runtime::realtime::{RtArgs, RtStatus};
+use balbot_runtime::WaitMode;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -86,7 +86,7 @@ pub struct Measured<'a> {
     pub misses: u64,
     pub misses_next_tick: u64,
     pub latency: &'a Latency,
-    pub cpu: balbot_interfaces::cpu::CpuTime,
+    pub cpu: balbot_runtime::cpu::CpuTime,
     pub note: Option<String>,
 }
 
@@ -121,7 +121,7 @@ impl PeerResult {
 /// Sleep to an absolute tick (spin mode: sleep to a margin before it, then spin),
 /// as the plant does. Returns the wake-up lateness [ns].
 pub fn sleep_to_tick(scheduled_ns: u64, wait: WaitMode, period_ns: u64) -> u64 {
-    use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
+    use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
     match wait {
         WaitMode::Event => sleep_until_ns(scheduled_ns),
         WaitMode::Spin => {

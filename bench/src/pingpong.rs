@@ -6,12 +6,13 @@
 use crate::mechanism::Waiter;
 use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Result};
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::services::{self, ServiceNames, WaitMode};
-use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
-use iceoryx2::prelude::PortFactory;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_runtime::WaitMode;
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::ports::{ControllerPorts, PlantPorts};
+use balbot_wire::services::ServiceNames;
+use balbot_wire::{state_flags, StateSample, TorqueCommand};
 
 /// How long a side waits for its peer to appear, or to go on, before it
 /// writes what it has and ends [ns].
@@ -20,21 +21,13 @@ const PEER_PATIENCE_NS: u64 = 10_000_000_000;
 /// The plant's side: publish at each tick, wait for the echo until the deadline.
 pub fn ping(args: &PeerArgs) -> Result<()> {
     let names = ServiceNames::new(&args.instance)?;
-    let node = services::create_node("ping", &names)?;
-    let state = services::state_service(&node, &names)?;
-    let torque = services::torque_service(&node, &names)?;
-    let publisher = state.publisher_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let subscriber = torque.subscriber_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let notifier = services::event_service(&node, &names.state_ready)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let torque_event = services::event_service(&node, &names.torque_ready)?;
-    let listener = torque_event.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let ports = PlantPorts::open("ping", &names)?;
+    let (publisher, subscriber, notifier, listener) =
+        (&ports.state, &ports.torque, &ports.state_ready, &ports.torque_ready);
     let rt = args.realtime();
     let waiter = Waiter::new(args.mechanism);
     let start_wait = monotonic_ns();
-    while torque.dynamic_config().number_of_publishers() == 0 || state.dynamic_config().number_of_subscribers() == 0 {
+    while !ports.services.controller_connected() {
         if monotonic_ns() - start_wait > PEER_PATIENCE_NS {
             return Err(anyhow!("no pong on {}", args.instance));
         }
@@ -78,7 +71,7 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
             match args.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
                 WaitMode::Event => {
-                    waiter.until(&listener, deadline);
+                    waiter.until(listener, deadline);
                 }
             }
         }
@@ -93,17 +86,9 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
 /// when the plant has been gone for a while: what was served is kept).
 pub fn pong(args: &PeerArgs) -> Result<()> {
     let names = ServiceNames::new(&args.instance)?;
-    let node = services::create_node("pong", &names)?;
-    let state = services::state_service(&node, &names)?;
-    let torque = services::torque_service(&node, &names)?;
-    let subscriber = state.subscriber_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let state_event = services::event_service(&node, &names.state_ready)?;
-    let listener = state_event.listener_builder().create().map_err(|e| anyhow!("{e:?}"))?;
-    let notifier = services::event_service(&node, &names.torque_ready)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let publisher = torque.publisher_builder().create().map_err(|e| anyhow!("{e:?}"))?;
+    let ports = ControllerPorts::open("pong", &names)?;
+    let (subscriber, publisher, listener, notifier) =
+        (&ports.state, &ports.torque, &ports.state_ready, &ports.torque_ready);
     let rt = args.realtime();
     let waiter = Waiter::new(args.mechanism);
     let mut served = 0;
@@ -125,10 +110,10 @@ pub fn pong(args: &PeerArgs) -> Result<()> {
             // As balbot's controller: under RT throttling, spin only the
             // second half of each period.
             if args.wait == WaitMode::Spin && rt.throttled() {
-                balbot_interfaces::clock::sleep_until_ns(last_seen + s.period_ns / 2);
+                balbot_wire::clock::sleep_until_ns(last_seen + s.period_ns / 2);
             }
         }
-        if state.dynamic_config().number_of_publishers() == 0 && served > 0 {
+        if !ports.services.plant_connected() && served > 0 {
             break 'serve Some("the ping side is gone".to_string());
         }
         if monotonic_ns() > last_seen + PEER_PATIENCE_NS {
@@ -137,7 +122,7 @@ pub fn pong(args: &PeerArgs) -> Result<()> {
         match args.wait {
             WaitMode::Spin => core::hint::spin_loop(),
             WaitMode::Event => {
-                waiter.until(&listener, monotonic_ns() + 100_000_000);
+                waiter.until(listener, monotonic_ns() + 100_000_000);
             }
         }
     };

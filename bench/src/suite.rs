@@ -9,8 +9,8 @@ use crate::compute_floor;
 use crate::mechanism::WakeMechanism;
 use crate::report;
 use anyhow::{bail, Context, Result};
-use balbot_interfaces::services::WaitMode;
-use balbot_interfaces::{ApplyMode, Scenario};
+use balbot_model::{ApplyMode, Scenario};
+use balbot_runtime::WaitMode;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -92,7 +92,7 @@ pub fn mechanism_dir(out: &Path, mechanism: WakeMechanism, rate_hz: f64) -> Path
 }
 
 pub fn sibling(name: &str) -> Result<PathBuf> {
-    balbot_interfaces::binaries::sibling(name).map_err(anyhow::Error::msg)
+    balbot_runtime::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 /// One bench peer process.

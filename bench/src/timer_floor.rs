@@ -4,9 +4,9 @@
 
 use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::Result;
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_wire::clock::monotonic_ns;
 use serde::{Deserialize, Serialize};
 use std::process::Command;
 

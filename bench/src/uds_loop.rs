@@ -7,13 +7,13 @@
 use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Context, Result};
 use balbot_controller::Controller;
-use balbot_interfaces::clock::monotonic_ns;
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::services::WaitMode;
-use balbot_interfaces::wire::{state_flags, StateSample, TorqueCommand};
-use balbot_interfaces::Scenario;
+use balbot_model::{RobotState, Scenario};
 use balbot_plant::Simulator;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_runtime::WaitMode;
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::{state_flags, StateSample, TorqueCommand};
 use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -33,23 +33,10 @@ fn bind(instance: &str, side: &str) -> Result<UnixDatagram> {
     UnixDatagram::bind(&path).with_context(|| format!("binding {}", path.display()))
 }
 
-/// The wire types are `#[repr(C)]` plain data: their bytes are the message.
-fn as_bytes<T: Copy>(v: &T) -> &[u8] {
-    // SAFETY: T is a repr(C) struct of integers and floats without padding.
-    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
-}
-
-fn from_bytes<T: Copy + Default>(buf: &[u8]) -> Option<T> {
-    (buf.len() == std::mem::size_of::<T>()).then(|| {
-        let mut v = T::default();
-        // SAFETY: same size, and every bit pattern is a valid T (integers, floats).
-        unsafe { std::ptr::copy_nonoverlapping(buf.as_ptr(), (&mut v as *mut T).cast::<u8>(), buf.len()) };
-        v
-    })
-}
-
-fn recv<T: Copy + Default>(sock: &UnixDatagram, buf: &mut [u8]) -> Option<T> {
-    sock.recv(buf).ok().and_then(|n| from_bytes(&buf[..n]))
+/// One datagram as a sample: the wire types are plain bytes (`bytemuck::Pod`).
+fn recv<T: bytemuck::Pod>(sock: &UnixDatagram, buf: &mut [u8]) -> Option<T> {
+    let n = sock.recv(buf).ok()?;
+    (n == std::mem::size_of::<T>()).then(|| bytemuck::pod_read_unaligned(&buf[..n]))
 }
 
 /// Read and drop whatever is queued, without blocking.
@@ -104,7 +91,7 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
             alpha_dot: s.alpha_dot,
             period_ns: period,
             flags: if seq == ticks { state_flags::FINAL } else { 0 },
-            reserved: 0,
+            ..Default::default()
         };
         if !send_state(&sock, &sample, seq == ticks) {
             // The controller's queue is full (it fell behind): this tick is lost.
@@ -124,7 +111,7 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
             match recv::<TorqueCommand>(&sock, &mut buf) {
                 Some(t) if t.seq == seq => {
                     rtt.record_ns(monotonic_ns() - sent);
-                    held = t.tau();
+                    held = nalgebra::Vector2::from(t.tau_nm);
                     break;
                 }
                 Some(_) => {}
@@ -144,7 +131,7 @@ pub fn plant(args: &PeerArgs) -> Result<()> {
 /// Send one state; the final one must arrive (the controller ends on it),
 /// so it is retried for a while. False when the state could not be sent.
 fn send_state(sock: &UnixDatagram, sample: &StateSample, last: bool) -> bool {
-    if sock.send(as_bytes(sample)).is_ok() {
+    if sock.send(bytemuck::bytes_of(sample)).is_ok() {
         return true;
     }
     if !last {
@@ -153,7 +140,7 @@ fn send_state(sock: &UnixDatagram, sample: &StateSample, last: bool) -> bool {
     let give_up = std::time::Instant::now() + PEER_PATIENCE;
     while std::time::Instant::now() < give_up {
         std::thread::sleep(Duration::from_millis(1));
-        if sock.send(as_bytes(sample)).is_ok() {
+        if sock.send(bytemuck::bytes_of(sample)).is_ok() {
             return true;
         }
     }
@@ -191,7 +178,7 @@ pub fn controller(args: &PeerArgs) -> Result<()> {
         };
         last_seen = monotonic_ns();
         let t0 = monotonic_ns();
-        let out = controller.step(&s.state(), s.plant_time_s());
+        let out = controller.step(&RobotState::from_arrays(&s.q, &s.eta, s.alpha_dot), s.plant_time_s());
         compute.record_ns(monotonic_ns() - t0);
         let reply = TorqueCommand {
             seq: s.seq,
@@ -199,14 +186,14 @@ pub fn controller(args: &PeerArgs) -> Result<()> {
             publish_time_ns: monotonic_ns(),
             ..Default::default()
         };
-        let _ = sock.send_to(as_bytes(&reply), socket_path(&args.instance, "plant"));
+        let _ = sock.send_to(bytemuck::bytes_of(&reply), socket_path(&args.instance, "plant"));
         served += 1;
         if s.has(state_flags::FINAL) {
             break None;
         }
         // As balbot's controller: under RT throttling, spin only the second half of each period.
         if args.wait == WaitMode::Spin && rt.throttled() {
-            balbot_interfaces::clock::sleep_until_ns(last_seen + s.period_ns / 2);
+            balbot_wire::clock::sleep_until_ns(last_seen + s.period_ns / 2);
         }
     };
     let _ = std::fs::remove_file(socket_path(&args.instance, "controller"));

@@ -2,7 +2,7 @@
 //! writes a readable histogram; bad options are refused by name.
 
 use balbot_bench::peer::PeerResult;
-use balbot_interfaces::latency::Hgrm;
+use balbot_runtime::latency::Hgrm;
 use std::process::Command;
 
 #[test]

@@ -1,7 +1,8 @@
 //! Command-line options of the controller binary (also what `balbot run` passes).
 
-use balbot_interfaces::realtime::RtArgs;
-use balbot_interfaces::services::{WaitMode, DEFAULT_INSTANCE};
+use balbot_runtime::realtime::RtArgs;
+use balbot_runtime::WaitMode;
+use balbot_wire::services::DEFAULT_INSTANCE;
 use clap::Parser;
 use std::path::PathBuf;
 

@@ -3,7 +3,7 @@
 //! (consistent with the plant's zero-order hold of the torque).
 
 use crate::law::{Law, LawOutput, LawStatus};
-use balbot_interfaces::{Model, RobotState, Scenario, Waveform};
+use balbot_model::{Model, RobotState, Scenario, Waveform};
 use nalgebra::Vector2;
 
 /// Controller state between samples. `step` is allocation-free and pure in
@@ -80,7 +80,7 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use balbot_interfaces::{Actuation, Gains, Model, RobotParams};
+    use balbot_model::{Actuation, Gains, Model, RobotParams};
 
     fn controller() -> Controller {
         let law = Law::new(Model::new(RobotParams::nxtway_gs()), Actuation::Body, Actuation::Body, Gains::PAPER);

@@ -7,7 +7,7 @@
 //! 3. Torque: the τ for which the plant's full dynamics give η̇ = u, solved
 //!    together with the α̈ it implies: [B* | −M*_{:,α}] (τ, α̈) = M*_{:,η} u + F*.
 
-use balbot_interfaces::{Actuation, Gains, Model, RobotState, WaveSample};
+use balbot_model::{Actuation, Gains, Model, RobotState, WaveSample};
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// Below this share of its upright value the row's authority M21·1 counts as
@@ -155,7 +155,7 @@ impl Law {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use balbot_interfaces::RobotParams;
+    use balbot_model::RobotParams;
 
     fn law(plant: Actuation, row: Actuation) -> Law {
         Law::new(Model::new(RobotParams::nxtway_gs()), plant, row, Gains::PAPER)

@@ -6,9 +6,10 @@ use balbot_controller::cli::ControllerArgs;
 use balbot_controller::output;
 use balbot_controller::process::{ControllerConfig, ControllerLoop};
 use balbot_controller::Controller;
-use balbot_interfaces::realtime::{rss_kb, termination_flag};
-use balbot_interfaces::services::{ServiceNames, WaitMode};
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
+use balbot_runtime::realtime::{rss_kb, termination_flag};
+use balbot_runtime::WaitMode;
+use balbot_wire::services::ServiceNames;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {

@@ -3,8 +3,8 @@
 //! merge), its counters as TOML and a latency table, written after the loop.
 
 use crate::process::{ControllerEvent, ControllerLatency, ControllerStats, EVENT_RING_CAPACITY};
-use balbot_interfaces::latency::{table, Latency, StatsFile};
-use balbot_interfaces::record::{RecordSink, RecordWriter};
+use balbot_runtime::latency::{table, Latency, StatsFile};
+use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::io::{self, Write};
 use std::path::Path;
 

@@ -8,23 +8,20 @@
 //! the loop.
 
 use crate::controller::Controller;
-use crate::law::LawStatus;
+use crate::law::{LawOutput, LawStatus};
 use crate::screen::{gap, screen, spin_resume_ns, Screening};
-use balbot_interfaces::alloc_audit;
-use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::record::RecordSink;
-use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wait::EventWait;
-use balbot_interfaces::wire::{state_flags, torque_flags, StateSample, TorqueCommand};
+use balbot_model::RobotState;
+use balbot_runtime::alloc_audit;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_runtime::record::RecordSink;
+use balbot_runtime::WaitMode;
+use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
+use balbot_wire::ports::{ControllerPorts, PortError};
+use balbot_wire::services::ServiceNames;
+use balbot_wire::wait::EventWait;
+use balbot_wire::{state_flags, torque_flags, StateSample, TorqueCommand};
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::node::Node;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -36,12 +33,7 @@ pub const EVENT_RING_CAPACITY: usize = 256;
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
     #[error(transparent)]
-    Service(#[from] ServiceError),
-    #[error(
-        "another controller already publishes torques for robot instance `{0}` \
-         (one torque publisher per instance); stop it or use another --instance"
-    )]
-    SecondController(String),
+    Ports(#[from] PortError),
     #[error("iceoryx2 {what}: {detail}")]
     Ipc { what: &'static str, detail: String },
 }
@@ -190,19 +182,9 @@ impl ControllerEvent {
     }
 }
 
-struct Ports {
-    state_sub: Subscriber<ipc::Service, StateSample, ()>,
-    torque_pub: Publisher<ipc::Service, TorqueCommand, ()>,
-    torque_ready: Notifier<ipc::Service>,
-    state_ready: Listener<ipc::Service>,
-    _services: (services::StateService, services::TorqueService),
-    _events: (services::EventService, services::EventService),
-    _node: Node<ipc::Service>,
-}
-
 pub struct ControllerLoop {
     cfg: ControllerConfig,
-    ports: Ports,
+    ports: ControllerPorts,
     controller: Controller,
     pub stats: ControllerStats,
     pub latency: ControllerLatency,
@@ -239,35 +221,12 @@ impl ControllerLoop {
         controller: Controller,
         events: RecordSink<ControllerEvent>,
     ) -> Result<Self, ControllerError> {
-        let node = services::create_node("controller", &cfg.names)?;
-        let state_service = services::state_service(&node, &cfg.names)?;
-        let torque_service = services::torque_service(&node, &cfg.names)?;
-        let state_event = services::event_service(&node, &cfg.names.state_ready)?;
-        let torque_event = services::event_service(&node, &cfg.names.torque_ready)?;
-        // Receiving side first: the plant starts its clock once our torque
-        // publisher exists, and its first state must find us listening.
-        let state_sub = state_service.subscriber_builder().create().map_err(ipc("state subscriber"))?;
-        let state_ready = state_event.listener_builder().create().map_err(ipc("state listener"))?;
-        let torque_ready = torque_event.notifier_builder().create().map_err(ipc("torque notifier"))?;
-        let torque_pub = torque_service.publisher_builder().create().map_err(|e| match e {
-            PublisherCreateError::ExceedsMaxSupportedPublishers => {
-                ControllerError::SecondController(cfg.names.instance.clone())
-            }
-            other => ControllerError::Ipc { what: "torque publisher", detail: format!("{other:?}") },
-        })?;
+        let ports = ControllerPorts::open("controller", &cfg.names)?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         let event_wait = EventWait::calibrated();
         Ok(Self {
             cfg,
-            ports: Ports {
-                state_sub,
-                torque_pub,
-                torque_ready,
-                state_ready,
-                _services: (state_service, torque_service),
-                _events: (state_event, torque_event),
-                _node: node,
-            },
+            ports,
             controller,
             stats,
             latency: ControllerLatency::default(),
@@ -387,7 +346,7 @@ impl ControllerLoop {
     /// answered in order, none skipped: a late answer is the plant's to
     /// discard, and η_r integrates over every interval.
     pub fn serve_next(&mut self) -> Result<Option<Served>, ControllerError> {
-        let (sample, origin) = match self.ports.state_sub.receive() {
+        let (sample, origin) = match self.ports.state.receive() {
             Ok(Some(sample)) => (*sample, sample.origin()),
             Ok(None) => return Ok(None),
             Err(e) => return Err(ControllerError::Ipc { what: "receive state", detail: format!("{e:?}") }),
@@ -429,11 +388,29 @@ impl ControllerLoop {
         receive_ns: u64,
     ) -> Result<Served, ControllerError> {
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
+        let Some(verdict) = self.admit(sample, origin, receive_ns) else {
+            return Ok(Served::Ignored);
+        };
+        let (out, flags) = self.evaluate(sample, verdict);
+        self.publish(sample, receive_ns, &out, flags)?;
+        // Spin mode: sleep through the first part of the wait for the next
+        // state — timed from our own clock, only after a trusted state.
+        if self.cfg.wait == WaitMode::Spin && verdict.is_trusted() && !sample.has(state_flags::LOCKSTEP) {
+            self.spin_resume_ns = spin_resume_ns(receive_ns, sample.period_ns, self.cfg.spin_guard_frac);
+        }
+        let final_state = sample.has(state_flags::FINAL);
+        self.stats.final_seen |= final_state;
+        Ok(Served::Answered { seq: sample.seq, final_state })
+    }
+
+    /// The bookkeeping of one state: its session, its screening, the seq it
+    /// advances to, the end of an outage. None for a stale state (not answered).
+    fn admit(&mut self, sample: &StateSample, origin: UniquePublisherId, receive_ns: u64) -> Option<Screening> {
         self.follow_session(origin);
         let verdict = screen(sample, receive_ns, self.last_seq, self.cfg.fall_limit_rad);
         if verdict == Screening::Stale {
             self.stats.stale_states += 1;
-            return Ok(Served::Ignored);
+            return None;
         }
         let (lost, skipped) = gap(sample, self.last_seq);
         self.stats.seq_gaps += lost;
@@ -449,17 +426,25 @@ impl ControllerLoop {
             self.stats.safe_mode_states += 1;
             self.controller.reset();
         }
+        Some(verdict)
+    }
 
+    /// The law on an accepted state, zero torque otherwise: its output and
+    /// the torque flags that say why.
+    fn evaluate(&mut self, sample: &StateSample, verdict: Screening) -> (LawOutput, u32) {
         let mut flags = 0;
         let was_initialised = self.controller.is_initialised();
         let t0 = monotonic_ns();
         let out = match verdict {
-            Screening::Accept => self.controller.step(&sample.state(), sample.plant_time_s()),
+            Screening::Accept => {
+                let state = RobotState::from_arrays(&sample.q, &sample.eta, sample.alpha_dot);
+                self.controller.step(&state, sample.plant_time_s())
+            }
             Screening::Down => {
                 self.stats.fallen_states += 1;
                 self.controller.reset();
                 flags |= torque_flags::STOOD_DOWN;
-                Default::default()
+                LawOutput::default()
             }
             rejected => {
                 match rejected {
@@ -468,17 +453,16 @@ impl ControllerLoop {
                     _ => self.stats.bad_period_states += 1,
                 }
                 flags |= torque_flags::INPUT_REJECTED;
-                Default::default()
+                LawOutput::default()
             }
         };
-        let t1 = monotonic_ns();
-        self.latency.compute.record_ns(t1.saturating_sub(t0));
-        match out.status {
-            LawStatus::Ok => {}
-            LawStatus::Singular => flags |= torque_flags::SINGULAR,
-            LawStatus::NonFiniteInput => flags |= torque_flags::INPUT_REJECTED,
-            LawStatus::NonFiniteOutput => flags |= torque_flags::OUTPUT_INVALID,
-        }
+        self.latency.compute.record_ns(monotonic_ns().saturating_sub(t0));
+        flags |= match out.status {
+            LawStatus::Ok => 0,
+            LawStatus::Singular => torque_flags::SINGULAR,
+            LawStatus::NonFiniteInput => torque_flags::INPUT_REJECTED,
+            LawStatus::NonFiniteOutput => torque_flags::OUTPUT_INVALID,
+        };
         if matches!(out.status, LawStatus::Singular | LawStatus::NonFiniteOutput) {
             self.stats.law_flags += 1;
         }
@@ -486,21 +470,30 @@ impl ControllerLoop {
             flags |= torque_flags::REINITIALISED;
             self.stats.reinitialisations += 1;
         }
-        // Whatever happened above, only finite torques leave this process.
+        (out, flags)
+    }
+
+    /// Loan a torque sample, write it in place, send it, wake the plant.
+    /// Whatever happened before, only finite torques leave this process.
+    fn publish(
+        &mut self,
+        sample: &StateSample,
+        receive_ns: u64,
+        out: &LawOutput,
+        flags: u32,
+    ) -> Result<(), ControllerError> {
         let tau = if flags & torque_flags::ZERO_TORQUE == 0 && out.tau_nm.iter().all(|v| v.is_finite()) {
             out.tau_nm
         } else {
             nalgebra::Vector2::zeros()
         };
-
-        let torque_pub = &self.ports.torque_pub;
+        let torque_pub = &self.ports.torque;
         let command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
-        let publish_ns = monotonic_ns();
         let command = command.write_payload(TorqueCommand {
             seq: sample.seq,
             tau_nm: tau.into(),
             receive_time_ns: receive_ns,
-            publish_time_ns: publish_ns,
+            publish_time_ns: monotonic_ns(),
             alpha_d_rad: out.alpha_d_rad,
             e_alpha_rad: out.e_alpha_rad,
             e_eta_rad_s: out.e_eta_rad_s.into(),
@@ -511,14 +504,6 @@ impl ControllerLoop {
         self.ports.torque_ready.notify().map_err(ipc("notify torque"))?;
         self.stats.torques_published += 1;
         self.latency.receive_to_publish.record_ns(monotonic_ns().saturating_sub(receive_ns));
-
-        // Spin mode: sleep through the first part of the wait for the next
-        // state — timed from our own clock, only after a trusted state.
-        if self.cfg.wait == WaitMode::Spin && verdict.is_trusted() && !sample.has(state_flags::LOCKSTEP) {
-            self.spin_resume_ns = spin_resume_ns(receive_ns, sample.period_ns, self.cfg.spin_guard_frac);
-        }
-        let final_state = sample.has(state_flags::FINAL);
-        self.stats.final_seen |= final_state;
-        Ok(Served::Answered { seq: sample.seq, final_state })
+        Ok(())
     }
 }

@@ -2,7 +2,7 @@
 //! states reach the law, which are answered with zero torque and a flag,
 //! which are ignored, and what a jump in seq means.
 
-use balbot_interfaces::wire::{state_flags, StateSample, FUTURE_TOLERANCE_NS};
+use balbot_wire::{drive_status, state_flags, StateSample, FUTURE_TOLERANCE_NS};
 
 /// Shortest control period a state may claim [ns] (1 MHz).
 pub const MIN_PERIOD_NS: u64 = 1_000;
@@ -20,7 +20,8 @@ pub enum Screening {
     FromFuture,
     /// A control period outside [MIN_PERIOD_NS, MAX_PERIOD_NS]: zero torque, INPUT_REJECTED.
     BadPeriod,
-    /// The robot is down (FALLEN, or |α| beyond the fall limit): zero torque, STOOD_DOWN.
+    /// The robot is down (FALLEN, |α| beyond the fall limit, or its drives
+    /// report a FAULT): zero torque, STOOD_DOWN.
     Down,
     /// Run the law.
     Accept,
@@ -48,7 +49,8 @@ pub fn screen(sample: &StateSample, receive_ns: u64, last_seq: Option<u64>, fall
     if !(MIN_PERIOD_NS..=MAX_PERIOD_NS).contains(&sample.period_ns) {
         return Screening::BadPeriod;
     }
-    if sample.has(state_flags::FALLEN) || sample.q[5].abs() > fall_limit_rad {
+    let drive_fault = sample.drive_status & drive_status::FAULT != 0;
+    if sample.has(state_flags::FALLEN) || sample.alpha_rad().abs() > fall_limit_rad || drive_fault {
         return Screening::Down;
     }
     Screening::Accept
@@ -121,6 +123,11 @@ mod tests {
         let mut s = sample(1);
         s.flags = state_flags::FALLEN;
         assert_eq!(screen(&s, 2_000, None, 1.0), Screening::Down);
+        let mut s = sample(1);
+        s.drive_status = drive_status::FAULT;
+        assert_eq!(screen(&s, 2_000, None, 1.0), Screening::Down, "a faulted drive delivers nothing");
+        s.drive_status = drive_status::OVER_TEMPERATURE;
+        assert_eq!(screen(&s, 2_000, None, 1.0), Screening::Accept, "a warning alone does not stop the law");
     }
 
     #[test]

@@ -9,9 +9,10 @@ use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
-use balbot_interfaces::realtime::{rss_kb, termination_flag};
-use balbot_interfaces::services::{ServiceNames, WaitMode};
-use balbot_interfaces::{Model, Scenario};
+use balbot_model::{Model, Scenario};
+use balbot_runtime::realtime::{rss_kb, termination_flag};
+use balbot_runtime::WaitMode;
+use balbot_wire::services::ServiceNames;
 use clap::Parser;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -77,13 +78,31 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
 
 /// The whole plant process for already parsed arguments.
 pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
+    let (scenario, cfg) = setup(&args)?;
+    let backend = make(&scenario)?;
+    run_with(program, &args, &scenario, cfg, backend)
+}
+
+/// The scenario and the loop settings of `args`, validated before any shared
+/// memory exists.
+pub fn setup(args: &PlantArgs) -> Result<(Scenario, PlantConfig)> {
     let scenario = Scenario::load(&args.scenario)?.with_overrides(args.rate, args.duration)?;
-    let cfg = config(&args, &scenario)?;
+    let cfg = config(args, &scenario)?;
+    Ok((scenario, cfg))
+}
+
+/// Run the loop over `backend` with `cfg`, then write what it recorded.
+pub fn run_with<B: Backend>(
+    program: &str,
+    args: &PlantArgs,
+    scenario: &Scenario,
+    cfg: PlantConfig,
+    backend: B,
+) -> Result<()> {
     let stop = termination_flag().context("installing signal handlers")?;
     let rearm = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
 
-    let backend = make(&scenario)?;
     let model = Model::new(scenario.robot);
     let sinks =
         output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.period_ns, !args.no_trajectory)

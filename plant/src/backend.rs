@@ -5,8 +5,8 @@
 //! drive.
 
 use crate::drive::Applied;
-use balbot_interfaces::RobotState;
-use nalgebra::Vector2;
+use balbot_model::nalgebra::Vector2;
+use balbot_model::RobotState;
 
 /// A backend failure, named by the backend.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -44,5 +44,11 @@ pub trait Backend {
     /// simulator); recorded in the trajectory instead of the measurement.
     fn ground_truth(&self) -> Option<RobotState> {
         None
+    }
+
+    /// The drives' status word as of the last `read` (`balbot_wire::drive_status`
+    /// bits: fault, over-current, encoder error, ...); 0 when all is well.
+    fn drive_status(&self) -> u32 {
+        0
     }
 }

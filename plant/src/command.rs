@@ -2,7 +2,7 @@
 //! it may be applied at all, and what the drive's peak torque leaves of it.
 //! The loop adds the watchdog and the hold on top.
 
-use balbot_interfaces::wire::{TorqueCommand, FUTURE_TOLERANCE_NS};
+use balbot_wire::{TorqueCommand, FUTURE_TOLERANCE_NS};
 use nalgebra::Vector2;
 
 /// The plant's verdict on a command that answered its tick in time.
@@ -32,7 +32,7 @@ pub fn judge(command: &TorqueCommand, receive_ns: u64, limit_nm: Option<f64>) ->
     if command.publish_time_ns > receive_ns.saturating_add(FUTURE_TOLERANCE_NS) {
         return Verdict::FromFuture;
     }
-    let tau = command.tau();
+    let tau = Vector2::from(command.tau_nm);
     match limit_nm {
         Some(limit) => {
             let clamped = tau.map(|t| t.clamp(-limit, limit));

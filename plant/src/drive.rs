@@ -3,8 +3,8 @@
 //! a transport delay of whole periods and a first-order torque response
 //! (the current loop's bandwidth). Preallocated: no heap on the hot path.
 
-use balbot_interfaces::params::MAX_DELAY_PERIODS;
-use balbot_interfaces::{DriveLimits, RobotState, Scenario};
+use balbot_model::params::MAX_DELAY_PERIODS;
+use balbot_model::{DriveLimits, RobotState, Scenario};
 use nalgebra::Vector2;
 
 /// Torque a drive actually delivers.

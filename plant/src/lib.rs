@@ -24,3 +24,8 @@ pub use sim_backend::SimBackend;
 pub use simulator::Simulator;
 pub use summary::Summary;
 pub use trajectory::{ControlTrace, TrajectoryRow};
+
+// What an adapter implementing `Backend` names, from the versions this
+// crate was built with: depend on balbot-plant alone.
+pub use balbot_model::{nalgebra, RobotState, Scenario};
+pub use balbot_wire as wire;

@@ -6,9 +6,9 @@
 use crate::process::{PlantLatency, PlantSinks, PlantStats, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
 use crate::records::{PlantEvent, TickRecord};
 use crate::trajectory::TrajectoryRow;
-use balbot_interfaces::latency::{table, Latency, StatsFile};
-use balbot_interfaces::record::{RecordSink, RecordWriter};
-use balbot_interfaces::{Actuation, Model};
+use balbot_model::{Actuation, Model};
+use balbot_runtime::latency::{table, Latency, StatsFile};
+use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;

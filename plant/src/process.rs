@@ -21,21 +21,17 @@ use crate::command::{judge, Verdict};
 use crate::records::{PlantEvent, TickRecord};
 use crate::trajectory::ControlTrace;
 use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
-use balbot_interfaces::alloc_audit;
-use balbot_interfaces::clock::{monotonic_ns, sleep_until_ns};
-use balbot_interfaces::cpu::CpuTime;
-use balbot_interfaces::latency::Latency;
-use balbot_interfaces::record::RecordSink;
-use balbot_interfaces::services::{self, ServiceError, ServiceNames, WaitMode};
-use balbot_interfaces::wait::{self, EventWait};
-use balbot_interfaces::wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
-use balbot_interfaces::{ApplyMode, RobotState};
-use iceoryx2::node::Node;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
+use balbot_model::{ApplyMode, RobotState};
+use balbot_runtime::alloc_audit;
+use balbot_runtime::cpu::CpuTime;
+use balbot_runtime::latency::Latency;
+use balbot_runtime::record::RecordSink;
+use balbot_runtime::WaitMode;
+use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
+use balbot_wire::ports::{PlantPorts, PortError};
+use balbot_wire::services::ServiceNames;
+use balbot_wire::wait::{self, EventWait};
+use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, NO_COMMAND};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -64,12 +60,7 @@ pub const EVENT_RING_CAPACITY: usize = 1_024;
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
     #[error(transparent)]
-    Service(#[from] ServiceError),
-    #[error(
-        "another plant or hardware adapter already publishes state for robot instance `{0}` \
-         (one state publisher per instance); stop it or use another --instance"
-    )]
-    SecondPublisher(String),
+    Ports(#[from] PortError),
     #[error("iceoryx2 {what}: {detail}")]
     Ipc { what: &'static str, detail: String },
     #[error(transparent)]
@@ -243,17 +234,6 @@ impl PlantSinks {
     }
 }
 
-struct Ports {
-    state_pub: Publisher<ipc::Service, StateSample, ()>,
-    torque_sub: Subscriber<ipc::Service, TorqueCommand, ()>,
-    state_ready: Notifier<ipc::Service>,
-    torque_ready: Listener<ipc::Service>,
-    torque_service: services::TorqueService,
-    state_service: services::StateService,
-    _events: (services::EventService, services::EventService),
-    _node: Node<ipc::Service>,
-}
-
 /// An answer received for the current tick.
 #[derive(Debug, Clone, Copy)]
 pub struct Answer {
@@ -272,20 +252,40 @@ struct Pending {
 }
 
 /// The plant's decision for one period: what the drives get.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct Decision {
     command: Vector2<f64>,
+    /// The seq of the state whose answer it is; [`NO_COMMAND`] for the
+    /// drives' own (zero before the first answer, safe torque).
+    seq: u64,
     trace: Option<ControlTrace>,
+}
+
+impl Default for Decision {
+    fn default() -> Self {
+        Self { command: Vector2::zeros(), seq: NO_COMMAND, trace: None }
+    }
+}
+
+/// What the drives did over one period, reported with the next state.
+#[derive(Debug, Clone, Copy)]
+struct AppliedRecord {
+    seq: u64,
+    tau_nm: Vector2<f64>,
 }
 
 pub struct PlantLoop<B: Backend> {
     cfg: PlantConfig,
-    ports: Ports,
+    ports: PlantPorts,
     backend: B,
     pub stats: PlantStats,
     pub latency: PlantLatency,
     sinks: PlantSinks,
     held_tau: Vector2<f64>,
+    /// The seq of the command behind `held_tau` ([`NO_COMMAND`] before the first).
+    held_seq: u64,
+    /// What the drives did over the period that ends at the next tick.
+    last_applied: AppliedRecord,
     /// Flags the next state carries (decided or applied since the last one).
     next_flags: u32,
     final_seq: Option<u64>,
@@ -300,20 +300,7 @@ impl<B: Backend> PlantLoop<B> {
     /// Configure the backend, create node, services and ports.
     pub fn new(cfg: PlantConfig, mut backend: B, sinks: PlantSinks) -> Result<Self, PlantError> {
         backend.configure(cfg.period_ns)?;
-        let node = services::create_node("plant", &cfg.names)?;
-        let state_service = services::state_service(&node, &cfg.names)?;
-        let torque_service = services::torque_service(&node, &cfg.names)?;
-        let state_event = services::event_service(&node, &cfg.names.state_ready)?;
-        let torque_event = services::event_service(&node, &cfg.names.torque_ready)?;
-        let state_pub = state_service.publisher_builder().create().map_err(|e| match e {
-            PublisherCreateError::ExceedsMaxSupportedPublishers => {
-                PlantError::SecondPublisher(cfg.names.instance.clone())
-            }
-            other => PlantError::Ipc { what: "state publisher", detail: format!("{other:?}") },
-        })?;
-        let torque_sub = torque_service.subscriber_builder().create().map_err(ipc("torque subscriber"))?;
-        let state_ready = state_event.notifier_builder().create().map_err(ipc("state notifier"))?;
-        let torque_ready = torque_event.listener_builder().create().map_err(ipc("torque listener"))?;
+        let ports = PlantPorts::open("plant", &cfg.names)?;
         let stats = PlantStats {
             period_ns: cfg.period_ns,
             deadline_ns: cfg.answer_deadline_ns(0),
@@ -327,21 +314,14 @@ impl<B: Backend> PlantLoop<B> {
         Ok(Self {
             final_seq: cfg.ticks,
             cfg,
-            ports: Ports {
-                state_pub,
-                torque_sub,
-                state_ready,
-                torque_ready,
-                torque_service,
-                state_service,
-                _events: (state_event, torque_event),
-                _node: node,
-            },
+            ports,
             backend,
             stats,
             latency: PlantLatency::default(),
             sinks,
             held_tau: Vector2::zeros(),
+            held_seq: NO_COMMAND,
+            last_applied: AppliedRecord { seq: NO_COMMAND, tau_nm: Vector2::zeros() },
             next_flags: 0,
             watchdog,
             invalid_streak: 0,
@@ -360,11 +340,10 @@ impl<B: Backend> PlantLoop<B> {
         &self.backend
     }
 
-    /// A controller publishes torques on this instance and subscribes to its
-    /// states (it creates its subscriber first, its publisher last).
+    /// A controller publishes torques on this instance (it creates its state
+    /// subscriber first, its torque publisher last).
     pub fn controller_connected(&self) -> bool {
-        self.ports.torque_service.dynamic_config().number_of_publishers() > 0
-            && self.ports.state_service.dynamic_config().number_of_subscribers() > 0
+        self.ports.services.controller_connected()
     }
 
     /// Block until a controller is connected.
@@ -572,7 +551,7 @@ impl<B: Backend> PlantLoop<B> {
         if self.is_final(seq) {
             flags |= state_flags::FINAL;
         }
-        let state_pub = &self.ports.state_pub;
+        let state_pub = &self.ports.state;
         let sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(ipc("loan state"))?;
         let publish_ns = monotonic_ns();
         let sample = sample.write_payload(StateSample {
@@ -583,8 +562,10 @@ impl<B: Backend> PlantLoop<B> {
             eta: state.eta.into(),
             alpha_dot: state.alpha_dot,
             period_ns: self.cfg.period_ns,
+            applied_seq: self.last_applied.seq,
+            delivered_tau_nm: self.last_applied.tau_nm.into(),
             flags,
-            reserved: 0,
+            drive_status: self.backend.drive_status(),
         });
         sample.send().map_err(ipc("send state"))?;
         self.ports.state_ready.notify().map_err(ipc("notify state"))?;
@@ -595,7 +576,7 @@ impl<B: Backend> PlantLoop<B> {
     /// Take every torque sample waiting; return the one answering `seq`.
     pub fn poll_answer(&mut self, seq: u64) -> Option<Answer> {
         let mut found = None;
-        while let Ok(Some(sample)) = self.ports.torque_sub.receive() {
+        while let Ok(Some(sample)) = self.ports.torque.receive() {
             let command = *sample;
             if command.seq == seq && found.is_none() {
                 found = Some(Answer { command, receive_ns: monotonic_ns() });
@@ -675,6 +656,7 @@ impl<B: Backend> PlantLoop<B> {
                             flags |= state_flags::SATURATED;
                         }
                         self.held_tau = tau_nm;
+                        self.held_seq = c.seq;
                         valid = true;
                     }
                     Verdict::NonFinite => self.stats.rejected_commands += 1,
@@ -722,17 +704,17 @@ impl<B: Backend> PlantLoop<B> {
             }
             Transition::None => {}
         }
-        let command = if self.watchdog.is_safe() {
+        let (command, command_seq) = if self.watchdog.is_safe() {
             flags |= state_flags::SAFE_MODE;
             self.stats.safe_mode_ticks += 1;
-            self.watchdog.safe_torque(state)
+            (self.watchdog.safe_torque(state), NO_COMMAND)
         } else {
-            self.held_tau
+            (self.held_tau, self.held_seq)
         };
         // The next state published carries them: DEADLINE_MISSED on state k
         // says the answer to state k − 1 missed, in either apply mode.
         self.next_flags |= flags;
-        Decision { command, trace }
+        Decision { command, seq: command_seq, trace }
     }
 
     /// Hand the decision to the drives; returns what they deliver.
@@ -747,6 +729,7 @@ impl<B: Backend> PlantLoop<B> {
             self.next_flags |= state_flags::SATURATED;
             self.stats.saturated_ticks += 1;
         }
+        self.last_applied = AppliedRecord { seq: decision.seq, tau_nm: applied.tau_nm };
         Ok(applied.tau_nm)
     }
 
@@ -757,7 +740,7 @@ impl<B: Backend> PlantLoop<B> {
         tau_nm: Vector2<f64>,
         trace: Option<ControlTrace>,
     ) -> TickRecord {
-        let t_s = balbot_interfaces::wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
+        let t_s = balbot_wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
         let recorded = self.backend.ground_truth().unwrap_or(*state);
         TickRecord { t_s, state: recorded, tau_nm, trace }
     }

@@ -3,7 +3,7 @@
 //! thread turns it into files (contact forces included) off the tick.
 
 use crate::trajectory::ControlTrace;
-use balbot_interfaces::RobotState;
+use balbot_model::RobotState;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -40,7 +40,7 @@ pub enum PlantEvent {
 impl PlantEvent {
     /// The row `plant-events.csv` stores, at `period_ns` per tick.
     pub fn row(&self, period_ns: u64) -> Option<EventRow> {
-        let t = |tick: u64| balbot_interfaces::wire::ns_to_s(tick.saturating_mul(period_ns));
+        let t = |tick: u64| balbot_wire::ns_to_s(tick.saturating_mul(period_ns));
         let (tick, event, related_tick, count) = match *self {
             PlantEvent::Nothing => return None,
             PlantEvent::ClockStarted { clock_start_ns } => (0, "clock-started", None, Some(clock_start_ns)),

@@ -4,9 +4,9 @@
 //! and bias. Seeded: the same scenario gives the same readings. Fixed-size
 //! buffers: no heap after construction.
 
-use balbot_interfaces::params::MAX_DELAY_PERIODS;
-use balbot_interfaces::state::q_index;
-use balbot_interfaces::{RobotState, SensorModel};
+use balbot_model::params::MAX_DELAY_PERIODS;
+use balbot_model::state::q_index;
+use balbot_model::{RobotState, SensorModel};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};

@@ -4,7 +4,7 @@
 use crate::backend::{Backend, BackendError};
 use crate::drive::Applied;
 use crate::simulator::Simulator;
-use balbot_interfaces::RobotState;
+use balbot_model::RobotState;
 use nalgebra::Vector2;
 
 pub struct SimBackend {

@@ -5,8 +5,8 @@
 use crate::drive::{Applied, Drive};
 use crate::integrator::rk4_span;
 use crate::sensors::Sensors;
-use balbot_interfaces::wire::{ns_to_s, plant_time_ns};
-use balbot_interfaces::{Actuation, Model, RobotState, Scenario};
+use balbot_model::{Actuation, Model, RobotState, Scenario};
+use balbot_wire::{ns_to_s, plant_time_ns};
 use nalgebra::Vector2;
 
 #[derive(Debug, Clone)]

@@ -2,7 +2,7 @@
 //! motion was physically possible for the robot's drives and the ground.
 
 use crate::trajectory::TrajectoryRow;
-use balbot_interfaces::Scenario;
+use balbot_model::Scenario;
 use serde::Serialize;
 use std::fmt;
 

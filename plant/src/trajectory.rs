@@ -1,7 +1,7 @@
 //! One row per control period of what the robot did, and its CSV form
 //! (`trajectory.csv`, SI units), shared by `balbot sim` and `balbot run`.
 
-use balbot_interfaces::{contact_forces, Actuation, Model, RobotState};
+use balbot_model::{contact_forces, Actuation, Model, RobotState};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

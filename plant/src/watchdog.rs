@@ -5,7 +5,7 @@
 //! re-arm). It arms on the first valid command: before that the drives are
 //! not yet active and no torque flows, which is no fault.
 
-use balbot_interfaces::RobotState;
+use balbot_model::RobotState;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 

@@ -2,8 +2,8 @@
 //! nonholonomic model (the constraints do no work). Both robots, both forms
 //! (identical without torque), tilted and turning, 10 s at a 1 ms period.
 
-use balbot_interfaces::scenario::DEFAULT_SUBSTEPS;
-use balbot_interfaces::{Actuation, Model, RobotParams, RobotState};
+use balbot_model::scenario::DEFAULT_SUBSTEPS;
+use balbot_model::{Actuation, Model, RobotParams, RobotState};
 use balbot_plant::{Drive, Simulator};
 use nalgebra::{Vector2, Vector6};
 

@@ -3,8 +3,9 @@
 //! stand-in peers that inject what a faulty plant or controller would send.
 #![allow(dead_code)]
 
-use balbot_interfaces::services::{self, ServiceNames};
-use balbot_interfaces::wire::{StateSample, TorqueCommand};
+use balbot_wire::ports::MonitorPorts;
+use balbot_wire::services::ServiceNames;
+use balbot_wire::{StateSample, TorqueCommand};
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -34,13 +35,12 @@ pub fn run(name: &str, args: &[&str]) -> Output {
 }
 
 pub fn kill9(child: &mut Child) {
-    child.kill().expect("SIGKILL");
+    balbot_runtime::child::signal(child, libc::SIGKILL);
     let _ = child.wait();
 }
 
 pub fn sigterm(child: &Child) {
-    // SAFETY: kill(2) on our own child.
-    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    balbot_runtime::child::signal(child, libc::SIGTERM);
 }
 
 /// Wait for exit (SIGKILL after `limit`); return the output. The pipes are
@@ -105,11 +105,8 @@ impl Monitor {
         let flag = Arc::clone(&stop);
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let handle = std::thread::spawn(move || {
-            let node = services::create_node("monitor", &names).unwrap();
-            let state = services::state_service(&node, &names).unwrap();
-            let torque = services::torque_service(&node, &names).unwrap();
-            let state_sub = state.subscriber_builder().create().unwrap();
-            let torque_sub = torque.subscriber_builder().create().unwrap();
+            let ports = MonitorPorts::open("monitor", &names).unwrap();
+            let (state_sub, torque_sub) = (&ports.state, &ports.torque);
             ready_tx.send(()).unwrap();
             let mut rec = Recording::default();
             loop {
@@ -161,7 +158,7 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> T {
 
 /// The pid of the running `binary` whose command line names robot `instance`.
 pub fn pid_of(binary: &str, instance: &str) -> Option<i32> {
-    balbot_interfaces::child::find_process(binary, instance)
+    balbot_runtime::child::find_process(binary, instance)
 }
 
 /// Resident memory of process `pid` [kB].
@@ -171,14 +168,14 @@ pub fn rss_kb(pid: i32) -> Option<u64> {
 }
 
 #[allow(unused_imports)]
-pub use balbot_interfaces::child::signal_pid;
+pub use balbot_runtime::child::signal_pid;
 
 /// The newest state on a robot, from a subscriber of its own.
-pub struct Tick(balbot_interfaces::probe::Probe);
+pub struct Tick(balbot_runtime::probe::Probe);
 
 impl Tick {
     pub fn attach(instance: &str) -> Self {
-        Self(balbot_interfaces::probe::Probe::attach(instance).unwrap())
+        Self(balbot_runtime::probe::Probe::attach(instance).unwrap())
     }
 
     pub fn poll(&mut self) -> Option<StateSample> {

@@ -24,8 +24,8 @@
 //! `balbot check-plant -- target/release/balbot-adapter-template balance-body --duration 30`
 
 use anyhow::Result;
-use balbot_interfaces::state::q_index;
-use balbot_interfaces::{RobotState, Scenario};
+use balbot_model::state::q_index;
+use balbot_model::{RobotState, Scenario};
 use balbot_plant::backend::{Backend, BackendError};
 use balbot_plant::{app, Applied, Simulator};
 use nalgebra::Vector2;

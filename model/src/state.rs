@@ -27,6 +27,11 @@ pub struct RobotState {
 }
 
 impl RobotState {
+    /// From the arrays a wire sample carries: q, η, α̇.
+    pub fn from_arrays(q: &[f64; 6], eta: &[f64; 2], alpha_dot: f64) -> Self {
+        Self { q: Vector6::from(*q), eta: Vector2::from(*eta), alpha_dot }
+    }
+
     pub fn alpha(&self) -> f64 {
         self.q[q_index::ALPHA]
     }

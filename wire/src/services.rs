@@ -5,7 +5,7 @@
 //! settings are smaller than the ones requested). Everything here runs before
 //! a loop starts.
 
-use crate::wire::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
+use crate::samples::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
@@ -37,59 +37,46 @@ pub const MAX_NOTIFIERS: usize = 2;
 /// Listeners per wake-up event.
 pub const MAX_LISTENERS: usize = 8;
 
+/// The state service (`balbot/<instance>/state`).
 pub type StateService = publish_subscribe::PortFactory<ipc::Service, StateSample, ()>;
+/// The torque service (`balbot/<instance>/torque`).
 pub type TorqueService = publish_subscribe::PortFactory<ipc::Service, TorqueCommand, ()>;
+/// A wake-up event service (`…/state/ready`, `…/torque/ready`).
 pub type EventService = event::PortFactory<ipc::Service>;
-
-/// How a process waits for its peer's sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum WaitMode {
-    /// Block on the peer's wake-up event (iceoryx2 event service): no CPU
-    /// while waiting, one kernel wake-up of latency.
-    #[default]
-    Event,
-    /// Busy-poll the subscriber: lowest latency, one core per waiting
-    /// process (pin it).
-    Spin,
-}
-
-impl WaitMode {
-    pub fn name(self) -> &'static str {
-        match self {
-            WaitMode::Event => "event",
-            WaitMode::Spin => "spin",
-        }
-    }
-}
-
-impl std::str::FromStr for WaitMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "event" => Ok(WaitMode::Event),
-            "spin" => Ok(WaitMode::Spin),
-            other => Err(format!("unknown wait mode `{other}` (event, spin)")),
-        }
-    }
-}
 
 /// Why a service could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum ServiceError {
+    /// The instance name cannot be part of a service name.
     #[error("invalid robot instance name `{0}`: use letters, digits, '-' and '_'")]
     InvalidInstance(String),
+    /// The service exists with another payload type: a peer of another wire version.
     #[error(
         "service `{service}` carries `{theirs}` but this build speaks `{ours}`: \
          the peer was built against an incompatible balbot wire version"
     )]
-    WireMismatch { service: String, ours: &'static str, theirs: String },
+    WireMismatch {
+        /// The service's name.
+        service: String,
+        /// This build's type name.
+        ours: &'static str,
+        /// The existing service's type name and size.
+        theirs: String,
+    },
+    /// iceoryx2 refused the service or the node.
     #[error("service `{service}`: {detail}")]
-    Setup { service: String, detail: String },
+    Setup {
+        /// The service's (or node's) name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
 }
 
 /// The service names of one robot instance.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
+    /// The robot instance (`--instance`).
     pub instance: String,
     /// `balbot/<instance>/state`: [`StateSample`]s, plant → controller.
     pub state: String,
@@ -102,6 +89,7 @@ pub struct ServiceNames {
 }
 
 impl ServiceNames {
+    /// The names of robot `instance`: letters, digits, '-' and '_', at most 64.
     pub fn new(instance: &str) -> Result<Self, ServiceError> {
         let ok = !instance.is_empty()
             && instance.len() <= 64

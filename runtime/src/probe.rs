@@ -2,8 +2,8 @@
 //! fault injectors): the newest state, and waiting until a tick is reached.
 //! A subscriber like any monitor; it never writes.
 
-use crate::services::{self, ServiceError, ServiceNames, StateService};
-use crate::wire::StateSample;
+use balbot_wire::services::{self, ServiceError, ServiceNames, StateService};
+use balbot_wire::StateSample;
 use iceoryx2::node::Node;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;

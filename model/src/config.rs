@@ -43,19 +43,26 @@ impl ConfigError {
 
 /// Parse `text` as TOML into `T`, locating any error by key path and line.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, ConfigError> {
-    let deserializer = toml::Deserializer::new(text);
+    let deserializer = match toml::Deserializer::parse(text) {
+        Ok(d) => d,
+        Err(e) => return Err(located(text, origin, String::new(), e)),
+    };
     serde_path_to_error::deserialize(deserializer).map_err(|err| {
         let path = err.path().to_string();
-        let inner = err.into_inner();
-        let mut reason = inner.message().trim().replace('\n', "; ");
-        if let Some(span) = inner.span() {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            reason = format!("{reason} (line {line})");
-        }
         // serde_path_to_error reports "." for the document root.
         let key = if path == "." { String::new() } else { path };
-        ConfigError::new(origin, key, reason)
+        located(text, origin, key, err.into_inner())
     })
+}
+
+/// A TOML error as a [`ConfigError`] at `key`, with the line it points at.
+fn located(text: &str, origin: &str, key: String, e: toml::de::Error) -> ConfigError {
+    let mut reason = e.message().trim().replace('\n', "; ");
+    if let Some(span) = e.span() {
+        let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+        reason = format!("{reason} (line {line})");
+    }
+    ConfigError::new(origin, key, reason)
 }
 
 /// Read and parse a TOML file.

@@ -1,5 +1,5 @@
 //! Scenarios: a robot, an initial state, a controller (or open-loop torques),
-//! timing — one TOML file each, built-ins in `interfaces/scenarios/`.
+//! timing — one TOML file each, built-ins in `model/scenarios/`.
 
 use crate::builtin;
 use crate::config::{finite, parse_toml, positive, ConfigError};

@@ -1,4 +1,4 @@
-//! Built-in scenarios, embedded from `interfaces/scenarios/*.toml` so that
+//! Built-in scenarios, embedded from `model/scenarios/*.toml` so that
 //! the files stay readable examples for users writing their own.
 
 const BUILTINS: &[(&str, &str)] = &[

@@ -1,0 +1,98 @@
+//! A plant that breaks one point of the contract on purpose, for the
+//! conformance checker's own tests (`tests/check_plant.rs`): a check that
+//! never fails proves nothing. Not a starting point for an adapter — that is
+//! `balbot-loopback` or `balbot-adapter-template`.
+//!
+//! `faulty_plant FAULT SCENARIO [plant options]`, FAULT one of:
+//! - `ignore-torques`: the drives deliver nothing, whatever they are sent;
+//! - `silent-clamp`: clamps commands beyond the peak torque itself and never
+//!   says SATURATED;
+//! - `stays-when-refused`: a second copy on the same robot does not exit
+//!   when its state publisher is refused, it hangs on.
+
+use anyhow::{bail, Result};
+use balbot_plant::backend::{Backend, BackendError};
+use balbot_plant::cli::PlantArgs;
+use balbot_plant::nalgebra::Vector2;
+use balbot_plant::process::PlantError;
+use balbot_plant::wire::ports::PortError;
+use balbot_plant::{app, Applied, RobotState};
+use clap::Parser;
+
+#[derive(Clone, Copy, PartialEq)]
+enum Fault {
+    IgnoreTorques,
+    SilentClamp,
+    StaysWhenRefused,
+}
+
+struct Faulty {
+    fault: Fault,
+    /// `silent-clamp`: the drive's own limit [N·m].
+    limit_nm: f64,
+}
+
+impl Backend for Faulty {
+    fn name(&self) -> &'static str {
+        "faulty"
+    }
+    fn configure(&mut self, _period_ns: u64) -> Result<(), BackendError> {
+        Ok(())
+    }
+    fn activate(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
+    fn read(&mut self, _tick: u64) -> Result<RobotState, BackendError> {
+        Ok(RobotState::default())
+    }
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
+        let tau_nm = match self.fault {
+            Fault::IgnoreTorques => Vector2::zeros(),
+            Fault::SilentClamp => tau_nm.map(|t| t.clamp(-self.limit_nm, self.limit_nm)),
+            Fault::StaysWhenRefused => *tau_nm,
+        };
+        Ok(Applied { tau_nm, saturated: false })
+    }
+    fn deactivate(&mut self) {}
+}
+
+fn run() -> Result<()> {
+    let mut argv: Vec<String> = std::env::args().collect();
+    if argv.len() < 2 {
+        bail!("usage: faulty_plant ignore-torques|silent-clamp|stays-when-refused SCENARIO [plant options]");
+    }
+    let fault = match argv.remove(1).as_str() {
+        "ignore-torques" => Fault::IgnoreTorques,
+        "silent-clamp" => Fault::SilentClamp,
+        "stays-when-refused" => Fault::StaysWhenRefused,
+        other => bail!("unknown fault `{other}`"),
+    };
+    let args = PlantArgs::parse_from(argv);
+    let (scenario, mut cfg) = app::setup(&args)?;
+    let limit_nm = cfg.command_limit_nm.unwrap_or(1.0);
+    if fault == Fault::SilentClamp {
+        // The loop would clamp and flag it; this plant leaves it to a drive that says nothing.
+        cfg.command_limit_nm = None;
+    }
+    match app::run_with("faulty_plant", &args, &scenario, cfg, Faulty { fault, limit_nm }) {
+        Err(e) if fault == Fault::StaysWhenRefused && is_refusal(&e) => loop {
+            // Refused, and it does not say so by exiting.
+            std::thread::sleep(std::time::Duration::from_secs(1));
+        },
+        other => other,
+    }
+}
+
+fn is_refusal(e: &anyhow::Error) -> bool {
+    matches!(e.downcast_ref::<PlantError>(), Some(PlantError::Ports(PortError::SecondPlant(_))))
+}
+
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("faulty_plant: error: {e:#}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,325 @@
+"""balbot's wire contract for Python plants and hardware adapters.
+
+The same bytes, names and rules as the Rust crate ``balbot-wire``
+(``wire/src``; layout in ``docs/wire.md``, behaviour in ``docs/adapters.md``),
+on iceoryx2 0.10's Python bindings (``pip install iceoryx2==0.10.0``).
+Import it with ``PYTHONPATH=python``.
+
+What it gives a plant:
+
+- ``StateSample`` and ``TorqueCommand``: ctypes structures with the wire
+  layout and the versioned iceoryx2 type names (a ``type_name()`` static
+  method: without it iceoryx2 would name the type after the Python class,
+  and the controller would refuse it as another wire version);
+- the flags (``StateFlags``, ``DriveStatus``, ``TorqueFlags``), service
+  names and quality of service (``ServiceNames``, ``open_services``);
+- ``PlantPorts``: the plant's node, services and ports, set up in the order
+  the protocol needs, refusing to be a second plant on one robot;
+- ``monotonic_ns``, ``sleep_until_ns`` and ``wait_for_answer``: a deadline
+  wait that does not rely on iceoryx2's ``Listener.timed_wait`` (whose
+  timeout the kernel keeps in jiffies: a 1 us - 2 ms wait nobody answers
+  returns after ~8 ms at HZ 250);
+- ``judge`` and ``Watchdog``: the command checks and the safe-mode rule;
+- ``StopFlag``: SIGINT/SIGTERM end the loop after its tick.
+"""
+
+import ctypes
+import enum
+import signal
+import time
+
+import iceoryx2 as iox2
+
+WIRE_VERSION = 2
+STATE_TYPE_NAME = "balbot::StateSample::v2"
+TORQUE_TYPE_NAME = "balbot::TorqueCommand::v2"
+#: StateSample.applied_seq before any command, and in safe mode.
+NO_COMMAND = (1 << 64) - 1
+#: A time stamp this far past the receiver's clock is from the future [ns].
+FUTURE_TOLERANCE_NS = 1_000_000
+
+#: Quality of service of both sample services (a peer must ask for the same
+#: or less; iceoryx2 refuses larger than the stored settings).
+MAX_PUBLISHERS = 1
+MAX_SUBSCRIBERS = 8
+HISTORY_SIZE = 1
+SUBSCRIBER_BUFFER = 128
+MAX_NODES = 16
+#: Quality of service of both wake-up events.
+MAX_NOTIFIERS = 2
+MAX_LISTENERS = 8
+#: The instance ``balbot run`` and the binaries use unless told otherwise.
+DEFAULT_INSTANCE = "robot0"
+
+
+class StateFlags(enum.IntFlag):
+    """Bits of StateSample.flags."""
+
+    SAFE_MODE = 1 << 0
+    SATURATED = 1 << 1
+    FALLEN = 1 << 2
+    DEADLINE_MISSED = 1 << 3
+    LOCKSTEP = 1 << 4
+    FINAL = 1 << 5
+    SKIPPED = 1 << 6
+
+
+class DriveStatus(enum.IntFlag):
+    """Bits of StateSample.drive_status."""
+
+    FAULT = 1 << 0
+    OVER_CURRENT = 1 << 1
+    ENCODER_ERROR = 1 << 2
+    OVER_TEMPERATURE = 1 << 3
+    UNDER_VOLTAGE = 1 << 4
+
+
+class TorqueFlags(enum.IntFlag):
+    """Bits of TorqueCommand.flags."""
+
+    SINGULAR = 1 << 0
+    INPUT_REJECTED = 1 << 1
+    OUTPUT_INVALID = 1 << 2
+    REINITIALISED = 1 << 3
+    STOOD_DOWN = 1 << 4
+    ZERO_TORQUE = SINGULAR | INPUT_REJECTED | OUTPUT_INVALID | STOOD_DOWN
+
+
+class StateSample(ctypes.Structure):
+    """Plant -> controller, once per tick. 136 bytes, alignment 8."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("plant_time_ns", ctypes.c_uint64),
+        ("publish_time_ns", ctypes.c_uint64),
+        ("q", ctypes.c_double * 6),
+        ("eta", ctypes.c_double * 2),
+        ("alpha_dot", ctypes.c_double),
+        ("period_ns", ctypes.c_uint64),
+        ("applied_seq", ctypes.c_uint64),
+        ("delivered_tau_nm", ctypes.c_double * 2),
+        ("flags", ctypes.c_uint32),
+        ("drive_status", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, versioned: what the controller checks."""
+        return STATE_TYPE_NAME
+
+
+class TorqueCommand(ctypes.Structure):
+    """Controller -> plant, once per state. 80 bytes, alignment 8."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("tau_nm", ctypes.c_double * 2),
+        ("receive_time_ns", ctypes.c_uint64),
+        ("publish_time_ns", ctypes.c_uint64),
+        ("alpha_d_rad", ctypes.c_double),
+        ("e_alpha_rad", ctypes.c_double),
+        ("e_eta_rad_s", ctypes.c_double * 2),
+        ("flags", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, versioned."""
+        return TORQUE_TYPE_NAME
+
+
+class ServiceNames:
+    """The service names of one robot instance."""
+
+    def __init__(self, instance: str):
+        ok = 0 < len(instance) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_") for c in instance)
+        if not ok:
+            raise ValueError(f"invalid robot instance name `{instance}`: use letters, digits, '-' and '_'")
+        base = f"balbot/{instance}"
+        self.instance = instance
+        self.state = f"{base}/state"
+        self.torque = f"{base}/torque"
+        self.state_ready = f"{base}/state/ready"
+        self.torque_ready = f"{base}/torque/ready"
+
+
+def create_node(role: str, names: ServiceNames):
+    """A node named ``balbot-<role>-<instance>``. Signal handling stays with
+    the process (its loop checks a ``StopFlag``): iceoryx2 installs none."""
+    iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    return (
+        iox2.NodeBuilder.new()
+        .name(iox2.NodeName.new(f"balbot-{role}-{names.instance}"))
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+        .create(iox2.ServiceType.Ipc)
+    )
+
+
+def _sample_service(node, name: str, payload):
+    return (
+        node.service_builder(iox2.ServiceName.new(name))
+        .publish_subscribe(payload)
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .history_size(HISTORY_SIZE)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .enable_safe_overflow(True)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+    )
+
+
+def _event_service(node, name: str):
+    return (
+        node.service_builder(iox2.ServiceName.new(name))
+        .event()
+        .max_notifiers(MAX_NOTIFIERS)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+    )
+
+
+def open_services(node, names: ServiceNames):
+    """The instance's four services with balbot's QoS: (state, torque, state_ready, torque_ready)."""
+    return (
+        _sample_service(node, names.state, StateSample),
+        _sample_service(node, names.torque, TorqueCommand),
+        _event_service(node, names.state_ready),
+        _event_service(node, names.torque_ready),
+    )
+
+
+class SecondPlant(Exception):
+    """A plant already publishes states on the robot instance."""
+
+
+class PlantPorts:
+    """The plant's node, services and ports on one robot instance."""
+
+    def __init__(self, instance: str, role: str = "plant"):
+        self.names = ServiceNames(instance)
+        self.node = create_node(role, self.names)
+        self.state_service, self.torque_service, state_ready, torque_ready = open_services(self.node, self.names)
+        try:
+            self.state = self.state_service.publisher_builder().create()
+        except iox2.PublisherCreateError as e:
+            raise SecondPlant(
+                f"another plant or hardware adapter already publishes state for robot instance "
+                f"`{instance}` (one state publisher per instance); stop it or use another --instance"
+            ) from e
+        self.torque = self.torque_service.subscriber_builder().create()
+        self.state_ready = state_ready.notifier_builder().create()
+        self.torque_ready = torque_ready.listener_builder().create()
+
+    def controller_connected(self) -> bool:
+        """A controller creates its state subscriber first and its torque
+        publisher last: a torque publisher means it listens."""
+        return self.torque_service.dynamic_config.number_of_publishers > 0
+
+    def publish(self, sample: StateSample) -> None:
+        """Loan, write in place, send, wake the controller."""
+        self.state.loan_uninit().write_payload(sample).send()
+        self.state_ready.notify()
+
+    def answers(self):
+        """Every TorqueCommand waiting, oldest first, as copies."""
+        out = []
+        while True:
+            sample = self.torque.receive()
+            if sample is None:
+                return out
+            out.append(TorqueCommand.from_buffer_copy(sample.payload().contents))
+
+
+def monotonic_ns() -> int:
+    """CLOCK_MONOTONIC [ns], the clock every balbot time stamp is on."""
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+def sleep_until_ns(deadline_ns: int) -> None:
+    """Sleep to an absolute CLOCK_MONOTONIC deadline (returns at once for a past one)."""
+    while True:
+        remaining = deadline_ns - monotonic_ns()
+        if remaining <= 0:
+            return
+        time.sleep(remaining * 1e-9)
+
+
+#: How often ``wait_for_answer`` looks for the answer [ns]: its precision.
+POLL_SLICE_NS = 50_000
+
+
+def wait_for_answer(ports: PlantPorts, seq: int, deadline_ns: int, late=None):
+    """The TorqueCommand answering ``seq`` and when it was taken, or None at
+    the deadline. Polls every ``POLL_SLICE_NS`` instead of trusting
+    ``Listener.timed_wait``, so an unanswered wait ends within a slice (and
+    the OS timer's lateness) of its deadline, never a jiffy late. Answers to
+    older seqs are counted through ``late`` (a callable) and dropped."""
+    while True:
+        for cmd in ports.answers():
+            if cmd.seq == seq:
+                return cmd, monotonic_ns()
+            if late is not None and cmd.seq < seq:
+                late()
+        now = monotonic_ns()
+        if now >= deadline_ns:
+            return None
+        ports.torque_ready.try_wait()  # keep the notification socket drained
+        time.sleep(min(POLL_SLICE_NS, deadline_ns - now) * 1e-9)
+
+
+def judge(cmd: TorqueCommand, receive_ns: int, limit_nm: float):
+    """What the plant makes of an answer: ("apply", (tau1, tau2), clamped),
+    ("non-finite", None, False) or ("from-the-future", None, False)."""
+    tau = (cmd.tau_nm[0], cmd.tau_nm[1])
+    if not all(t == t and abs(t) != float("inf") for t in tau):
+        return "non-finite", None, False
+    if cmd.publish_time_ns > receive_ns + FUTURE_TOLERANCE_NS:
+        return "from-the-future", None, False
+    clamped = tuple(max(-limit_nm, min(limit_nm, t)) for t in tau)
+    return "apply", clamped, clamped != tau
+
+
+class Watchdog:
+    """No valid torque for ``timeout_periods`` consecutive ticks: safe mode,
+    until ``resume_after`` consecutive valid ones. It arms on the first
+    valid command (before it the drives are not yet active: no fault)."""
+
+    def __init__(self, timeout_periods: int = 3, resume_after: int = 3):
+        self.timeout_periods = timeout_periods
+        self.resume_after = resume_after
+        self.safe = False
+        self._armed = False
+        self._bad = 0
+        self._good = 0
+
+    def tick(self, valid: bool) -> bool:
+        """One tick's verdict; returns whether the drives are in safe mode now."""
+        self._armed |= valid
+        if not self._armed:
+            return False
+        if valid:
+            self._bad, self._good = 0, self._good + 1
+        else:
+            self._bad, self._good = self._bad + 1, 0
+        if not self.safe and self._bad >= self.timeout_periods:
+            self.safe = True
+        elif self.safe and self._good >= self.resume_after:
+            self.safe = False
+        return self.safe
+
+
+class StopFlag:
+    """Set by SIGINT or SIGTERM: the loop finishes its tick, sends a FINAL
+    state and stops. (Python runs the handler between bytecodes, so the loop
+    sees it at its next check.)"""
+
+    def __init__(self):
+        self.requested = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, _signum, _frame):
+        self.requested = True

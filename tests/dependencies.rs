@@ -1,0 +1,56 @@
+//! The contract crate stays lean, and the workspace's pinned versions are
+//! the current ones: `cargo tree` on the real lockfile.
+
+use std::process::Command;
+
+fn cargo_tree(package: &str, extra: &[&str]) -> String {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_string());
+    let o = Command::new(cargo)
+        .args(["tree", "--offline", "-p", package, "-e", "normal", "--prefix", "none", "--format", "{p}"])
+        .args(extra)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).unwrap()
+}
+
+/// An adapter that depends on balbot-wire inherits iceoryx2 and what the
+/// sample types need, none of balbot's tooling.
+#[test]
+fn balbot_wire_depends_on_iceoryx2_and_what_the_types_need_only() {
+    let direct = cargo_tree("balbot-wire", &["--depth", "1"]);
+    let mut names: Vec<&str> = direct.lines().skip(1).filter_map(|l| l.split_whitespace().next()).collect();
+    names.sort();
+    assert_eq!(names, ["bytemuck", "iceoryx2", "libc", "thiserror"], "balbot-wire's own dependencies");
+    let tree = cargo_tree("balbot-wire", &[]);
+    let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    for forbidden in ["clap", "hdrhistogram", "thread-priority", "plotters", "csv", "core_affinity", "nalgebra", "rtrb"]
+    {
+        assert!(!crates.contains(&forbidden), "balbot-wire pulls in {forbidden}:\n{tree}");
+    }
+    println!("balbot-wire depends on {names:?}; {} crates in its whole normal tree", crates.len());
+}
+
+/// The real-time binaries never link the network stack (Zenoh lives in the bridge).
+#[test]
+fn the_real_time_binaries_do_not_link_zenoh() {
+    for package in ["balbot-plant", "balbot-controller"] {
+        let tree = cargo_tree(package, &[]);
+        assert!(!tree.lines().any(|l| l.starts_with("zenoh")), "{package} links Zenoh");
+    }
+}
+
+#[test]
+fn the_lockfile_has_the_current_nalgebra_and_thread_priority() {
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.lock")).unwrap();
+    let version = |name: &str| -> Vec<String> {
+        lock.split("[[package]]")
+            .filter(|p| p.contains(&format!("name = \"{name}\"\n")))
+            .filter_map(|p| p.lines().find(|l| l.starts_with("version = ")).map(|l| l[11..l.len() - 1].to_string()))
+            .collect()
+    };
+    assert_eq!(version("nalgebra").iter().map(|v| &v[..4]).collect::<Vec<_>>(), ["0.35"], "{:?}", version("nalgebra"));
+    assert!(version("thread-priority").iter().all(|v| v.starts_with("3.")), "{:?}", version("thread-priority"));
+    assert!(version("toml").iter().all(|v| v.starts_with("0.9")), "one TOML stack: {:?}", version("toml"));
+}

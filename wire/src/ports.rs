@@ -1,0 +1,172 @@
+//! The iceoryx2 ports of each role on one robot instance, set up in one
+//! place: the node, the two sample services, the two wake-up events, the
+//! ports, in the order that makes the protocol work (a controller listens
+//! before it publishes; a plant refuses to be the second one).
+
+use crate::samples::{StateSample, TorqueCommand};
+use crate::services::{self, EventService, ServiceError, ServiceNames, StateService, TorqueService};
+use iceoryx2::node::Node;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ipc, PortFactory};
+
+/// Why a role's ports could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    /// A service could not be opened.
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+    /// A plant already publishes states on the instance.
+    #[error(
+        "another plant or hardware adapter already publishes state for robot instance `{0}` \
+         (one state publisher per instance); stop it or use another --instance"
+    )]
+    SecondPlant(String),
+    /// A controller already publishes torques on the instance.
+    #[error(
+        "another controller already publishes torques for robot instance `{0}` \
+         (one torque publisher per instance); stop it or use another --instance"
+    )]
+    SecondController(String),
+    /// iceoryx2 refused a port.
+    #[error("iceoryx2 {what}: {detail}")]
+    Port {
+        /// Which port.
+        what: &'static str,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+fn port<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> PortError {
+    move |e| PortError::Port { what, detail: format!("{e:?}") }
+}
+
+/// The services every role opens, kept alive with the ports.
+pub struct Services {
+    /// `balbot/<instance>/state`.
+    pub state: StateService,
+    /// `balbot/<instance>/torque`.
+    pub torque: TorqueService,
+    /// `balbot/<instance>/state/ready`.
+    pub state_ready: EventService,
+    /// `balbot/<instance>/torque/ready`.
+    pub torque_ready: EventService,
+    /// The process's node (its death frees the ports for a successor).
+    pub node: Node<ipc::Service>,
+}
+
+impl Services {
+    /// A node named `balbot-<role>-<instance>` and the instance's four services.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, ServiceError> {
+        let node = services::create_node(role, names)?;
+        Ok(Self {
+            state: services::state_service(&node, names)?,
+            torque: services::torque_service(&node, names)?,
+            state_ready: services::event_service(&node, &names.state_ready)?,
+            torque_ready: services::event_service(&node, &names.torque_ready)?,
+            node,
+        })
+    }
+
+    /// A controller is connected: the torque service has a publisher. A
+    /// controller creates its state subscriber first and its torque
+    /// publisher last, so a publisher means it already listens (a monitor's
+    /// subscriber alone is no controller).
+    pub fn controller_connected(&self) -> bool {
+        self.torque.dynamic_config().number_of_publishers() > 0
+    }
+
+    /// A plant (or adapter) publishes states on this instance.
+    pub fn plant_connected(&self) -> bool {
+        self.state.dynamic_config().number_of_publishers() > 0
+    }
+}
+
+/// The plant's (or a hardware adapter's) ports.
+pub struct PlantPorts {
+    /// States, to the controller and any monitor.
+    pub state: Publisher<ipc::Service, StateSample, ()>,
+    /// Answers.
+    pub torque: Subscriber<ipc::Service, TorqueCommand, ()>,
+    /// Wakes the controller after a state.
+    pub state_ready: Notifier<ipc::Service>,
+    /// Woken after an answer.
+    pub torque_ready: Listener<ipc::Service>,
+    /// The services behind the ports.
+    pub services: Services,
+}
+
+impl PlantPorts {
+    /// Open the plant's side of robot `names`; refused when a plant already runs there.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
+        let services = Services::open(role, names)?;
+        let state = services.state.publisher_builder().create().map_err(|e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondPlant(names.instance.clone()),
+            other => PortError::Port { what: "state publisher", detail: format!("{other:?}") },
+        })?;
+        Ok(Self {
+            torque: services.torque.subscriber_builder().create().map_err(port("torque subscriber"))?,
+            state_ready: services.state_ready.notifier_builder().create().map_err(port("state notifier"))?,
+            torque_ready: services.torque_ready.listener_builder().create().map_err(port("torque listener"))?,
+            state,
+            services,
+        })
+    }
+}
+
+/// The controller's (or a checker's, playing the controller) ports.
+pub struct ControllerPorts {
+    /// States.
+    pub state: Subscriber<ipc::Service, StateSample, ()>,
+    /// Answers, to the plant and any monitor.
+    pub torque: Publisher<ipc::Service, TorqueCommand, ()>,
+    /// Woken after a state.
+    pub state_ready: Listener<ipc::Service>,
+    /// Wakes the plant after an answer.
+    pub torque_ready: Notifier<ipc::Service>,
+    /// The services behind the ports.
+    pub services: Services,
+}
+
+impl ControllerPorts {
+    /// Open the controller's side of robot `names`: the receiving side first
+    /// (the plant starts its clock once the torque publisher exists, and its
+    /// first state must find us listening), the publisher last; refused
+    /// when a controller already runs there.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
+        let services = Services::open(role, names)?;
+        let state = services.state.subscriber_builder().create().map_err(port("state subscriber"))?;
+        let state_ready = services.state_ready.listener_builder().create().map_err(port("state listener"))?;
+        let torque_ready = services.torque_ready.notifier_builder().create().map_err(port("torque notifier"))?;
+        let torque = services.torque.publisher_builder().create().map_err(|e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondController(names.instance.clone()),
+            other => PortError::Port { what: "torque publisher", detail: format!("{other:?}") },
+        })?;
+        Ok(Self { state, torque, state_ready, torque_ready, services })
+    }
+}
+
+/// A reader's ports (monitor, recorder, launcher): both streams, nothing written.
+pub struct MonitorPorts {
+    /// States.
+    pub state: Subscriber<ipc::Service, StateSample, ()>,
+    /// Answers.
+    pub torque: Subscriber<ipc::Service, TorqueCommand, ()>,
+    /// The services behind the ports.
+    pub services: Services,
+}
+
+impl MonitorPorts {
+    /// Subscribe to both streams of robot `names`.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
+        let services = Services::open(role, names)?;
+        Ok(Self {
+            state: services.state.subscriber_builder().create().map_err(port("state subscriber"))?,
+            torque: services.torque.subscriber_builder().create().map_err(port("torque subscriber"))?,
+            services,
+        })
+    }
+}
