@@ -43,10 +43,16 @@ fn continuous_mode_follows_the_analytic_tilt_error_on_both_forms() {
 
 /// Max |e_α − analytic| over 0..=5 s with the law sampled at `period_s`.
 fn sampled_error(name: &str, period_s: f64) -> f64 {
+    sampled_error_applied(name, period_s, balbot_model::ApplyMode::SameTick)
+}
+
+/// The same, the torque applied as `apply` says.
+fn sampled_error_applied(name: &str, period_s: f64, apply: balbot_model::ApplyMode) -> f64 {
     let mut spec = builtin(name).spec;
     spec.mode = ControlMode::Sampled;
     spec.control_period_s = period_s;
     spec.duration_s = 5.0;
+    spec.plant.apply = apply;
     let scenario = Scenario::from_spec(spec, name, None).unwrap();
     simulate(&scenario)
         .unwrap()
@@ -113,20 +119,10 @@ fn default_scenario_tracks_in_sampled_mode() {
     assert!(worst < 1e-3, "max |e_alpha| {worst}");
 }
 
-/// Max |e_α − analytic| over 0..=5 s, sampled at `period_s`, torque applied
-/// at the next tick (a one-period transport delay, as a fieldbus drive).
+/// Sampled at `period_s`, torque applied at the next tick (a one-period
+/// transport delay, as a fieldbus drive).
 fn next_tick_error(name: &str, period_s: f64) -> f64 {
-    let mut spec = builtin(name).spec;
-    spec.mode = ControlMode::Sampled;
-    spec.control_period_s = period_s;
-    spec.duration_s = 5.0;
-    spec.plant.apply = balbot_model::ApplyMode::NextTick;
-    let scenario = Scenario::from_spec(spec, name, None).unwrap();
-    simulate(&scenario)
-        .unwrap()
-        .iter()
-        .map(|r| (r.e_alpha.unwrap() - analytic(&scenario, r.t)).abs())
-        .fold(0.0, f64::max)
+    sampled_error_applied(name, period_s, balbot_model::ApplyMode::NextTick)
 }
 
 /// What the one-period delay of `next-tick` costs in tracking at 1 kHz, and

@@ -128,10 +128,8 @@ impl ControllerStats {
         self.longest_outage_ns = self.longest_outage_ns.max(later.longest_outage_ns);
         self.final_seen |= later.final_seen;
         self.stopped_by_signal |= later.stopped_by_signal;
-        for (a, b) in [(&mut self.cpu_loop, &later.cpu_loop), (&mut self.cpu_process, &later.cpu_process)] {
-            a.user_ns += b.user_ns;
-            a.system_ns += b.system_ns;
-        }
+        self.cpu_loop.add(&later.cpu_loop);
+        self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
     }
 }

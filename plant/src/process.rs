@@ -202,10 +202,8 @@ impl PlantStats {
         self.last_resume_tick = later.last_resume_tick.or(self.last_resume_tick);
         self.longest_invalid_streak = self.longest_invalid_streak.max(later.longest_invalid_streak);
         self.stopped_by_signal |= later.stopped_by_signal;
-        for (a, b) in [(&mut self.cpu_loop, &later.cpu_loop), (&mut self.cpu_process, &later.cpu_process)] {
-            a.user_ns += b.user_ns;
-            a.system_ns += b.system_ns;
-        }
+        self.cpu_loop.add(&later.cpu_loop);
+        self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
     }
 }

@@ -27,6 +27,12 @@ impl CpuTime {
         self.user_ns + self.system_ns
     }
 
+    /// Add `other` (CPU of another session of the same role).
+    pub fn add(&mut self, other: &CpuTime) {
+        self.user_ns += other.user_ns;
+        self.system_ns += other.system_ns;
+    }
+
     /// CPU used since `earlier`.
     pub fn since(&self, earlier: &CpuTime) -> CpuTime {
         CpuTime {
