@@ -12,7 +12,7 @@ fn builtin(name: &str) -> Scenario {
 
 fn analytic(scenario: &Scenario, t: f64) -> f64 {
     let c = scenario.spec.controller.as_ref().unwrap();
-    let r0 = c.reference.sample(0.0);
+    let r0 = c.reference.unwrap().sample(0.0);
     let s0 = scenario.initial_state();
     tilt_error(c.gains.k_p, c.gains.k_d, s0.alpha() - r0.value, s0.alpha_dot - r0.d1, t)
 }

@@ -3,35 +3,78 @@
 //! (consistent with the plant's zero-order hold of the torque).
 
 use crate::law::{Law, LawOutput, LawStatus};
+use crate::motion::{Motion, MotionOutput};
 use balbot_model::{Model, RobotState, Scenario, Waveform};
 use nalgebra::Vector2;
 
+/// Where α_d comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Source {
+    /// A function of time: the paper's set-up.
+    Waveform(Waveform),
+    /// The outer loops, from a motion goal (they also steer).
+    Motion(Box<Motion>),
+}
+
 /// Controller state between samples. `step` is allocation-free and pure in
 /// (self, state, t): no clock, no I/O.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Controller {
     law: Law,
-    reference: Waveform,
+    source: Source,
     eta_r: Vector2<f64>,
     eta_r_dot: Vector2<f64>,
     t_prev_s: f64,
     initialised: bool,
+    /// The outer loops' part of the last step.
+    motion_out: Option<MotionOutput>,
 }
 
 impl Controller {
     pub fn new(law: Law, reference: Waveform) -> Self {
-        Self { law, reference, eta_r: Vector2::zeros(), eta_r_dot: Vector2::zeros(), t_prev_s: 0.0, initialised: false }
+        Self::with_source(law, Source::Waveform(reference))
+    }
+
+    pub fn with_source(law: Law, source: Source) -> Self {
+        Self {
+            law,
+            source,
+            eta_r: Vector2::zeros(),
+            eta_r_dot: Vector2::zeros(),
+            t_prev_s: 0.0,
+            initialised: false,
+            motion_out: None,
+        }
     }
 
     /// The scenario's controller, or None for an open-loop scenario.
     pub fn for_scenario(scenario: &Scenario) -> Option<Self> {
         let spec = scenario.spec.controller.as_ref()?;
         let law = Law::new(Model::new(scenario.robot), scenario.actuation(), scenario.row_form(), spec.gains);
-        Some(Self::new(law, spec.reference))
+        let source = match (spec.reference, Motion::for_scenario(scenario)) {
+            (_, Some(motion)) => Source::Motion(Box::new(motion)),
+            (Some(waveform), None) => Source::Waveform(waveform),
+            // Validation gives every closed-loop scenario one of the two.
+            (None, None) => Source::Waveform(Waveform::Constant { value: 0.0 }),
+        };
+        Some(Self::with_source(law, source))
     }
 
-    pub fn reference(&self) -> &Waveform {
-        &self.reference
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
+    /// The outer loops, when α_d comes from them.
+    pub fn motion_mut(&mut self) -> Option<&mut Motion> {
+        match &mut self.source {
+            Source::Motion(m) => Some(m),
+            Source::Waveform(_) => None,
+        }
+    }
+
+    /// The outer loops' references and outputs of the last step.
+    pub fn motion_output(&self) -> Option<MotionOutput> {
+        self.motion_out
     }
 
     pub fn law(&self) -> &Law {
@@ -53,6 +96,9 @@ impl Controller {
     pub fn reset(&mut self) {
         self.initialised = false;
         self.eta_r_dot = Vector2::zeros();
+        if let Some(m) = self.motion_mut() {
+            m.reset();
+        }
     }
 
     /// One control period: the state measured at plant time `t_s`.
@@ -71,7 +117,15 @@ impl Controller {
             self.eta_r += self.eta_r_dot * (t_s - self.t_prev_s);
             self.t_prev_s = t_s;
         }
-        let out = self.law.evaluate(state, &self.eta_r, &self.reference.sample(t_s));
+        let (reference, yaw) = match &mut self.source {
+            Source::Waveform(w) => (w.sample(t_s), 0.0),
+            Source::Motion(m) => {
+                let out = m.step(state, t_s, (self.eta_r[0] - self.eta_r[1]) / 2.0);
+                self.motion_out = Some(out);
+                (out.alpha_d, out.yaw)
+            }
+        };
+        let out = self.law.evaluate_steered(state, &self.eta_r, &reference, yaw);
         self.eta_r_dot = out.eta_r_dot;
         out
     }

@@ -85,10 +85,21 @@ impl Law {
         self.plant_form
     }
 
-    /// Evaluate the law. Never panics, never returns a non-finite torque.
+    /// Evaluate the paper's law (η̇_1r = η̇_2r). Never panics, never returns
+    /// a non-finite torque.
     pub fn evaluate(&self, state: &RobotState, eta_r: &Vector2<f64>, reference: &WaveSample) -> LawOutput {
+        self.evaluate_steered(state, eta_r, reference, 0.0)
+    }
+
+    /// The law with a yaw component in its kinematic level:
+    /// η̇_r = s·(1, 1) + d·(1, −1), d [rad/s²] from a heading loop. Both
+    /// torque-free rows weigh the wheels alike (M21 ∝ (1, 1)), so d leaves s
+    /// — and the tilt dynamics — exactly as the paper has them; with d = 0
+    /// this is the paper's law.
+    pub fn evaluate_steered(&self, state: &RobotState, eta_r: &Vector2<f64>, reference: &WaveSample, d: f64) -> LawOutput {
         let mut out = LawOutput::default();
         let inputs_finite = state.is_finite()
+            && d.is_finite()
             && eta_r.iter().all(|v| v.is_finite())
             && reference.value.is_finite()
             && reference.d1.is_finite()
@@ -118,7 +129,7 @@ impl Law {
         let e_alpha_dot = state.alpha_dot - reference.d1;
         let alpha_ddot_wanted = reference.d2 - g.k_d * e_alpha_dot - g.k_p * out.e_alpha_rad;
         let s = (-row.m22 * alpha_ddot_wanted - row.f2) / authority;
-        let eta_r_dot = Vector2::new(s, s);
+        let eta_r_dot = Vector2::new(s + d, s - d);
 
         // Dynamic level.
         let u = eta_r_dot - Vector2::new(g.k_m[0] * out.e_eta_rad_s[0], g.k_m[1] * out.e_eta_rad_s[1]);
@@ -205,6 +216,25 @@ mod tests {
         let u = out.eta_r_dot - 50.0 * (s.eta - eta_r);
         let tau8 = m_bar * u + f_bar;
         assert!((out.tau_nm - tau8).norm() < 1e-12 * tau8.norm(), "{} vs {tau8}", out.tau_nm);
+    }
+
+    /// A yaw component turns the robot without touching the tilt: the
+    /// common part of η̇ and the α̈ the plant gets are those of the paper's
+    /// law, the differential part is d.
+    #[test]
+    fn the_yaw_component_leaves_the_tilt_dynamics_alone() {
+        for form in [Actuation::Paper, Actuation::Body] {
+            let law = law(form, form);
+            let s = tilted(0.2);
+            let r = WaveSample { value: 0.05, d1: 0.0, d2: 0.0 };
+            let plain = law.evaluate(&s, &s.eta, &r);
+            let steered = law.evaluate_steered(&s, &s.eta, &r, 3.0);
+            let (a0, a1) = (law.model().accel(form, &s, &plain.tau_nm), law.model().accel(form, &s, &steered.tau_nm));
+            assert!((a1.alpha_ddot - a0.alpha_ddot).abs() < 1e-9 * a0.alpha_ddot.abs().max(1.0), "{form:?}");
+            let common = |a: &balbot_model::Accel| (a.eta_dot[0] + a.eta_dot[1]) / 2.0;
+            assert!((common(&a1) - common(&a0)).abs() < 1e-9 * common(&a0).abs().max(1.0));
+            assert!(((a1.eta_dot[0] - a1.eta_dot[1]) / 2.0 - 3.0).abs() < 1e-9, "{form:?}: {:?}", a1.eta_dot);
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@ pub mod analytic;
 pub mod cli;
 pub mod controller;
 pub mod law;
+pub mod motion;
 pub mod output;
 pub mod process;
 pub mod screen;

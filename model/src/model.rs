@@ -145,10 +145,27 @@ impl Model {
     /// Forward dynamics: ν̇ = M*⁻¹ (B* τ − F*). NaN if M* is not positive
     /// definite (only for a non-finite state).
     pub fn accel(&self, form: Actuation, state: &RobotState, tau: &Vector2<f64>) -> Accel {
+        self.accel_pushed(form, state, tau, 0.0)
+    }
+
+    /// The generalised force of a horizontal force `force_n` along the
+    /// heading, acting at the body's centre of mass: its power is the force
+    /// times the CoM's forward speed v + l cos α α̇ (the lateral part of the
+    /// CoM's velocity is normal to it), so Q = F (r/2, r/2, l cos α).
+    pub fn push_force(&self, alpha: f64, force_n: f64) -> Vector3<f64> {
+        let r = self.params.r_m;
+        force_n * Vector3::new(r / 2.0, r / 2.0, self.params.l_m * alpha.cos())
+    }
+
+    /// Forward dynamics with a push: ν̇ = M*⁻¹ (B* τ + Q − F*).
+    pub fn accel_pushed(&self, form: Actuation, state: &RobotState, tau: &Vector2<f64>, force_n: f64) -> Accel {
         let alpha = state.alpha();
         let nu = state.nu();
         let m = self.mass_matrix(alpha);
-        let rhs = form.input_matrix() * tau - self.bias(alpha, &nu);
+        let mut rhs = form.input_matrix() * tau - self.bias(alpha, &nu);
+        if force_n != 0.0 {
+            rhs += self.push_force(alpha, force_n);
+        }
         let nu_dot = match m.cholesky() {
             Some(chol) => chol.solve(&rhs),
             None => Vector3::repeat(f64::NAN),
@@ -158,7 +175,18 @@ impl Model {
 
     /// d/dt of the full state: kinematics q̇ = G(q)η plus the dynamics.
     pub fn state_derivative(&self, form: Actuation, state: &RobotState, tau: &Vector2<f64>) -> SVector<f64, STATE_DIM> {
-        let a = self.accel(form, state, tau);
+        self.state_derivative_pushed(form, state, tau, 0.0)
+    }
+
+    /// As [`Self::state_derivative`], with a push of `force_n` at the CoM.
+    pub fn state_derivative_pushed(
+        &self,
+        form: Actuation,
+        state: &RobotState,
+        tau: &Vector2<f64>,
+        force_n: f64,
+    ) -> SVector<f64, STATE_DIM> {
+        let a = self.accel_pushed(form, state, tau, force_n);
         let v = self.forward_speed(&state.eta);
         let theta = state.q[q_index::THETA];
         let (s, c) = theta.sin_cos();
@@ -252,6 +280,32 @@ mod tests {
                         .max(1e-12);
                     let rel = (de_dt - power).abs() / scale;
                     assert!(rel < 1e-9, "{form:?}: dE/dt {de_dt} vs power {power} (rel {rel:e})");
+                }
+            }
+        }
+    }
+
+    /// With a push, dE/dt = νᵀB*τ + the push's power F (v + l cos α α̇):
+    /// the generalised force is the push, nothing else.
+    #[test]
+    fn power_balance_with_a_push() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for model in models() {
+            for form in [Actuation::Paper, Actuation::Body] {
+                for _ in 0..300 {
+                    let s = random_state(&mut rng);
+                    let tau = Vector2::new(rng.gen_range(-5.0..5.0), rng.gen_range(-5.0..5.0));
+                    let force: f64 = rng.gen_range(-50.0..50.0);
+                    let a = model.accel_pushed(form, &s, &tau, force);
+                    let free = model.accel(form, &s, &tau);
+                    let nu = s.nu();
+                    let m = model.mass_matrix(s.alpha());
+                    let delta = Vector3::new(a.eta_dot[0] - free.eta_dot[0], a.eta_dot[1] - free.eta_dot[1], a.alpha_ddot - free.alpha_ddot);
+                    // The extra kinetic power ν·M Δν̇ is the push's power on the CoM.
+                    let com_speed = model.forward_speed(&s.eta) + model.params.l_m * s.alpha().cos() * s.alpha_dot;
+                    let want = force * com_speed;
+                    let got = nu.dot(&(m * delta));
+                    assert!((got - want).abs() <= 1e-9 * want.abs().max(1e-9), "{form:?}: {got} vs {want}");
                 }
             }
         }

@@ -5,6 +5,7 @@ use crate::builtin;
 use crate::config::{finite, parse_toml, positive, ConfigError};
 use crate::gains::Gains;
 use crate::model::Actuation;
+use crate::motion::MotionSpec;
 use crate::params::{RobotParams, PRESET_NAMES};
 use crate::state::RobotState;
 use crate::waveform::Waveform;
@@ -134,8 +135,44 @@ pub struct ControllerSpec {
     pub gains: Gains,
     #[serde(default)]
     pub row: RowChoice,
-    /// α_d(t) [rad].
-    pub reference: Waveform,
+    /// α_d(t) [rad]; absent when a `[motion]` table sets α_d instead.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Waveform>,
+}
+
+/// A push: a horizontal force along the robot's heading at the body's centre
+/// of mass, for an interval (forward positive).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Push {
+    /// When it starts [s].
+    pub at_s: f64,
+    /// How long it lasts [s].
+    pub duration_s: f64,
+    /// Its force [N].
+    pub force_n: f64,
+}
+
+impl Push {
+    /// The force at plant time `t_s` [N].
+    pub fn force_at(&self, t_s: f64) -> f64 {
+        if t_s >= self.at_s && t_s < self.at_s + self.duration_s {
+            self.force_n
+        } else {
+            0.0
+        }
+    }
+
+    /// `t_s` falls in the push or the `settle_s` after it.
+    pub fn covers(&self, t_s: f64, settle_s: f64) -> bool {
+        t_s >= self.at_s && t_s < self.at_s + self.duration_s + settle_s
+    }
+
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        finite(origin, "push.at_s", self.at_s)?;
+        positive(origin, "push.duration_s", self.duration_s)?;
+        finite(origin, "push.force_n", self.force_n)
+    }
 }
 
 /// Controller off: wheel torques as functions of time [N·m].
@@ -176,6 +213,12 @@ pub struct ScenarioSpec {
     pub controller: Option<ControllerSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub open_loop: Option<OpenLoopSpec>,
+    /// A push on the body during the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub push: Option<Push>,
+    /// Outer loops: position, speed and heading around the paper's law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<MotionSpec>,
 }
 
 /// RK4 sub-steps per control period unless a scenario says otherwise.
@@ -272,6 +315,9 @@ impl Scenario {
         if let Some(mu) = s.plant.friction_mu {
             positive(o, "plant.friction_mu", mu)?;
         }
+        if let Some(p) = &s.push {
+            p.validate(o)?;
+        }
         let i = &s.initial;
         for (key, value) in [
             ("initial.x_m", i.x_m),
@@ -289,7 +335,29 @@ impl Scenario {
         match (&s.controller, &s.open_loop) {
             (Some(c), None) => {
                 c.gains.validate(o, "controller.gains")?;
-                c.reference.validate(o, "controller.reference")?;
+                match (&c.reference, &s.motion) {
+                    (Some(r), None) => r.validate(o, "controller.reference")?,
+                    (None, Some(m)) => {
+                        if s.mode == ControlMode::Continuous {
+                            return Err(ConfigError::new(o, "motion", "the outer loops run sampled: mode = \"sampled\""));
+                        }
+                        m.validate(o)?
+                    }
+                    (Some(_), Some(_)) => {
+                        return Err(ConfigError::new(
+                            o,
+                            "controller.reference",
+                            "a [motion] table sets alpha_d itself: drop controller.reference",
+                        ))
+                    }
+                    (None, None) => {
+                        return Err(ConfigError::new(
+                            o,
+                            "controller.reference",
+                            "missing: give controller.reference (alpha_d(t)) or a [motion] table",
+                        ))
+                    }
+                }
             }
             (None, Some(ol)) => {
                 ol.tau1.validate(o, "open_loop.tau1")?;

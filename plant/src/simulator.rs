@@ -5,7 +5,7 @@
 use crate::drive::{Applied, Drive};
 use crate::integrator::rk4_span;
 use crate::sensors::Sensors;
-use balbot_model::{Actuation, Model, RobotState, Scenario};
+use balbot_model::{Actuation, Model, Push, RobotState, Scenario};
 use balbot_wire::{ns_to_s, plant_time_ns};
 use nalgebra::Vector2;
 
@@ -19,6 +19,8 @@ pub struct Simulator {
     period_ns: u64,
     substeps: u32,
     tick: u64,
+    /// A force on the body during part of the run.
+    push: Option<Push>,
 }
 
 impl Simulator {
@@ -41,7 +43,14 @@ impl Simulator {
             period_ns,
             substeps: substeps.max(1),
             tick: 0,
+            push: None,
         }
+    }
+
+    /// With a push on the body.
+    pub fn with_push(mut self, push: Option<Push>) -> Self {
+        self.push = push;
+        self
     }
 
     /// With a sensor model: [`Self::measure`] then reports what it would.
@@ -66,6 +75,7 @@ impl Simulator {
             scenario.spec.substeps,
         )
         .with_sensors(sensors)
+        .with_push(scenario.spec.push)
     }
 
     pub fn model(&self) -> &Model {
@@ -115,8 +125,11 @@ impl Simulator {
 
     /// Advance one period with `tau_nm` held exactly (no drive model).
     pub fn advance(&mut self, tau_nm: &Vector2<f64>) {
-        let (model, form, tau) = (&self.model, self.form, *tau_nm);
-        let mut f = |_t: f64, y: &_| model.state_derivative(form, &RobotState::from_vector(y), &tau);
+        let (model, form, tau, push) = (&self.model, self.form, *tau_nm, self.push);
+        let mut f = |t: f64, y: &_| {
+            let force = push.map_or(0.0, |p| p.force_at(t));
+            model.state_derivative_pushed(form, &RobotState::from_vector(y), &tau, force)
+        };
         let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), ns_to_s(self.period_ns), self.substeps);
         self.state = RobotState::from_vector(&y);
         self.tick += 1;
