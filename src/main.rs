@@ -29,7 +29,7 @@ enum Command {
         /// When the torque is applied (overrides the scenario's `plant.apply`).
         #[arg(long)]
         apply: Option<ApplyMode>,
-        /// Where to write trajectory.csv, e_alpha.png, e_eta1.png, summary.toml.
+        /// Where to write trajectory.csv, e_alpha.png, e_eta1.png, path.png (with [motion]), summary.toml.
         #[arg(long, default_value = "out/sim")]
         out: PathBuf,
     },
@@ -273,6 +273,11 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
         let title = |what: &str| format!("{what} — {}", scenario.name());
         plot::time_plot(&out.join("e_alpha.png"), &title("e_α(t)"), "e_α [rad]", &series(|r| r.e_alpha))?;
         plot::time_plot(&out.join("e_eta1.png"), &title("e_η1(t)"), "e_η1 [rad/s]", &series(|r| r.e_eta1))?;
+    }
+    if scenario.spec.motion.is_some() {
+        let robot: Vec<(f64, f64)> = rows.iter().map(|r| (r.x, r.y)).collect();
+        let reference: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((r.x_ref?, r.y_ref?))).collect();
+        plot::path_plot(&out.join("path.png"), &format!("path — {}", scenario.name()), &robot, &reference)?;
     }
     println!("{summary}");
     println!("wrote {}", out.display());

@@ -11,7 +11,7 @@ use balbot_controller::{Controller, Law, LawOutput};
 use balbot_model::state::STATE_DIM;
 use balbot_model::{ApplyMode, ControlMode, Model, RobotState, Scenario};
 use balbot_plant::integrator::rk4_span;
-use balbot_plant::{ControlTrace, Drive, Simulator, TrajectoryRow};
+use balbot_plant::{ControlTrace, Drive, MotionTrace, Simulator, TrajectoryRow};
 use nalgebra::{SVector, Vector2};
 
 /// Robot state plus η_r, integrated together in continuous mode.
@@ -22,6 +22,24 @@ pub fn trace(out: &LawOutput) -> ControlTrace {
         alpha_d_rad: out.alpha_d_rad,
         e_alpha_rad: out.e_alpha_rad,
         e_eta_rad_s: [out.e_eta_rad_s[0], out.e_eta_rad_s[1]],
+        motion: None,
+    }
+}
+
+/// The trace of a sampled controller's step: the law's, and the outer
+/// loops' reference when they run (what the torque command carries).
+fn step_trace(c: &Controller, out: &LawOutput) -> ControlTrace {
+    let zero = !matches!(out.status, balbot_controller::LawStatus::Ok);
+    ControlTrace {
+        motion: c.motion_output().filter(|_| !zero).map(|m| MotionTrace {
+            x_ref_m: m.reference.x_m,
+            y_ref_m: m.reference.y_m,
+            theta_ref_rad: m.reference.theta_rad,
+            v_ref_m_s: m.reference.v_m_s,
+            omega_ref_rad_s: m.reference.omega_rad_s,
+            capped_commands: m.capped_commands,
+        }),
+        ..trace(out)
     }
 }
 
@@ -55,7 +73,7 @@ fn sampled(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
         let (computed, trace) = match (&mut controller, &open_loop) {
             (Some(c), _) => {
                 let out = c.step(&measured, t);
-                (out.tau_nm, Some(trace(&out)))
+                (out.tau_nm, Some(step_trace(c, &out)))
             }
             (None, Some(ol)) => (ol.torque_nm(t), None),
             (None, None) => (Vector2::zeros(), None),
@@ -65,7 +83,8 @@ fn sampled(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
             ApplyMode::NextTick => core::mem::replace(&mut pending, computed),
         };
         let applied = if k < ticks { sim.step(&command) } else { sim.preview(&command) };
-        rows.push(TrajectoryRow::new(sim.model(), sim.form(), t, &truth, &applied.tau_nm, trace));
+        let row = TrajectoryRow::new(sim.model(), sim.form(), t, &truth, &applied.tau_nm, trace);
+        rows.push(row.with_alpha_est(measured.alpha()));
     }
     rows
 }

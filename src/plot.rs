@@ -30,3 +30,41 @@ pub fn time_plot(path: &Path, title: &str, y_label: &str, points: &[(f64, f64)])
     };
     draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))
 }
+
+/// The path in the plane: the robot's (x, y) and the reference's, on equal
+/// axes (a circle stays round), to a PNG file.
+pub fn path_plot(path: &Path, title: &str, robot: &[(f64, f64)], reference: &[(f64, f64)]) -> Result<()> {
+    let all = robot.iter().chain(reference);
+    let (x0, x1, y0, y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |b, p| {
+        (b.0.min(p.0), b.1.max(p.0), b.2.min(p.1), b.3.max(p.1))
+    });
+    if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
+        anyhow::bail!("nothing finite to plot for {}", path.display());
+    }
+    // A square window around the path, 5 % margin, at least 10 cm across.
+    let half = ((x1 - x0).max(y1 - y0) * 0.55).max(0.05);
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let root = BitMapBackend::new(path, (720, 720)).into_drawing_area();
+    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 24))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
+        chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+        chart
+            .draw_series(LineSeries::new(reference.iter().copied(), RED.stroke_width(1)))?
+            .label("reference")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RED));
+        chart
+            .draw_series(LineSeries::new(robot.iter().copied(), BLUE.stroke_width(2)))?
+            .label("robot")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
+        chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))
+}

@@ -158,6 +158,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
             state_timeout_periods: 10,
             min_outage_ns: 20_000_000,
             fall_limit_rad: std::f64::consts::FRAC_PI_2,
+            command_timeout_s: 0.5,
         };
         let law = Controller::for_scenario(&controller_scenario).unwrap();
         let mut lp = ControllerLoop::new(cfg, law, event_sink("no-alloc controller").unwrap()).unwrap();

@@ -37,6 +37,10 @@ pub struct ControllerArgs {
     /// |α| beyond which the robot is down and gets zero torque [rad].
     #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
     pub fall_limit: f64,
+    /// Deadman: no motion command for this long [s of plant time] while
+    /// a commander drives → stop (shaped) and hold where the robot stops.
+    #[arg(long, default_value_t = 0.5)]
+    pub command_timeout: f64,
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]
     pub out: PathBuf,

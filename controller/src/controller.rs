@@ -65,6 +65,14 @@ impl Controller {
     }
 
     /// The outer loops, when α_d comes from them.
+    pub fn motion(&self) -> Option<&Motion> {
+        match &self.source {
+            Source::Motion(m) => Some(m),
+            Source::Waveform(_) => None,
+        }
+    }
+
+    /// The outer loops, when α_d comes from them.
     pub fn motion_mut(&mut self) -> Option<&mut Motion> {
         match &mut self.source {
             Source::Motion(m) => Some(m),

@@ -41,6 +41,9 @@ fn run(args: ControllerArgs) -> Result<()> {
     if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
         bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
     }
+    if !(args.command_timeout.is_finite() && args.command_timeout > 0.0) {
+        bail!("--command-timeout must be a positive number of seconds, got {}", args.command_timeout);
+    }
     let names = ServiceNames::new(&args.instance)?;
     let stop = termination_flag().context("installing signal handlers")?;
     // The message writer first: it must not inherit the loop's real-time set-up.
@@ -56,6 +59,7 @@ fn run(args: ControllerArgs) -> Result<()> {
         state_timeout_periods: args.state_timeout_periods,
         min_outage_ns: (args.state_timeout_min_ms * 1e6) as u64,
         fall_limit_rad: args.fall_limit,
+        command_timeout_s: args.command_timeout,
     };
     let mut lp = ControllerLoop::new(cfg, controller, events)?;
     lp.stats.rss_start_kb = rss_kb();

@@ -9,6 +9,7 @@
 
 use crate::controller::Controller;
 use crate::law::{LawOutput, LawStatus};
+use crate::motion::{Intake, Rejection};
 use crate::screen::{gap, screen, spin_resume_ns, Screening};
 use balbot_model::RobotState;
 use balbot_runtime::alloc_audit;
@@ -20,7 +21,10 @@ use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{ControllerPorts, PortError};
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::EventWait;
-use balbot_wire::{state_flags, torque_flags, StateSample, TorqueCommand};
+use balbot_wire::services::CommandService;
+use balbot_wire::{state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
 use iceoryx2::identifiers::UniquePublisherId;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -60,7 +64,13 @@ pub struct ControllerConfig {
     pub min_outage_ns: u64,
     /// |α| beyond which the robot is down: zero torque [rad].
     pub fall_limit_rad: f64,
+    /// Deadman: a commander silent this long (plant time) stops the robot [s].
+    pub command_timeout_s: f64,
 }
+
+/// Commands a tick takes at most: the subscriber's whole buffer, so a
+/// burst never outlives one tick and the work per tick stays bounded.
+const MAX_COMMANDS_PER_TICK: usize = balbot_wire::services::COMMAND_BUFFER;
 
 /// Counters of one run.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -90,6 +100,14 @@ pub struct ControllerStats {
     pub reinitialisations: u64,
     /// A new plant (another publisher) took over the state service.
     pub new_sessions: u64,
+    /// Motion commands taken, rejected (the previous goal kept), and the
+    /// deadman's stops (a commander gone silent).
+    #[serde(default)]
+    pub commands_taken: u64,
+    #[serde(default)]
+    pub commands_rejected: u64,
+    #[serde(default)]
+    pub deadman_stops: u64,
     /// Stretches of more than `state_timeout_periods` without a state.
     pub outages: u64,
     /// Longest gap between two states across an outage [ns].
@@ -123,6 +141,9 @@ impl ControllerStats {
         sum(&mut self.law_flags, later.law_flags);
         sum(&mut self.reinitialisations, later.reinitialisations);
         sum(&mut self.new_sessions, later.new_sessions);
+        sum(&mut self.commands_taken, later.commands_taken);
+        sum(&mut self.commands_rejected, later.commands_rejected);
+        sum(&mut self.deadman_stops, later.deadman_stops);
         sum(&mut self.outages, later.outages);
         sum(&mut self.dropped_records, later.dropped_records);
         self.longest_outage_ns = self.longest_outage_ns.max(later.longest_outage_ns);
@@ -156,6 +177,10 @@ pub enum ControllerEvent {
     Resumed { seq: u64, gap_ns: u64 },
     /// A new plant publishes states (the `count`-th new session).
     NewSession { count: u64 },
+    /// A motion command was rejected (the `count`-th).
+    CommandRejected { seq: u64, why: Rejection, count: u64 },
+    /// The commander went silent: the robot stops and holds.
+    Deadman { plant_time_ns: u64, count: u64 },
 }
 
 impl ControllerEvent {
@@ -165,6 +190,15 @@ impl ControllerEvent {
             ControllerEvent::Nothing => None,
             // The first few and then every hundredth, so a flapping link cannot flood the log.
             ControllerEvent::Outage { count, .. } if count > 3 && !count.is_multiple_of(100) => None,
+            ControllerEvent::CommandRejected { count, .. } if count > 3 && !count.is_multiple_of(100) => None,
+            ControllerEvent::CommandRejected { seq, why, count } => Some(format!(
+                "motion command {seq} rejected ({why:?}); the previous goal holds ({count} rejected so far)"
+            )),
+            ControllerEvent::Deadman { plant_time_ns, count } => Some(format!(
+                "no motion command for the command timeout at plant time {:.3} s: stopping and holding \
+                 where the robot stops ({count} deadman stop(s) so far)",
+                balbot_wire::ns_to_s(plant_time_ns)
+            )),
             ControllerEvent::Outage { last_seq, periods, limit_ns, count } => Some(format!(
                 "no state for {periods} periods ({:.1} ms) after state {last_seq} (plant gone?): holding, will \
                  re-initialise on the next state ({count} outage(s) so far)",
@@ -196,6 +230,15 @@ pub struct ControllerLoop {
     cpu_start: Option<(CpuTime, CpuTime)>,
     /// Coarse while the outage limit is far, precise near it.
     event_wait: EventWait,
+    /// Motion commands, when the controller runs outer loops.
+    commands: Option<Commands>,
+}
+
+/// The command subscriber and its screening.
+struct Commands {
+    subscriber: Subscriber<ipc::Service, MotionCommand, ()>,
+    intake: Intake,
+    _service: CommandService,
 }
 
 /// What serving one state did.
@@ -220,6 +263,17 @@ impl ControllerLoop {
         events: RecordSink<ControllerEvent>,
     ) -> Result<Self, ControllerError> {
         let ports = ControllerPorts::open("controller", &cfg.names)?;
+        let commands = match controller.motion() {
+            Some(motion) => {
+                let (service, subscriber) = balbot_wire::ports::command_subscriber(&ports.services.node, &cfg.names)?;
+                Some(Commands {
+                    subscriber,
+                    intake: Intake::new(cfg.command_timeout_s, *motion.limits()),
+                    _service: service,
+                })
+            }
+            None => None,
+        };
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         let event_wait = EventWait::calibrated();
         Ok(Self {
@@ -237,6 +291,7 @@ impl ControllerLoop {
             spin_resume_ns: None,
             cpu_start: None,
             event_wait,
+            commands,
         })
     }
 
@@ -436,6 +491,7 @@ impl ControllerLoop {
         let out = match verdict {
             Screening::Accept => {
                 let state = RobotState::from_arrays(&sample.q, &sample.eta, sample.alpha_dot);
+                self.take_commands(sample);
                 self.controller.step(&state, sample.plant_time_s())
             }
             Screening::Down => {
@@ -471,6 +527,30 @@ impl ControllerLoop {
         (out, flags)
     }
 
+    /// Every waiting motion command into the outer loops, then the deadman.
+    fn take_commands(&mut self, sample: &StateSample) {
+        let Some(cmds) = &mut self.commands else { return };
+        let Some(motion) = self.controller.motion_mut() else { return };
+        let t_s = sample.plant_time_s();
+        for _ in 0..MAX_COMMANDS_PER_TICK {
+            let cmd = match cmds.subscriber.receive() {
+                Ok(Some(c)) => *c,
+                Ok(None) | Err(_) => break,
+            };
+            if let Err(why) = cmds.intake.take(&cmd, monotonic_ns(), t_s, motion) {
+                let count = cmds.intake.rejected;
+                self.events.push(ControllerEvent::CommandRejected { seq: cmd.seq, why, count });
+            }
+        }
+        if cmds.intake.watch(t_s, motion) {
+            let count = cmds.intake.deadman_stops;
+            self.events.push(ControllerEvent::Deadman { plant_time_ns: sample.plant_time_ns, count });
+        }
+        self.stats.commands_taken = cmds.intake.taken;
+        self.stats.commands_rejected = cmds.intake.rejected;
+        self.stats.deadman_stops = cmds.intake.deadman_stops;
+    }
+
     /// Loan a torque sample, write it in place, send it, wake the plant.
     /// Whatever happened before, only finite torques leave this process.
     fn publish(
@@ -485,6 +565,11 @@ impl ControllerLoop {
         } else {
             nalgebra::Vector2::zeros()
         };
+        let motion = self.controller.motion_output().filter(|_| flags & torque_flags::ZERO_TORQUE == 0);
+        let flags = flags | if motion.is_some() { torque_flags::MOTION } else { 0 };
+        let reference = motion.map(|m| m.reference).unwrap_or_default();
+        let capped_commands = self.controller.motion().map_or(0, |m| m.capped_commands());
+        let rejected_commands = self.commands.as_ref().map_or(0, |c| c.intake.rejected.min(u64::from(u32::MAX)) as u32);
         let torque_pub = &self.ports.torque;
         let command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
         let command = command.write_payload(TorqueCommand {
@@ -496,6 +581,13 @@ impl ControllerLoop {
             e_alpha_rad: out.e_alpha_rad,
             e_eta_rad_s: out.e_eta_rad_s.into(),
             flags,
+            capped_commands,
+            x_ref_m: reference.x_m,
+            y_ref_m: reference.y_m,
+            theta_ref_rad: reference.theta_rad,
+            v_ref_m_s: reference.v_m_s,
+            omega_ref_rad_s: reference.omega_rad_s,
+            rejected_commands,
             reserved: 0,
         });
         command.send().map_err(ipc("send torque"))?;

@@ -247,3 +247,9 @@ mod tests {
         assert!(half_pose.goal().unwrap_err().contains("all of"));
     }
 }
+
+/// An angle in [−π, π) [rad].
+pub fn wrap_angle(angle_rad: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (angle_rad + PI).rem_euclid(TAU) - PI
+}

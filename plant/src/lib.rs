@@ -8,6 +8,7 @@ pub mod cli;
 pub mod command;
 pub mod drive;
 pub mod integrator;
+pub mod motion_summary;
 pub mod output;
 pub mod process;
 pub mod records;
@@ -23,7 +24,7 @@ pub use drive::{Applied, Drive};
 pub use sim_backend::SimBackend;
 pub use simulator::Simulator;
 pub use summary::Summary;
-pub use trajectory::{ControlTrace, TrajectoryRow};
+pub use trajectory::{ControlTrace, MotionTrace, TrajectoryRow};
 
 // What an adapter implementing `Backend` names, from the versions this
 // crate was built with: depend on balbot-plant alone.

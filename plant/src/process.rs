@@ -663,11 +663,7 @@ impl<B: Backend> PlantLoop<B> {
                 if c.flags & torque_flags::ZERO_TORQUE != 0 {
                     self.stats.flagged_commands += 1;
                 }
-                trace = Some(ControlTrace {
-                    alpha_d_rad: c.alpha_d_rad,
-                    e_alpha_rad: c.e_alpha_rad,
-                    e_eta_rad_s: c.e_eta_rad_s,
-                });
+                trace = Some(ControlTrace::of_command(c));
             }
             None => {
                 self.stats.deadline_misses += 1;
@@ -740,6 +736,6 @@ impl<B: Backend> PlantLoop<B> {
     ) -> TickRecord {
         let t_s = balbot_wire::ns_to_s(plant_time_ns(seq, self.cfg.period_ns));
         let recorded = self.backend.ground_truth().unwrap_or(*state);
-        TickRecord { t_s, state: recorded, tau_nm, trace }
+        TickRecord { t_s, state: recorded, tau_nm, trace, alpha_measured_rad: state.alpha() }
     }
 }

@@ -17,6 +17,8 @@ pub struct TickRecord {
     pub tau_nm: Vector2<f64>,
     /// What the controller reported with the answer to this tick's state.
     pub trace: Option<ControlTrace>,
+    /// α as the wire carried it (sensors, or the estimator) [rad].
+    pub alpha_measured_rad: f64,
 }
 
 /// Something that happened at a tick, worth a line in the log.

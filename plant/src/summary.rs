@@ -1,10 +1,14 @@
 //! The tracking summary of a run: how well the law tracked and whether the
 //! motion was physically possible for the robot's drives and the ground.
 
+use crate::motion_summary::MotionTally;
 use crate::trajectory::TrajectoryRow;
 use balbot_model::Scenario;
 use serde::Serialize;
 use std::fmt;
+
+/// The fall limit the summary judges by: the wire's FALLEN threshold [rad].
+pub const FALL_LIMIT_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
@@ -29,6 +33,18 @@ pub struct Summary {
     pub within_speed_limit: Option<bool>,
     pub within_friction: Option<bool>,
     pub wheel_lift_off: bool,
+    /// |α| beyond the fall limit (π/2, the wire's FALLEN) at any time, and when.
+    pub fell: bool,
+    pub time_to_fall_s: Option<f64>,
+    /// The outer loops' keys (None when they are off): largest distance from
+    /// the reference after the first 2 s, outside the 5 s after a push; the
+    /// largest within those; |θ_ref − θ| at the end; |v − v_ref| once the
+    /// speed reference was steady 2 s; goals capped to the envelope [m, m, rad, m/s].
+    pub max_position_error_m: Option<f64>,
+    pub max_push_excursion_m: Option<f64>,
+    pub final_heading_error_rad: Option<f64>,
+    pub max_speed_error_m_s: Option<f64>,
+    pub capped_commands: Option<u32>,
 }
 
 impl Summary {
@@ -46,7 +62,9 @@ impl Summary {
         let (mut max_e_alpha, mut max_e_eta, mut peak_tau, mut peak_speed, mut peak_v, mut peak_mu) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let mut min_normal = f64::INFINITY;
+        let mut motion = MotionTally::new(scenario.spec.push, FALL_LIMIT_RAD);
         for x in rows {
+            motion.add(&x);
             if count == 0 {
                 closed = x.e_alpha.is_some();
             }
@@ -79,6 +97,13 @@ impl Summary {
             within_speed_limit: drive.max_wheel_speed_rad_s.map(|m| peak_speed <= m),
             within_friction: scenario.friction_mu().map(|mu| peak_mu <= mu),
             wheel_lift_off: min_normal <= 0.0,
+            fell: motion.fell(),
+            time_to_fall_s: motion.time_to_fall_s,
+            max_position_error_m: motion.max_position_error_m,
+            max_push_excursion_m: motion.max_push_excursion_m,
+            final_heading_error_rad: motion.final_heading_error_rad,
+            max_speed_error_m_s: motion.max_speed_error_m_s,
+            capped_commands: motion.capped_commands,
         }
     }
 
@@ -119,6 +144,19 @@ impl fmt::Display for Summary {
         writeln!(f, "  within torque limit    {}", check(self.within_torque_limit))?;
         writeln!(f, "  within speed limit     {}", check(self.within_speed_limit))?;
         writeln!(f, "  within friction        {}", check(self.within_friction))?;
-        write!(f, "  wheel lift-off         {}", if self.wheel_lift_off { "YES" } else { "no" })
+        writeln!(f, "  wheel lift-off         {}", if self.wheel_lift_off { "YES" } else { "no" })?;
+        match self.time_to_fall_s {
+            Some(t) => write!(f, "  fell                   YES, at {t:.3} s")?,
+            None => write!(f, "  fell                   no")?,
+        }
+        if let Some(capped) = self.capped_commands {
+            writeln!(f)?;
+            writeln!(f, "  max position error     {}", opt(self.max_position_error_m, "m"))?;
+            writeln!(f, "  max push excursion     {}", opt(self.max_push_excursion_m, "m"))?;
+            writeln!(f, "  final heading error    {}", opt(self.final_heading_error_rad, "rad"))?;
+            writeln!(f, "  max speed error        {}", opt(self.max_speed_error_m_s, "m/s"))?;
+            write!(f, "  capped commands        {capped}")?;
+        }
+        Ok(())
     }
 }

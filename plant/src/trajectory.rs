@@ -2,6 +2,7 @@
 //! (`trajectory.csv`, SI units), shared by `balbot sim` and `balbot run`.
 
 use balbot_model::{contact_forces, Actuation, Model, RobotState};
+use balbot_wire::{torque_flags, TorqueCommand};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -12,6 +13,38 @@ pub struct ControlTrace {
     pub alpha_d_rad: f64,
     pub e_alpha_rad: f64,
     pub e_eta_rad_s: [f64; 2],
+    /// The outer loops' reference, when they run.
+    pub motion: Option<MotionTrace>,
+}
+
+/// The outer loops' reference pose and speeds, and the goals they capped.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotionTrace {
+    pub x_ref_m: f64,
+    pub y_ref_m: f64,
+    pub theta_ref_rad: f64,
+    pub v_ref_m_s: f64,
+    pub omega_ref_rad_s: f64,
+    pub capped_commands: u32,
+}
+
+impl ControlTrace {
+    /// What a torque command on the wire reports.
+    pub fn of_command(c: &TorqueCommand) -> Self {
+        Self {
+            alpha_d_rad: c.alpha_d_rad,
+            e_alpha_rad: c.e_alpha_rad,
+            e_eta_rad_s: c.e_eta_rad_s,
+            motion: c.has(torque_flags::MOTION).then_some(MotionTrace {
+                x_ref_m: c.x_ref_m,
+                y_ref_m: c.y_ref_m,
+                theta_ref_rad: c.theta_ref_rad,
+                v_ref_m_s: c.v_ref_m_s,
+                omega_ref_rad_s: c.omega_ref_rad_s,
+                capped_commands: c.capped_commands,
+            }),
+        }
+    }
 }
 
 /// A trajectory row. Column names are the CSV header.
@@ -40,6 +73,28 @@ pub struct TrajectoryRow {
     pub normal2: f64,
     pub lateral_sum: f64,
     pub mu_required: f64,
+    /// Forward speed r(η1 + η2)/2 [m/s] and yaw rate r(η1 − η2)/(2b) [rad/s].
+    #[serde(default)]
+    pub v: f64,
+    #[serde(default)]
+    pub omega: f64,
+    /// The outer loops' reference (empty when they are off).
+    #[serde(default)]
+    pub x_ref: Option<f64>,
+    #[serde(default)]
+    pub y_ref: Option<f64>,
+    #[serde(default)]
+    pub theta_ref: Option<f64>,
+    #[serde(default)]
+    pub v_ref: Option<f64>,
+    #[serde(default)]
+    pub omega_ref: Option<f64>,
+    /// Goals capped to the envelope so far.
+    #[serde(default)]
+    pub capped_commands: Option<u32>,
+    /// α as the controller saw it (the sensors' or the estimator's) [rad].
+    #[serde(default)]
+    pub alpha_est: f64,
     /// Which plant session the row is from: 0, and 1, 2, ... after the
     /// launcher restarted a dead plant (its `t` then continues on the run's clock).
     #[serde(default)]
@@ -59,6 +114,7 @@ impl TrajectoryRow {
         let accel = model.accel(form, state, tau_nm);
         let c = contact_forces(model, state, tau_nm, &accel);
         let q = &state.q;
+        let m = trace.and_then(|t| t.motion);
         Self {
             t: t_s,
             x: q[0],
@@ -82,8 +138,23 @@ impl TrajectoryRow {
             normal2: c.normal_n[1],
             lateral_sum: c.lateral_sum_n,
             mu_required: c.mu_required,
+            v: model.forward_speed(&state.eta),
+            omega: model.yaw_rate(&state.eta),
+            x_ref: m.map(|m| m.x_ref_m),
+            y_ref: m.map(|m| m.y_ref_m),
+            theta_ref: m.map(|m| m.theta_ref_rad),
+            v_ref: m.map(|m| m.v_ref_m_s),
+            omega_ref: m.map(|m| m.omega_ref_rad_s),
+            capped_commands: m.map(|m| m.capped_commands),
+            alpha_est: q[5],
             session: 0,
         }
+    }
+
+    /// The row with α as the controller saw it (default: the truth).
+    pub fn with_alpha_est(mut self, alpha_rad: f64) -> Self {
+        self.alpha_est = alpha_rad;
+        self
     }
 }
 

@@ -189,8 +189,7 @@ impl StandIn {
             alpha_d_rad: trace.map_or(0.0, |o| o.alpha_d_rad),
             e_alpha_rad: trace.map_or(0.0, |o| o.e_alpha_rad),
             e_eta_rad_s: trace.map_or([0.0; 2], |o| o.e_eta_rad_s.into()),
-            flags: 0,
-            reserved: 0,
+            ..TorqueCommand::default()
         };
         self.ports.torque.send_copy(cmd).map_err(|e| anyhow!("send torque: {e:?}"))?;
         self.ports.torque_ready.notify().map_err(|e| anyhow!("notify: {e:?}"))?;

@@ -3,6 +3,7 @@
 //! ports, in the order that makes the protocol work (a controller listens
 //! before it publishes; a plant refuses to be the second one).
 
+use crate::command::MotionCommand;
 use crate::samples::{StateSample, TorqueCommand};
 use crate::services::{self, EventService, ServiceError, ServiceNames, StateService, TorqueService};
 use iceoryx2::node::Node;
@@ -30,6 +31,12 @@ pub enum PortError {
          (one torque publisher per instance); stop it or use another --instance"
     )]
     SecondController(String),
+    /// A commander already drives the instance.
+    #[error(
+        "another commander (balbot drive, a bridge) already drives robot instance `{0}` \
+         (one commander at a time); stop it first"
+    )]
+    SecondCommander(String),
     /// iceoryx2 refused a port.
     #[error("iceoryx2 {what}: {detail}")]
     Port {
@@ -169,4 +176,52 @@ impl MonitorPorts {
             services,
         })
     }
+}
+
+/// A commander's port (`balbot drive`, a bridge): one per instance.
+pub struct CommanderPorts {
+    /// Commands, to the controller.
+    pub command: Publisher<ipc::Service, MotionCommand, ()>,
+    /// Plant states, to follow the robot and its clock.
+    pub state: Subscriber<ipc::Service, StateSample, ()>,
+    /// Answers (the reference the controller tracks).
+    pub torque: Subscriber<ipc::Service, TorqueCommand, ()>,
+    /// The command service.
+    pub command_service: services::CommandService,
+    /// The services behind the ports.
+    pub services: Services,
+}
+
+impl CommanderPorts {
+    /// Open robot `names` for commanding; refused when another commander drives it.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
+        let services = Services::open(role, names)?;
+        let command_service = services::command_service(&services.node, names)?;
+        let command = command_service.publisher_builder().create().map_err(|e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondCommander(names.instance.clone()),
+            other => PortError::Port { what: "command publisher", detail: format!("{other:?}") },
+        })?;
+        Ok(Self {
+            command,
+            state: services.state.subscriber_builder().create().map_err(port("state subscriber"))?,
+            torque: services.torque.subscriber_builder().create().map_err(port("torque subscriber"))?,
+            command_service,
+            services,
+        })
+    }
+
+    /// A controller takes commands: the command service has a subscriber.
+    pub fn controller_listening(&self) -> bool {
+        self.command_service.dynamic_config().number_of_subscribers() > 0
+    }
+}
+
+/// The controller's command subscriber, on its own node's services.
+pub fn command_subscriber(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<(services::CommandService, Subscriber<ipc::Service, MotionCommand, ()>), PortError> {
+    let service = services::command_service(node, names)?;
+    let subscriber = service.subscriber_builder().create().map_err(port("command subscriber"))?;
+    Ok((service, subscriber))
 }

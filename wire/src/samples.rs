@@ -11,11 +11,11 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Wire version carried in both type names.
-pub const WIRE_VERSION: u32 = 2;
+pub const WIRE_VERSION: u32 = 3;
 /// iceoryx2 type name of [`StateSample`].
-pub const STATE_TYPE_NAME: &str = "balbot::StateSample::v2";
+pub const STATE_TYPE_NAME: &str = "balbot::StateSample::v3";
 /// iceoryx2 type name of [`TorqueCommand`].
-pub const TORQUE_TYPE_NAME: &str = "balbot::TorqueCommand::v2";
+pub const TORQUE_TYPE_NAME: &str = "balbot::TorqueCommand::v3";
 
 /// [`StateSample::applied_seq`] before any command was applied (and while
 /// the watchdog holds the drives in safe mode).
@@ -75,10 +75,12 @@ pub mod torque_flags {
     /// The robot is down (FALLEN, |α| beyond the controller's fall limit,
     /// or a drive FAULT): torque is zero until it is upright again.
     pub const STOOD_DOWN: u32 = 1 << 4;
+    /// The outer loops run: the `*_ref` fields hold their reference.
+    pub const MOTION: u32 = 1 << 5;
     /// Torque is zero for any of these.
     pub const ZERO_TORQUE: u32 = SINGULAR | INPUT_REJECTED | OUTPUT_INVALID | STOOD_DOWN;
     /// Every bit defined in this version; the others are reserved, zero.
-    pub const DEFINED: u32 = ZERO_TORQUE | REINITIALISED;
+    pub const DEFINED: u32 = ZERO_TORQUE | REINITIALISED | MOTION;
 }
 
 /// A time stamp this far past the receiver's clock is from the future
@@ -89,7 +91,7 @@ pub const FUTURE_TOLERANCE_NS: u64 = 1_000_000;
 /// did over the last period. 136 bytes, alignment 8.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::StateSample::v2")]
+#[type_name("balbot::StateSample::v3")]
 pub struct StateSample {
     /// Tick number from 0, increasing by one (more only where `SKIPPED`).
     pub seq: u64,
@@ -121,7 +123,7 @@ pub struct StateSample {
 /// Controller → plant, once per state. 80 bytes, alignment 8.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::TorqueCommand::v2")]
+#[type_name("balbot::TorqueCommand::v3")]
 pub struct TorqueCommand {
     /// `seq` of the state this answers.
     pub seq: u64,
@@ -139,6 +141,23 @@ pub struct TorqueCommand {
     pub e_eta_rad_s: [f64; 2],
     /// [`torque_flags`].
     pub flags: u32,
+    /// Motion goals capped to the robot's envelope so far (speeds beyond
+    /// what its drives, friction and lean limit allow).
+    pub capped_commands: u32,
+    /// The outer loops' reference pose and speeds (valid with
+    /// [`torque_flags::MOTION`], zero otherwise) [m, m, rad, m/s, rad/s].
+    pub x_ref_m: f64,
+    /// See `x_ref_m`.
+    pub y_ref_m: f64,
+    /// See `x_ref_m`.
+    pub theta_ref_rad: f64,
+    /// See `x_ref_m`.
+    pub v_ref_m_s: f64,
+    /// See `x_ref_m`.
+    pub omega_ref_rad_s: f64,
+    /// Commands on `balbot/<instance>/command` rejected so far (non-finite,
+    /// out of range, from the future, unknown mode or flags).
+    pub rejected_commands: u32,
     /// Zero.
     pub reserved: u32,
 }
@@ -208,7 +227,7 @@ mod tests {
 
     #[test]
     fn torque_command_layout_is_pinned() {
-        assert_eq!(size_of::<TorqueCommand>(), 80);
+        assert_eq!(size_of::<TorqueCommand>(), 128);
         assert_eq!(align_of::<TorqueCommand>(), 8);
         assert_eq!(offset_of!(TorqueCommand, seq), 0);
         assert_eq!(offset_of!(TorqueCommand, tau_nm), 8);
@@ -218,7 +237,14 @@ mod tests {
         assert_eq!(offset_of!(TorqueCommand, e_alpha_rad), 48);
         assert_eq!(offset_of!(TorqueCommand, e_eta_rad_s), 56);
         assert_eq!(offset_of!(TorqueCommand, flags), 72);
-        assert_eq!(offset_of!(TorqueCommand, reserved), 76);
+        assert_eq!(offset_of!(TorqueCommand, capped_commands), 76);
+        assert_eq!(offset_of!(TorqueCommand, x_ref_m), 80);
+        assert_eq!(offset_of!(TorqueCommand, y_ref_m), 88);
+        assert_eq!(offset_of!(TorqueCommand, theta_ref_rad), 96);
+        assert_eq!(offset_of!(TorqueCommand, v_ref_m_s), 104);
+        assert_eq!(offset_of!(TorqueCommand, omega_ref_rad_s), 112);
+        assert_eq!(offset_of!(TorqueCommand, rejected_commands), 120);
+        assert_eq!(offset_of!(TorqueCommand, reserved), 124);
     }
 
     #[test]

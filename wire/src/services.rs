@@ -5,6 +5,7 @@
 //! settings are smaller than the ones requested). Everything here runs before
 //! a loop starts.
 
+use crate::command::{MotionCommand, COMMAND_TYPE_NAME};
 use crate::samples::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
@@ -37,10 +38,17 @@ pub const MAX_NOTIFIERS: usize = 2;
 /// Listeners per wake-up event.
 pub const MAX_LISTENERS: usize = 8;
 
+/// Commands a subscriber (the controller) may queue between two of its
+/// ticks, and what a controller that starts late still gets: a script's
+/// whole look-ahead (the controller's goal queue holds as many).
+pub const COMMAND_BUFFER: usize = 64;
+
 /// The state service (`balbot/<instance>/state`).
 pub type StateService = publish_subscribe::PortFactory<ipc::Service, StateSample, ()>;
 /// The torque service (`balbot/<instance>/torque`).
 pub type TorqueService = publish_subscribe::PortFactory<ipc::Service, TorqueCommand, ()>;
+/// The command service (`balbot/<instance>/command`).
+pub type CommandService = publish_subscribe::PortFactory<ipc::Service, MotionCommand, ()>;
 /// A wake-up event service (`…/state/ready`, `…/torque/ready`).
 pub type EventService = event::PortFactory<ipc::Service>;
 
@@ -86,6 +94,8 @@ pub struct ServiceNames {
     pub state_ready: String,
     /// `balbot/<instance>/torque/ready`: wakes the plant after a torque.
     pub torque_ready: String,
+    /// `balbot/<instance>/command`: [`MotionCommand`]s, commander → controller.
+    pub command: String,
 }
 
 impl ServiceNames {
@@ -104,6 +114,7 @@ impl ServiceNames {
             torque: format!("{base}/torque"),
             state_ready: format!("{base}/state/ready"),
             torque_ready: format!("{base}/torque/ready"),
+            command: format!("{base}/command"),
         })
     }
 }
@@ -138,13 +149,15 @@ fn sample_service<T: core::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
     name: &str,
     type_name: &'static str,
+    history: usize,
+    buffer: usize,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
-        .history_size(HISTORY_SIZE)
-        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .history_size(history)
+        .subscriber_max_buffer_size(buffer)
         .enable_safe_overflow(true)
         .max_nodes(MAX_NODES)
         .open_or_create()
@@ -153,12 +166,18 @@ fn sample_service<T: core::fmt::Debug + ZeroCopySend>(
 
 /// Open (or create) the state service.
 pub fn state_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<StateService, ServiceError> {
-    sample_service(node, &names.state, STATE_TYPE_NAME)
+    sample_service(node, &names.state, STATE_TYPE_NAME, HISTORY_SIZE, SUBSCRIBER_BUFFER)
 }
 
 /// Open (or create) the torque service.
 pub fn torque_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<TorqueService, ServiceError> {
-    sample_service(node, &names.torque, TORQUE_TYPE_NAME)
+    sample_service(node, &names.torque, TORQUE_TYPE_NAME, HISTORY_SIZE, SUBSCRIBER_BUFFER)
+}
+
+/// Open (or create) the command service: one commander, a history as deep
+/// as its buffer.
+pub fn command_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<CommandService, ServiceError> {
+    sample_service(node, &names.command, COMMAND_TYPE_NAME, COMMAND_BUFFER, COMMAND_BUFFER)
 }
 
 /// Open (or create) a wake-up event service.

@@ -8,20 +8,27 @@
 //! → [`Smoother`] (α_d smooth to its second derivative) → the law.
 
 pub mod filter;
+pub mod intake;
 pub mod lean;
 pub mod reference;
 pub mod shaper;
 
-use balbot_model::motion::{MotionGains, TimedCommand};
+use balbot_model::motion::{MotionGains, MotionLimits, TimedCommand};
 use balbot_model::{Goal, Model, RobotState, Scenario, WaveSample};
 use std::collections::VecDeque;
 pub use filter::Smoother;
+pub use intake::{Intake, Rejection};
 pub use lean::{Envelope, LeanMap};
 pub use reference::{wrap, RefPoint, Reference};
 
 /// Goals waiting for their plant time: room for a scenario's list and a
 /// commander's look-ahead, allocated once.
 pub const MIN_QUEUE_CAPACITY: usize = 64;
+
+/// A goal starts at the first tick within this of its start time: plant
+/// times and start times reach us through different float conversions
+/// (a scenario's seconds, a command's nanoseconds) [s].
+pub const START_TOLERANCE_S: f64 = 1e-6;
 
 /// Why a goal was not taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,6 +62,7 @@ struct Pending {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Motion {
     gains: MotionGains,
+    limits: MotionLimits,
     envelope: Envelope,
     map: LeanMap,
     r_m: f64,
@@ -68,6 +76,8 @@ pub struct Motion {
     requested: Goal,
     goal: Goal,
     capped: u32,
+    /// Plant time the goal in force started.
+    started_s: f64,
     initialised: bool,
     t_prev_s: f64,
 }
@@ -81,6 +91,7 @@ impl Motion {
         let envelope = Envelope::new(spec, &scenario.robot, scenario.friction_mu(), &map);
         let mut motion = Self {
             gains: spec.gains,
+            limits: spec.limits,
             envelope,
             map,
             r_m: scenario.robot.r_m,
@@ -92,6 +103,7 @@ impl Motion {
             requested: spec.goal,
             goal: spec.goal,
             capped: 0,
+            started_s: 0.0,
             initialised: false,
             t_prev_s: 0.0,
         };
@@ -108,6 +120,21 @@ impl Motion {
                 let _ = self.schedule(goal, c.at_s);
             }
         }
+    }
+
+    /// The scenario's limits (what a command may ask).
+    pub fn limits(&self) -> &MotionLimits {
+        &self.limits
+    }
+
+    /// Goals waiting for their start.
+    pub fn waiting(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Plant time the goal in force started [s].
+    pub fn started_s(&self) -> f64 {
+        self.started_s
     }
 
     pub fn envelope(&self) -> &Envelope {
@@ -145,7 +172,7 @@ impl Motion {
     /// deadman's goal.
     pub fn stop(&mut self) {
         self.queue.clear();
-        self.activate(Goal::Hold);
+        self.activate(Goal::Hold, self.t_prev_s);
     }
 
     /// Forget the loops' state: the next step starts them from the robot's
@@ -171,7 +198,8 @@ impl Motion {
         out
     }
 
-    fn activate(&mut self, goal: Goal) {
+    fn activate(&mut self, goal: Goal, t_s: f64) {
+        self.started_s = t_s;
         // A repeated goal (a commander's keep-alive) goes on as it was.
         if goal != self.requested {
             self.requested = goal;
@@ -194,9 +222,9 @@ impl Motion {
         }
         let dt = (t_s - self.t_prev_s).max(0.0);
         self.t_prev_s = t_s;
-        while self.queue.front().is_some_and(|p| p.start_s <= t_s) {
+        while self.queue.front().is_some_and(|p| p.start_s <= t_s + START_TOLERANCE_S) {
             if let Some(next) = self.queue.pop_front() {
-                self.activate(next.goal);
+                self.activate(next.goal, t_s);
             }
         }
         self.reference.step(dt);

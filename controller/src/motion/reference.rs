@@ -156,10 +156,7 @@ pub struct Reference {
     envelope: Envelope,
 }
 
-/// An angle in [−π, π).
-pub fn wrap(angle_rad: f64) -> f64 {
-    (angle_rad + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI
-}
+pub use balbot_model::motion::wrap_angle as wrap;
 
 /// A speed toward a mark `remaining` away that still stops on it with `brake` deceleration.
 fn braking(remaining: f64, top: f64, brake: f64) -> f64 {
