@@ -1,12 +1,15 @@
 /*
- * balbot wire contract, version 2 — C view of wire/src/samples.rs.
+ * balbot wire contract, version 3 — C view of wire/src/samples.rs and
+ * wire/src/command.rs.
  *
  * Two fixed-size samples exchanged through iceoryx2 publish-subscribe
  * services (see docs/wire.md for service names, QoS and the per-tick
- * protocol, docs/adapters.md for the behaviour a plant owes). Every field's
- * offset and size and every constant below are checked against the Rust
- * definitions by tests/c_header.rs. iceoryx2 type names must be exactly
- * BALBOT_STATE_TYPE_NAME and BALBOT_TORQUE_TYPE_NAME.
+ * protocol, docs/adapters.md for the behaviour a plant owes), and the motion
+ * command a commander sends the controller (docs/wire.md, "Motion
+ * commands"). Every field's offset and size and every constant below are
+ * checked against the Rust definitions by tests/c_header.rs. iceoryx2 type
+ * names must be exactly BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME and
+ * BALBOT_COMMAND_TYPE_NAME.
  *
  * This header is the byte layout only: talk to the services with iceoryx2's
  * own C or C++ bindings for version 0.10 (docs/adapters.md says how to get them).
@@ -16,9 +19,11 @@
 
 #include <stdint.h>
 
-#define BALBOT_WIRE_VERSION 2
-#define BALBOT_STATE_TYPE_NAME "balbot::StateSample::v2"
-#define BALBOT_TORQUE_TYPE_NAME "balbot::TorqueCommand::v2"
+#define BALBOT_WIRE_VERSION 3
+#define BALBOT_STATE_TYPE_NAME "balbot::StateSample::v3"
+#define BALBOT_TORQUE_TYPE_NAME "balbot::TorqueCommand::v3"
+/* Versioned apart from the plant's wire (a commander is not an adapter). */
+#define BALBOT_COMMAND_TYPE_NAME "balbot::MotionCommand::v1"
 
 /* balbot_state_sample.applied_seq before any command, and in safe mode. */
 #define BALBOT_NO_COMMAND UINT64_MAX
@@ -49,10 +54,19 @@
 #define BALBOT_TORQUE_OUTPUT_INVALID (1u << 2)
 #define BALBOT_TORQUE_REINITIALISED (1u << 3)
 #define BALBOT_TORQUE_STOOD_DOWN (1u << 4)
+#define BALBOT_TORQUE_MOTION (1u << 5)         /* the outer loops ran: the *_ref fields are valid */
 /* The torque is zero whenever one of these is set. */
 #define BALBOT_TORQUE_ZERO_TORQUE (BALBOT_TORQUE_SINGULAR | BALBOT_TORQUE_INPUT_REJECTED | \
                                    BALBOT_TORQUE_OUTPUT_INVALID | BALBOT_TORQUE_STOOD_DOWN)
-#define BALBOT_TORQUE_DEFINED 0x1fu
+#define BALBOT_TORQUE_DEFINED 0x3fu            /* other bits are reserved: zero */
+
+/* balbot_motion_command.mode */
+#define BALBOT_MOTION_HOLD 0u     /* stop (shaped) and hold where the robot stops */
+#define BALBOT_MOTION_VELOCITY 1u /* drive at v_m_s, turn at omega_rad_s */
+#define BALBOT_MOTION_POSE 2u     /* go to (x_m, y_m), face theta_rad: turn, drive, turn */
+
+/* balbot_motion_command.flags: none defined in v1; any bit set is rejected. */
+#define BALBOT_COMMAND_DEFINED 0u
 
 /* Plant -> controller, once per tick. 136 bytes, alignment 8. */
 typedef struct balbot_state_sample {
@@ -69,25 +83,48 @@ typedef struct balbot_state_sample {
     uint32_t drive_status;       /* BALBOT_DRIVE_* */
 } balbot_state_sample;
 
-/* Controller -> plant, once per state. 80 bytes, alignment 8. */
+/* Controller -> plant, once per state. 128 bytes, alignment 8. */
 typedef struct balbot_torque_command {
-    uint64_t seq;             /* seq of the state answered */
-    double tau_nm[2];         /* wheel torques (right, left) [N m], finite */
-    uint64_t receive_time_ns; /* CLOCK_MONOTONIC when the state was taken */
-    uint64_t publish_time_ns; /* CLOCK_MONOTONIC at publish */
-    double alpha_d_rad;       /* diagnostics: reference */
-    double e_alpha_rad;       /* diagnostics: alpha - alpha_d */
-    double e_eta_rad_s[2];    /* diagnostics: eta - eta_r */
-    uint32_t flags;           /* BALBOT_TORQUE_* */
-    uint32_t reserved;        /* 0 */
+    uint64_t seq;               /* seq of the state answered */
+    double tau_nm[2];           /* wheel torques (right, left) [N m], finite */
+    uint64_t receive_time_ns;   /* CLOCK_MONOTONIC when the state was taken */
+    uint64_t publish_time_ns;   /* CLOCK_MONOTONIC at publish */
+    double alpha_d_rad;         /* diagnostics: reference */
+    double e_alpha_rad;         /* diagnostics: alpha - alpha_d */
+    double e_eta_rad_s[2];      /* diagnostics: eta - eta_r */
+    uint32_t flags;             /* BALBOT_TORQUE_* */
+    uint32_t capped_commands;   /* motion goals capped to the robot's envelope so far */
+    double x_ref_m;             /* outer loops' reference (with BALBOT_TORQUE_MOTION, else 0) [m] */
+    double y_ref_m;             /* [m] */
+    double theta_ref_rad;       /* [rad] */
+    double v_ref_m_s;           /* [m/s] */
+    double omega_ref_rad_s;     /* [rad/s] */
+    uint32_t rejected_commands; /* motion commands rejected so far */
+    uint32_t reserved;          /* 0 */
 } balbot_torque_command;
+
+/* Commander -> controller, on balbot/<instance>/command. 72 bytes, alignment 8. */
+typedef struct balbot_motion_command {
+    uint64_t seq;                 /* increases with every command (keep-alives too) */
+    uint64_t publish_time_ns;     /* CLOCK_MONOTONIC at publish */
+    uint64_t start_plant_time_ns; /* plant time the goal holds from; 0: at once */
+    uint32_t mode;                /* BALBOT_MOTION_* */
+    uint32_t flags;               /* 0 (BALBOT_COMMAND_DEFINED) */
+    double v_m_s;                 /* forward speed [m/s] (VELOCITY) */
+    double omega_rad_s;           /* yaw rate [rad/s], counter-clockwise positive (VELOCITY) */
+    double x_m;                   /* goal position [m] in the plant's frame (POSE) */
+    double y_m;                   /* [m] (POSE) */
+    double theta_rad;             /* goal heading [rad] (POSE) */
+} balbot_motion_command;
 
 #ifdef __cplusplus
 static_assert(sizeof(balbot_state_sample) == 136, "balbot_state_sample layout");
-static_assert(sizeof(balbot_torque_command) == 80, "balbot_torque_command layout");
+static_assert(sizeof(balbot_torque_command) == 128, "balbot_torque_command layout");
+static_assert(sizeof(balbot_motion_command) == 72, "balbot_motion_command layout");
 #else
 _Static_assert(sizeof(balbot_state_sample) == 136, "balbot_state_sample layout");
-_Static_assert(sizeof(balbot_torque_command) == 80, "balbot_torque_command layout");
+_Static_assert(sizeof(balbot_torque_command) == 128, "balbot_torque_command layout");
+_Static_assert(sizeof(balbot_motion_command) == 72, "balbot_motion_command layout");
 #endif
 
 #endif /* BALBOT_WIRE_H */

@@ -2,6 +2,7 @@
 //! offline simulator directly and the binaries as processes.
 
 pub mod check_plant;
+pub mod drive;
 pub mod launch;
 pub mod merge;
 pub mod observer;

@@ -35,6 +35,8 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// Command a running robot: teleop from the terminal, or --script FILE.
+    Drive(balbot::drive::DriveArgs),
     /// A long two-process run judged on memory, lost samples and safe-mode entries.
     Soak {
         /// Length of the soak [min].
@@ -162,6 +164,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, duration, apply, out } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Drive(args) => balbot::drive::run(&args),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
                 balbot_bench::suite::SuiteSpec::quick(out)

@@ -1,12 +1,12 @@
-//! docs/balbot_wire.h describes the same bytes as wire/src/samples.rs: a C
-//! program compiled against the header prints every field's offset and
-//! size, both structs' size and alignment, and every constant, and each
-//! must equal Rust's. The comparison is shown to catch a changed field width
+//! docs/balbot_wire.h describes the same bytes as wire/src/samples.rs and
+//! wire/src/command.rs: a C program compiled against the header prints every
+//! field's offset and size, every struct's size and alignment, every type
+//! name and every constant, and each must equal Rust's. The comparison is shown to catch a changed field width
 //! that keeps every offset (a `float alpha_dot`, padded) by its own negative case.
 
 use balbot_wire::{
-    drive_status, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS, NO_COMMAND,
-    STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,
+    command_flags, drive_status, motion_mode, state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand,
+    COMMAND_TYPE_NAME, FUTURE_TOLERANCE_NS, NO_COMMAND, STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,
 };
 use std::collections::HashMap;
 use std::mem::{align_of, offset_of, size_of, size_of_val};
@@ -42,7 +42,29 @@ fn rust_fields() -> Vec<(&'static str, usize, usize)> {
     f.extend(fields!(
         "balbot_torque_command",
         TorqueCommand,
-        [seq, tau_nm, receive_time_ns, publish_time_ns, alpha_d_rad, e_alpha_rad, e_eta_rad_s, flags, reserved]
+        [
+            seq,
+            tau_nm,
+            receive_time_ns,
+            publish_time_ns,
+            alpha_d_rad,
+            e_alpha_rad,
+            e_eta_rad_s,
+            flags,
+            capped_commands,
+            x_ref_m,
+            y_ref_m,
+            theta_ref_rad,
+            v_ref_m_s,
+            omega_ref_rad_s,
+            rejected_commands,
+            reserved
+        ]
+    ));
+    f.extend(fields!(
+        "balbot_motion_command",
+        MotionCommand,
+        [seq, publish_time_ns, start_plant_time_ns, mode, flags, v_m_s, omega_rad_s, x_m, y_m, theta_rad]
     ));
     f
 }
@@ -72,8 +94,13 @@ fn rust_constants() -> Vec<(&'static str, u64)> {
         ("BALBOT_TORQUE_OUTPUT_INVALID", torque_flags::OUTPUT_INVALID.into()),
         ("BALBOT_TORQUE_REINITIALISED", torque_flags::REINITIALISED.into()),
         ("BALBOT_TORQUE_STOOD_DOWN", torque_flags::STOOD_DOWN.into()),
+        ("BALBOT_TORQUE_MOTION", torque_flags::MOTION.into()),
         ("BALBOT_TORQUE_ZERO_TORQUE", torque_flags::ZERO_TORQUE.into()),
         ("BALBOT_TORQUE_DEFINED", torque_flags::DEFINED.into()),
+        ("BALBOT_MOTION_HOLD", motion_mode::HOLD.into()),
+        ("BALBOT_MOTION_VELOCITY", motion_mode::VELOCITY.into()),
+        ("BALBOT_MOTION_POSE", motion_mode::POSE.into()),
+        ("BALBOT_COMMAND_DEFINED", command_flags::DEFINED.into()),
     ]
 }
 
@@ -83,7 +110,9 @@ fn program() -> String {
     let mut body = String::from(
         "printf(\"state.size %zu\\nstate.align %zu\\n\", sizeof(balbot_state_sample), alignof(balbot_state_sample));\n\
          printf(\"torque.size %zu\\ntorque.align %zu\\n\", sizeof(balbot_torque_command), alignof(balbot_torque_command));\n\
-         printf(\"state_type %s\\ntorque_type %s\\n\", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME);\n",
+         printf(\"command.size %zu\\ncommand.align %zu\\n\", sizeof(balbot_motion_command), alignof(balbot_motion_command));\n\
+         printf(\"state_type %s\\ntorque_type %s\\ncommand_type %s\\n\", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME, \
+         BALBOT_COMMAND_TYPE_NAME);\n",
     );
     for (name, _, _) in rust_fields() {
         let (t, f) = name.split_once('.').unwrap();
@@ -127,8 +156,11 @@ fn mismatches(header: &str) -> Vec<String> {
     expect("state.align", align_of::<StateSample>().to_string());
     expect("torque.size", size_of::<TorqueCommand>().to_string());
     expect("torque.align", align_of::<TorqueCommand>().to_string());
+    expect("command.size", size_of::<MotionCommand>().to_string());
+    expect("command.align", align_of::<MotionCommand>().to_string());
     expect("state_type", STATE_TYPE_NAME.to_string());
     expect("torque_type", TORQUE_TYPE_NAME.to_string());
+    expect("command_type", COMMAND_TYPE_NAME.to_string());
     for (name, offset, size) in rust_fields() {
         expect(name, format!("{offset} {size}"));
     }
@@ -157,6 +189,7 @@ fn a_changed_field_width_or_constant_is_caught() {
     assert_ne!(narrowed, header(), "the negative case must change the header");
     let bad = mismatches(&narrowed);
     assert_eq!(bad, vec!["balbot_state_sample.alpha_dot: 88 4 in C, 88 8 in Rust".to_string()]);
-    let wrong = header().replace("#define BALBOT_WIRE_VERSION 2", "#define BALBOT_WIRE_VERSION 1");
-    assert_eq!(mismatches(&wrong), vec!["BALBOT_WIRE_VERSION: 1 in C, 2 in Rust".to_string()]);
+    let wrong = header().replace("#define BALBOT_WIRE_VERSION 3", "#define BALBOT_WIRE_VERSION 2");
+    assert_ne!(wrong, header(), "the negative case must change the header");
+    assert_eq!(mismatches(&wrong), vec!["BALBOT_WIRE_VERSION: 2 in C, 3 in Rust".to_string()]);
 }

@@ -96,7 +96,13 @@ impl Law {
     /// torque-free rows weigh the wheels alike (M21 ∝ (1, 1)), so d leaves s
     /// — and the tilt dynamics — exactly as the paper has them; with d = 0
     /// this is the paper's law.
-    pub fn evaluate_steered(&self, state: &RobotState, eta_r: &Vector2<f64>, reference: &WaveSample, d: f64) -> LawOutput {
+    pub fn evaluate_steered(
+        &self,
+        state: &RobotState,
+        eta_r: &Vector2<f64>,
+        reference: &WaveSample,
+        d: f64,
+    ) -> LawOutput {
         let mut out = LawOutput::default();
         let inputs_finite = state.is_finite()
             && d.is_finite()

@@ -19,13 +19,13 @@ use balbot_runtime::record::RecordSink;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{ControllerPorts, PortError};
+use balbot_wire::services::CommandService;
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::EventWait;
-use balbot_wire::services::CommandService;
 use balbot_wire::{state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand};
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
-use iceoryx2::identifiers::UniquePublisherId;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 

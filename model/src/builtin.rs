@@ -13,6 +13,14 @@ const BUILTINS: &[(&str, &str)] = &[
     ("paper-fig3-body-real-60s", include_str!("../scenarios/paper-fig3-body-real-60s.toml")),
     ("cyberpod-fig3-body-real", include_str!("../scenarios/cyberpod-fig3-body-real.toml")),
     ("open-loop-yaw", include_str!("../scenarios/open-loop-yaw.toml")),
+    ("hold-position-real", include_str!("../scenarios/hold-position-real.toml")),
+    ("velocity-steps", include_str!("../scenarios/velocity-steps.toml")),
+    ("turn-in-place", include_str!("../scenarios/turn-in-place.toml")),
+    ("figure-eight", include_str!("../scenarios/figure-eight.toml")),
+    ("cyberpod-hold-position-real", include_str!("../scenarios/cyberpod-hold-position-real.toml")),
+    ("cyberpod-velocity-steps", include_str!("../scenarios/cyberpod-velocity-steps.toml")),
+    ("cyberpod-turn-in-place", include_str!("../scenarios/cyberpod-turn-in-place.toml")),
+    ("cyberpod-figure-eight", include_str!("../scenarios/cyberpod-figure-eight.toml")),
 ];
 
 /// The scenario `balbot run` uses when none is named.

@@ -22,7 +22,7 @@ pub use gains::Gains;
 pub use model::{Actuation, Model, TorqueFreeRow};
 pub use motion::{Goal, MotionSpec};
 pub use nalgebra;
-pub use params::{DriveLimits, RobotParams, SensorModel};
+pub use params::{DriveLimits, RawImu, RobotParams, SensorModel};
 pub use scenario::{ApplyMode, ControlMode, Push, RowChoice, Scenario};
 pub use state::{Accel, RobotState};
 pub use waveform::{WaveSample, Waveform};

@@ -300,7 +300,11 @@ mod tests {
                     let free = model.accel(form, &s, &tau);
                     let nu = s.nu();
                     let m = model.mass_matrix(s.alpha());
-                    let delta = Vector3::new(a.eta_dot[0] - free.eta_dot[0], a.eta_dot[1] - free.eta_dot[1], a.alpha_ddot - free.alpha_ddot);
+                    let delta = Vector3::new(
+                        a.eta_dot[0] - free.eta_dot[0],
+                        a.eta_dot[1] - free.eta_dot[1],
+                        a.alpha_ddot - free.alpha_ddot,
+                    );
                     // The extra kinetic power ν·M Δν̇ is the push's power on the CoM.
                     let com_speed = model.forward_speed(&s.eta) + model.params.l_m * s.alpha().cos() * s.alpha_dot;
                     let want = force * com_speed;

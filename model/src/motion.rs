@@ -226,11 +226,21 @@ impl MotionSpec {
             positive(origin, key, v)?;
         }
         if l.lean_rad >= 1.0 {
-            return Err(ConfigError::new(origin, "motion.limits.lean_rad", format!("must be below 1 rad, got {}", l.lean_rad)));
+            return Err(ConfigError::new(
+                origin,
+                "motion.limits.lean_rad",
+                format!("must be below 1 rad, got {}", l.lean_rad),
+            ));
         }
         validate_goal(origin, "motion.goal", &self.goal, l)?;
         validate_commands(origin, "motion.commands", &self.commands, l)
     }
+}
+
+/// An angle in [−π, π) [rad].
+pub fn wrap_angle(angle_rad: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (angle_rad + PI).rem_euclid(TAU) - PI
 }
 
 #[cfg(test)]
@@ -239,17 +249,19 @@ mod tests {
 
     #[test]
     fn a_command_entry_is_one_kind() {
-        let v = TimedCommand { at_s: 0.0, v_m_s: Some(0.2), omega_rad_s: None, x_m: None, y_m: None, theta_rad: None, hold: false };
+        let v = TimedCommand {
+            at_s: 0.0,
+            v_m_s: Some(0.2),
+            omega_rad_s: None,
+            x_m: None,
+            y_m: None,
+            theta_rad: None,
+            hold: false,
+        };
         assert_eq!(v.goal().unwrap(), Goal::Velocity { v_m_s: 0.2, omega_rad_s: 0.0 });
         let both = TimedCommand { x_m: Some(1.0), ..v };
         assert!(both.goal().is_err());
         let half_pose = TimedCommand { v_m_s: None, x_m: Some(1.0), ..v };
         assert!(half_pose.goal().unwrap_err().contains("all of"));
     }
-}
-
-/// An angle in [−π, π) [rad].
-pub fn wrap_angle(angle_rad: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    (angle_rad + PI).rem_euclid(TAU) - PI
 }

@@ -100,10 +100,47 @@ pub struct SensorModel {
     /// Seed of the noise, so runs reproduce.
     #[serde(default)]
     pub seed: u64,
+    /// A raw IMU instead of a pitch estimate: the plant reports α, α̇ from
+    /// its estimator (`balbot_plant::estimator`) fed with the gyro, the
+    /// accelerometer and the encoders; the `alpha_*`/`rate_*` fields must then be 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imu: Option<RawImu>,
+}
+
+/// A strapdown IMU on the body at the axle (pitch plane): a gyro measuring
+/// α̇ and an accelerometer measuring the specific force along the body's
+/// forward and up axes, f_x = ẍ cos α − g sin α, f_z = ẍ sin α + g cos α
+/// (ẍ: the axle's forward acceleration; yaw's centripetal part is lateral).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawImu {
+    /// Gyro white noise (std dev per sample) and constant bias [rad/s].
+    pub gyro_noise_rad_s: f64,
+    pub gyro_bias_rad_s: f64,
+    /// Accelerometer white noise (std dev per sample, each axis) and the
+    /// forward axis's constant bias (what calibration leaves) [m/s²].
+    pub accel_noise_m_s2: f64,
+    pub accel_bias_m_s2: f64,
+}
+
+impl RawImu {
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        for (key, v) in [
+            ("sensors.imu.gyro_noise_rad_s", self.gyro_noise_rad_s),
+            ("sensors.imu.accel_noise_m_s2", self.accel_noise_m_s2),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::new(origin, key, format!("must be finite and >= 0, got {v}")));
+            }
+        }
+        crate::config::finite(origin, "sensors.imu.gyro_bias_rad_s", self.gyro_bias_rad_s)?;
+        crate::config::finite(origin, "sensors.imu.accel_bias_m_s2", self.accel_bias_m_s2)
+    }
 }
 
 /// Names of the built-in robots, for listings and error messages.
-pub const PRESET_NAMES: [&str; 4] = ["nxtway-gs", "cyberpod", "nxtway-gs-real", "cyberpod-real"];
+pub const PRESET_NAMES: [&str; 6] =
+    ["nxtway-gs", "cyberpod", "nxtway-gs-real", "cyberpod-real", "nxtway-gs-imu", "cyberpod-imu"];
 
 impl RobotParams {
     /// LEGO NXTway-GS (Yamamoto 2008), NXT motors at 8 V.
@@ -172,6 +209,7 @@ impl RobotParams {
                 rate_noise_rad_s: 0.005,
                 rate_bias_rad_s: 0.0,
                 seed: 1,
+                imu: None,
             }),
             friction_mu: Some(0.8),
             ..Self::nxtway_gs()
@@ -198,10 +236,51 @@ impl RobotParams {
                 rate_noise_rad_s: 0.002,
                 rate_bias_rad_s: 0.0,
                 seed: 2,
+                imu: None,
             }),
             friction_mu: Some(0.7),
             ..Self::cyberpod()
         }
+    }
+
+    /// The NXTway-GS as built, with its raw IMU instead of a pitch
+    /// estimate: an NXT gyro (0.005 rad/s noise, 0.02 rad/s bias, as an
+    /// uncalibrated HiTechnic gyro drifts) and an accelerometer (0.05 m/s²
+    /// noise, 0.005 m/s² bias left after calibration).
+    pub fn nxtway_gs_imu() -> Self {
+        let mut p = Self::nxtway_gs_real();
+        p.sensors = Some(SensorModel {
+            alpha_noise_rad: 0.0,
+            alpha_bias_rad: 0.0,
+            rate_noise_rad_s: 0.0,
+            imu: Some(RawImu {
+                gyro_noise_rad_s: 0.005,
+                gyro_bias_rad_s: 0.02,
+                accel_noise_m_s2: 0.05,
+                accel_bias_m_s2: 0.005,
+            }),
+            ..p.sensors.unwrap_or_default()
+        });
+        p
+    }
+
+    /// The Cyberpod as assumed, with a raw automotive-grade IMU (0.002 rad/s
+    /// gyro noise, 0.01 rad/s bias; 0.02 m/s² accelerometer noise, 0.005 bias).
+    pub fn cyberpod_imu() -> Self {
+        let mut p = Self::cyberpod_real();
+        p.sensors = Some(SensorModel {
+            alpha_noise_rad: 0.0,
+            alpha_bias_rad: 0.0,
+            rate_noise_rad_s: 0.0,
+            imu: Some(RawImu {
+                gyro_noise_rad_s: 0.002,
+                gyro_bias_rad_s: 0.01,
+                accel_noise_m_s2: 0.02,
+                accel_bias_m_s2: 0.005,
+            }),
+            ..p.sensors.unwrap_or_default()
+        });
+        p
     }
 
     /// A built-in robot by name.
@@ -211,6 +290,8 @@ impl RobotParams {
             "cyberpod" => Some(Self::cyberpod()),
             "nxtway-gs-real" => Some(Self::nxtway_gs_real()),
             "cyberpod-real" => Some(Self::cyberpod_real()),
+            "nxtway-gs-imu" => Some(Self::nxtway_gs_imu()),
+            "cyberpod-imu" => Some(Self::cyberpod_imu()),
             _ => None,
         }
     }
@@ -292,6 +373,24 @@ impl RobotParams {
                 [("sensors.alpha_bias_rad", s.alpha_bias_rad), ("sensors.rate_bias_rad_s", s.rate_bias_rad_s)]
             {
                 crate::config::finite(origin, key, v)?;
+            }
+            if let Some(imu) = &s.imu {
+                imu.validate(origin)?;
+                let direct = [s.alpha_noise_rad, s.alpha_bias_rad, s.rate_noise_rad_s, s.rate_bias_rad_s];
+                if direct.iter().any(|v| *v != 0.0) {
+                    return Err(ConfigError::new(
+                        origin,
+                        "sensors.imu",
+                        "a raw IMU replaces the direct pitch readings: set alpha_*/rate_* to 0",
+                    ));
+                }
+                if s.encoder_cpr.is_none() {
+                    return Err(ConfigError::new(
+                        origin,
+                        "sensors.imu",
+                        "the estimator needs encoders (sensors.encoder_cpr)",
+                    ));
+                }
             }
         }
         if let Some(mu) = self.friction_mu {

@@ -339,7 +339,11 @@ impl Scenario {
                     (Some(r), None) => r.validate(o, "controller.reference")?,
                     (None, Some(m)) => {
                         if s.mode == ControlMode::Continuous {
-                            return Err(ConfigError::new(o, "motion", "the outer loops run sampled: mode = \"sampled\""));
+                            return Err(ConfigError::new(
+                                o,
+                                "motion",
+                                "the outer loops run sampled: mode = \"sampled\"",
+                            ));
                         }
                         m.validate(o)?
                     }

@@ -7,6 +7,7 @@ pub mod backend;
 pub mod cli;
 pub mod command;
 pub mod drive;
+pub mod estimator;
 pub mod integrator;
 pub mod motion_summary;
 pub mod output;

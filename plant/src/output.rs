@@ -51,8 +51,8 @@ pub struct TrajectoryWriter {
 
 impl RecordWriter<TickRecord> for TrajectoryWriter {
     fn write(&mut self, r: &TickRecord) -> io::Result<()> {
-        let row =
-            TrajectoryRow::new(&self.model, self.form, r.t_s, &r.state, &r.tau_nm, r.trace).with_alpha_est(r.alpha_measured_rad);
+        let row = TrajectoryRow::new(&self.model, self.form, r.t_s, &r.state, &r.tau_nm, r.trace)
+            .with_alpha_est(r.alpha_measured_rad);
         self.csv.serialize(row).map_err(io::Error::other)
     }
 

@@ -1,9 +1,12 @@
 //! What the robot's sensors report: wheel angles quantised by the encoders
 //! (speeds from the difference of quantised angles over a window, as an
 //! adapter computes them), pitch and pitch rate from an IMU with white noise
-//! and bias. Seeded: the same scenario gives the same readings. Fixed-size
-//! buffers: no heap after construction.
+//! and bias — either as a pitch estimate, or raw (gyro and accelerometer)
+//! through the [`TiltEstimator`] an adapter would run. Seeded: the same
+//! scenario gives the same readings. Fixed-size buffers: no heap after
+//! construction.
 
+use crate::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_model::params::MAX_DELAY_PERIODS;
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, SensorModel};
@@ -20,6 +23,17 @@ pub struct Sensors {
     readings: usize,
     window: usize,
     period_s: f64,
+    r_m: f64,
+    g_m_s2: f64,
+    /// With a raw IMU: the estimator behind the reported α, α̇.
+    estimator: Option<TiltEstimator>,
+}
+
+/// The body's accelerations the accelerometer feels, from the plant's model.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyAccel {
+    /// The axle's forward acceleration ẍ [m/s²].
+    pub forward_m_s2: f64,
 }
 
 impl Sensors {
@@ -31,16 +45,58 @@ impl Sensors {
             readings: 0,
             window: 1,
             period_s: 1.0,
+            r_m: 1.0,
+            g_m_s2: 9.81,
+            estimator: None,
         }
     }
 
-    pub fn new(model: SensorModel, period_s: f64) -> Self {
+    /// The sensors of a robot with wheel radius `r_m` under gravity `g_m_s2`.
+    pub fn new(model: SensorModel, period_s: f64, r_m: f64, g_m_s2: f64) -> Self {
         let window = model.speed_window_periods.unwrap_or(1).clamp(1, MAX_DELAY_PERIODS) as usize;
-        Self { model: Some(model), rng: ChaCha8Rng::seed_from_u64(model.seed), window, period_s, ..Self::perfect() }
+        let estimator = model.imu.map(|imu| {
+            let cpr = f64::from(model.encoder_cpr.unwrap_or(1 << 16));
+            TiltEstimator::new(EstimatorConfig {
+                period_s,
+                g_m_s2,
+                gyro_noise_rad_s: imu.gyro_noise_rad_s,
+                accel_noise_m_s2: imu.accel_noise_m_s2,
+                encoder_step_m: r_m * std::f64::consts::TAU / cpr,
+            })
+        });
+        Self {
+            model: Some(model),
+            rng: ChaCha8Rng::seed_from_u64(model.seed),
+            window,
+            period_s,
+            r_m,
+            g_m_s2,
+            estimator,
+            ..Self::perfect()
+        }
     }
 
-    /// One reading of the true state, once per period.
+    /// The raw IMU's reading of the true state (None without a raw IMU).
+    fn imu_reading(&mut self, truth: &RobotState, accel: &BodyAccel) -> Option<ImuReading> {
+        let imu = self.model?.imu?;
+        let (s, c) = truth.alpha().sin_cos();
+        let g = self.g_m_s2;
+        let a = accel.forward_m_s2;
+        Some(ImuReading {
+            gyro_rad_s: truth.alpha_dot + imu.gyro_bias_rad_s + gaussian(&mut self.rng, imu.gyro_noise_rad_s),
+            accel_x_m_s2: a * c - g * s + imu.accel_bias_m_s2 + gaussian(&mut self.rng, imu.accel_noise_m_s2),
+            accel_z_m_s2: a * s + g * c + gaussian(&mut self.rng, imu.accel_noise_m_s2),
+        })
+    }
+
+    /// One reading of the true state, once per period (a raw IMU reads
+    /// the robot at rest: use [`Self::measure_moving`]).
     pub fn measure(&mut self, truth: &RobotState) -> RobotState {
+        self.measure_moving(truth, &BodyAccel::default())
+    }
+
+    /// One reading of the true state with the body accelerating by `accel`.
+    pub fn measure_moving(&mut self, truth: &RobotState, accel: &BodyAccel) -> RobotState {
         let Some(m) = self.model else { return *truth };
         let mut out = *truth;
         if let Some(cpr) = m.encoder_cpr {
@@ -59,6 +115,15 @@ impl Sensors {
             }
             self.history[self.readings % self.window] = phi;
             self.readings += 1;
+        }
+        if let Some(reading) = self.imu_reading(truth, accel) {
+            let distance_m = self.r_m * (out.q[q_index::PHI1] + out.q[q_index::PHI2]) / 2.0;
+            if let Some(est) = &mut self.estimator {
+                let e = est.update(distance_m, &reading);
+                out.q[q_index::ALPHA] = e.alpha_rad;
+                out.alpha_dot = e.alpha_dot_rad_s;
+            }
+            return out;
         }
         out.q[q_index::ALPHA] += m.alpha_bias_rad + gaussian(&mut self.rng, m.alpha_noise_rad);
         out.alpha_dot += m.rate_bias_rad_s + gaussian(&mut self.rng, m.rate_noise_rad_s);
@@ -87,7 +152,7 @@ mod tests {
     #[test]
     fn encoders_quantise_and_difference() {
         let m = SensorModel { encoder_cpr: Some(360), ..Default::default() };
-        let mut sensors = Sensors::new(m, 1e-3);
+        let mut sensors = Sensors::new(m, 1e-3, 0.04, 9.81);
         let mut s = RobotState::default();
         s.q[3] = 0.3;
         let first = sensors.measure(&s);
@@ -102,7 +167,7 @@ mod tests {
     #[test]
     fn speed_window_averages_counts() {
         let m = SensorModel { encoder_cpr: Some(360), speed_window_periods: Some(10), ..Default::default() };
-        let mut sensors = Sensors::new(m, 1e-3);
+        let mut sensors = Sensors::new(m, 1e-3, 0.04, 9.81);
         let mut s = RobotState::default();
         let deg = std::f64::consts::PI / 180.0;
         let mut last = 0.0;
@@ -119,7 +184,7 @@ mod tests {
         let m = SensorModel { alpha_noise_rad: 0.01, alpha_bias_rad: 0.005, seed: 9, ..Default::default() };
         let s = RobotState::default();
         let draw = || {
-            let mut sensors = Sensors::new(m, 1e-3);
+            let mut sensors = Sensors::new(m, 1e-3, 0.04, 9.81);
             (0..20_000).map(|_| sensors.measure(&s).alpha()).collect::<Vec<_>>()
         };
         let a = draw();

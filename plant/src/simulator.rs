@@ -4,7 +4,7 @@
 
 use crate::drive::{Applied, Drive};
 use crate::integrator::rk4_span;
-use crate::sensors::Sensors;
+use crate::sensors::{BodyAccel, Sensors};
 use balbot_model::{Actuation, Model, Push, RobotState, Scenario};
 use balbot_wire::{ns_to_s, plant_time_ns};
 use nalgebra::Vector2;
@@ -21,6 +21,9 @@ pub struct Simulator {
     tick: u64,
     /// A force on the body during part of the run.
     push: Option<Push>,
+    /// The torque delivered over the last period: what accelerates the
+    /// body as the accelerometer reads it [N·m].
+    last_tau_nm: Vector2<f64>,
 }
 
 impl Simulator {
@@ -44,6 +47,7 @@ impl Simulator {
             substeps: substeps.max(1),
             tick: 0,
             push: None,
+            last_tau_nm: Vector2::zeros(),
         }
     }
 
@@ -63,7 +67,9 @@ impl Simulator {
     /// `plant.realistic`) sensor model.
     pub fn for_scenario(scenario: &Scenario) -> Self {
         let sensors = match scenario.robot.sensors {
-            Some(model) if scenario.spec.plant.realistic => Sensors::new(model, scenario.spec.control_period_s),
+            Some(model) if scenario.spec.plant.realistic => {
+                Sensors::new(model, scenario.spec.control_period_s, scenario.robot.r_m, scenario.robot.g_m_s2)
+            }
             _ => Sensors::perfect(),
         };
         Self::new(
@@ -115,7 +121,10 @@ impl Simulator {
 
     /// What the sensors report of the current state (advances their noise).
     pub fn measure(&mut self) -> RobotState {
-        self.sensors.measure(&self.state)
+        let force = self.push.map_or(0.0, |p| p.force_at(self.t_s()));
+        let a = self.model.accel_pushed(self.form, &self.state, &self.last_tau_nm, force);
+        let accel = BodyAccel { forward_m_s2: self.model.forward_speed(&a.eta_dot) };
+        self.sensors.measure_moving(&self.state, &accel)
     }
 
     /// What the drives would deliver for `command` now, without advancing them.
@@ -132,6 +141,7 @@ impl Simulator {
         };
         let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), ns_to_s(self.period_ns), self.substeps);
         self.state = RobotState::from_vector(&y);
+        self.last_tau_nm = tau;
         self.tick += 1;
     }
 

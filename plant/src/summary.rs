@@ -7,6 +7,18 @@ use balbot_model::Scenario;
 use serde::Serialize;
 use std::fmt;
 
+/// "Back from a push" is within 5 cm on the NXTway-GS (r = 4 cm), scaled
+/// with the wheel radius on other robots [m].
+fn push_return_m(scenario: &Scenario) -> f64 {
+    crate::motion_summary::PUSH_RETURN_M * motion_scale(scenario)
+}
+
+/// How much bigger the robot is than the NXTway-GS, by wheel radius (at
+/// least 1): the scale of the motion bounds on the Cyberpod (4.9).
+pub fn motion_scale(scenario: &Scenario) -> f64 {
+    (scenario.robot.r_m / balbot_model::RobotParams::nxtway_gs().r_m).max(1.0)
+}
+
 /// The fall limit the summary judges by: the wire's FALLEN threshold [rad].
 pub const FALL_LIMIT_RAD: f64 = std::f64::consts::FRAC_PI_2;
 
@@ -39,9 +51,12 @@ pub struct Summary {
     /// The outer loops' keys (None when they are off): largest distance from
     /// the reference after the first 2 s, outside the 5 s after a push; the
     /// largest within those; |θ_ref − θ| at the end; |v − v_ref| once the
-    /// speed reference was steady 2 s; goals capped to the envelope [m, m, rad, m/s].
+    /// speed reference was steady 2 s (low-passed, 50 ms); goals capped to the envelope [m, m, rad, m/s].
     pub max_position_error_m: Option<f64>,
     pub max_push_excursion_m: Option<f64>,
+    /// From the push's end until back within 5 cm for good (scaled with
+    /// the wheel radius on robots bigger than the NXTway-GS) [s].
+    pub push_recovery_s: Option<f64>,
     pub final_heading_error_rad: Option<f64>,
     pub max_speed_error_m_s: Option<f64>,
     pub capped_commands: Option<u32>,
@@ -62,7 +77,7 @@ impl Summary {
         let (mut max_e_alpha, mut max_e_eta, mut peak_tau, mut peak_speed, mut peak_v, mut peak_mu) =
             (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let mut min_normal = f64::INFINITY;
-        let mut motion = MotionTally::new(scenario.spec.push, FALL_LIMIT_RAD);
+        let mut motion = MotionTally::new(scenario.spec.push, FALL_LIMIT_RAD, push_return_m(scenario));
         for x in rows {
             motion.add(&x);
             if count == 0 {
@@ -101,6 +116,7 @@ impl Summary {
             time_to_fall_s: motion.time_to_fall_s,
             max_position_error_m: motion.max_position_error_m,
             max_push_excursion_m: motion.max_push_excursion_m,
+            push_recovery_s: motion.push_recovery_s,
             final_heading_error_rad: motion.final_heading_error_rad,
             max_speed_error_m_s: motion.max_speed_error_m_s,
             capped_commands: motion.capped_commands,
@@ -153,6 +169,7 @@ impl fmt::Display for Summary {
             writeln!(f)?;
             writeln!(f, "  max position error     {}", opt(self.max_position_error_m, "m"))?;
             writeln!(f, "  max push excursion     {}", opt(self.max_push_excursion_m, "m"))?;
+            writeln!(f, "  push recovery          {}", opt(self.push_recovery_s, "s"))?;
             writeln!(f, "  final heading error    {}", opt(self.final_heading_error_rad, "rad"))?;
             writeln!(f, "  max speed error        {}", opt(self.max_speed_error_m_s, "m/s"))?;
             write!(f, "  capped commands        {capped}")?;

@@ -13,6 +13,9 @@ What it gives a plant:
   and the controller would refuse it as another wire version);
 - the flags (``StateFlags``, ``DriveStatus``, ``TorqueFlags``), service
   names and quality of service (``ServiceNames``, ``open_services``);
+- for a commander, ``MotionCommand`` (``balbot::MotionCommand::v1``), its
+  modes (``MotionMode``) and ``open_command_service`` (the rules a command
+  must keep are in ``docs/wire.md``, "Motion commands");
 - ``PlantPorts``: the plant's node, services and ports, set up in the order
   the protocol needs, refusing to be a second plant on one robot;
 - ``monotonic_ns``, ``sleep_until_ns`` and ``wait_for_answer``: a deadline
@@ -30,9 +33,11 @@ import time
 
 import iceoryx2 as iox2
 
-WIRE_VERSION = 2
-STATE_TYPE_NAME = "balbot::StateSample::v2"
-TORQUE_TYPE_NAME = "balbot::TorqueCommand::v2"
+WIRE_VERSION = 3
+STATE_TYPE_NAME = "balbot::StateSample::v3"
+TORQUE_TYPE_NAME = "balbot::TorqueCommand::v3"
+#: Versioned apart from the plant's wire (a commander is not an adapter).
+COMMAND_TYPE_NAME = "balbot::MotionCommand::v1"
 #: StateSample.applied_seq before any command, and in safe mode.
 NO_COMMAND = (1 << 64) - 1
 #: A time stamp this far past the receiver's clock is from the future [ns].
@@ -45,6 +50,9 @@ MAX_SUBSCRIBERS = 8
 HISTORY_SIZE = 1
 SUBSCRIBER_BUFFER = 128
 MAX_NODES = 16
+#: History and subscriber buffer of the command service (the other QoS as
+#: above): a controller that starts late still gets a script's look-ahead.
+COMMAND_BUFFER = 64
 #: Quality of service of both wake-up events.
 MAX_NOTIFIERS = 2
 MAX_LISTENERS = 8
@@ -82,7 +90,24 @@ class TorqueFlags(enum.IntFlag):
     OUTPUT_INVALID = 1 << 2
     REINITIALISED = 1 << 3
     STOOD_DOWN = 1 << 4
+    #: The outer loops ran: the ``*_ref`` fields hold their reference.
+    MOTION = 1 << 5
     ZERO_TORQUE = SINGULAR | INPUT_REJECTED | OUTPUT_INVALID | STOOD_DOWN
+
+
+class MotionMode(enum.IntEnum):
+    """Values of MotionCommand.mode."""
+
+    #: Stop (shaped) and hold the position where the robot stops.
+    HOLD = 0
+    #: Drive at ``v_m_s`` and turn at ``omega_rad_s``.
+    VELOCITY = 1
+    #: Go to (``x_m``, ``y_m``) and face ``theta_rad``: turn, drive, turn.
+    POSE = 2
+
+
+#: Bits of MotionCommand.flags defined in v1: none (a command with any set is rejected).
+COMMAND_FLAGS_DEFINED = 0
 
 
 class StateSample(ctypes.Structure):
@@ -109,7 +134,10 @@ class StateSample(ctypes.Structure):
 
 
 class TorqueCommand(ctypes.Structure):
-    """Controller -> plant, once per state. 80 bytes, alignment 8."""
+    """Controller -> plant, once per state. 128 bytes, alignment 8. A plant
+    needs the fields up to ``flags``; the rest (the outer loops' reference,
+    valid with ``TorqueFlags.MOTION``, and the command counters) is for
+    recorders, monitors and commanders."""
 
     _fields_ = [
         ("seq", ctypes.c_uint64),
@@ -120,6 +148,13 @@ class TorqueCommand(ctypes.Structure):
         ("e_alpha_rad", ctypes.c_double),
         ("e_eta_rad_s", ctypes.c_double * 2),
         ("flags", ctypes.c_uint32),
+        ("capped_commands", ctypes.c_uint32),
+        ("x_ref_m", ctypes.c_double),
+        ("y_ref_m", ctypes.c_double),
+        ("theta_ref_rad", ctypes.c_double),
+        ("v_ref_m_s", ctypes.c_double),
+        ("omega_ref_rad_s", ctypes.c_double),
+        ("rejected_commands", ctypes.c_uint32),
         ("reserved", ctypes.c_uint32),
     ]
 
@@ -127,6 +162,32 @@ class TorqueCommand(ctypes.Structure):
     def type_name() -> str:
         """The iceoryx2 type name, versioned."""
         return TORQUE_TYPE_NAME
+
+
+class MotionCommand(ctypes.Structure):
+    """Commander -> controller, on ``balbot/<instance>/command``. 72 bytes,
+    alignment 8. ``seq`` increases with every command (keep-alives too);
+    ``start_plant_time_ns`` 0 means at once; ``mode`` is a ``MotionMode``;
+    ``flags`` must be 0. Commands keep the robot moving only while they keep
+    coming (the controller's deadman, ``--command-timeout``)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("publish_time_ns", ctypes.c_uint64),
+        ("start_plant_time_ns", ctypes.c_uint64),
+        ("mode", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("v_m_s", ctypes.c_double),
+        ("omega_rad_s", ctypes.c_double),
+        ("x_m", ctypes.c_double),
+        ("y_m", ctypes.c_double),
+        ("theta_rad", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, versioned on its own."""
+        return COMMAND_TYPE_NAME
 
 
 class ServiceNames:
@@ -142,6 +203,7 @@ class ServiceNames:
         self.torque = f"{base}/torque"
         self.state_ready = f"{base}/state/ready"
         self.torque_ready = f"{base}/torque/ready"
+        self.command = f"{base}/command"
 
 
 def create_node(role: str, names: ServiceNames):
@@ -156,14 +218,14 @@ def create_node(role: str, names: ServiceNames):
     )
 
 
-def _sample_service(node, name: str, payload):
+def _sample_service(node, name: str, payload, history: int = HISTORY_SIZE, buffer: int = SUBSCRIBER_BUFFER):
     return (
         node.service_builder(iox2.ServiceName.new(name))
         .publish_subscribe(payload)
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
-        .history_size(HISTORY_SIZE)
-        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .history_size(history)
+        .subscriber_max_buffer_size(buffer)
         .enable_safe_overflow(True)
         .max_nodes(MAX_NODES)
         .open_or_create()
@@ -189,6 +251,13 @@ def open_services(node, names: ServiceNames):
         _event_service(node, names.state_ready),
         _event_service(node, names.torque_ready),
     )
+
+
+def open_command_service(node, names: ServiceNames):
+    """The command service (``balbot/<instance>/command``) with balbot's QoS:
+    one publisher (one commander per instance), history and buffer
+    ``COMMAND_BUFFER``."""
+    return _sample_service(node, names.command, MotionCommand, COMMAND_BUFFER, COMMAND_BUFFER)
 
 
 class SecondPlant(Exception):

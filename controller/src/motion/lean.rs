@@ -111,7 +111,8 @@ mod tests {
     /// body's share; lean() inverts accel().
     #[test]
     fn lean_and_acceleration_invert_each_other() {
-        for (robot, form) in [(RobotParams::nxtway_gs(), Actuation::Body), (RobotParams::cyberpod(), Actuation::Paper)] {
+        for (robot, form) in [(RobotParams::nxtway_gs(), Actuation::Body), (RobotParams::cyberpod(), Actuation::Paper)]
+        {
             let map = LeanMap::new(Model::new(robot), form);
             assert!(map.accel(0.05) > 0.0 && map.accel(-0.05) < 0.0);
             for a in [-2.0, -0.3, 0.0, 0.05, 1.0] {
@@ -122,17 +123,6 @@ mod tests {
             assert!(ratio > 0.5 && ratio < 2.0, "{ratio}");
             let tau = map.nmp_time_s();
             assert!(tau > 0.02 && tau < 1.0, "{tau}");
-        }
-    }
-}
-#[cfg(test)]
-mod probe {
-    use super::*;
-    #[test]
-    fn print_nmp() {
-        for (robot, form) in [(RobotParams::nxtway_gs(), Actuation::Body), (RobotParams::cyberpod(), Actuation::Body)] {
-            let map = LeanMap::new(Model::new(robot), form);
-            eprintln!("slope {} tau {}", map.slope, map.nmp_time_s());
         }
     }
 }

@@ -15,15 +15,18 @@ pub mod shaper;
 
 use balbot_model::motion::{MotionGains, MotionLimits, TimedCommand};
 use balbot_model::{Goal, Model, RobotState, Scenario, WaveSample};
-use std::collections::VecDeque;
 pub use filter::Smoother;
 pub use intake::{Intake, Rejection};
 pub use lean::{Envelope, LeanMap};
 pub use reference::{wrap, RefPoint, Reference};
+use std::collections::VecDeque;
 
 /// Goals waiting for their plant time: room for a scenario's list and a
 /// commander's look-ahead, allocated once.
 pub const MIN_QUEUE_CAPACITY: usize = 64;
+
+/// The along-track error within which the integral learns [m].
+pub const INTEGRAL_BAND_M: f64 = 0.02;
 
 /// A goal starts at the first tick within this of its start time: plant
 /// times and start times reach us through different float conversions
@@ -189,7 +192,9 @@ impl Motion {
             Goal::Velocity { v_m_s, omega_rad_s } => {
                 Goal::Velocity { v_m_s: clamp(v_m_s, e.speed_m_s), omega_rad_s: clamp(omega_rad_s, e.yaw_rate_rad_s) }
             }
-            Goal::FigureEight { lobe_m, speed_m_s } => Goal::FigureEight { lobe_m, speed_m_s: speed_m_s.min(e.speed_m_s) },
+            Goal::FigureEight { lobe_m, speed_m_s } => {
+                Goal::FigureEight { lobe_m, speed_m_s: speed_m_s.min(e.speed_m_s) }
+            }
             other => other,
         };
         if out != goal {
@@ -250,9 +255,11 @@ impl Motion {
         let lean = self.map.lean(accel);
         let cap = self.envelope.lean_rad;
         let alpha_cmd = lean.clamp(-cap, cap);
-        // Anti-windup: integrate only while the lean is not at its cap, and
-        // never past what half the acceleration limit would take out.
-        if lean.abs() < cap && g.integral > 0.0 {
+        // Anti-windup: the integral is there to learn a small steady bias
+        // (an IMU's, a slope's), so it integrates only near the reference
+        // (not through a push's excursion), only while the lean is not at
+        // its cap, and never past what half the acceleration limit takes out.
+        if lean.abs() < cap && g.integral > 0.0 && e_x.abs() < INTEGRAL_BAND_M {
             let bound = 0.5 * self.envelope.accel_m_s2 / g.integral;
             self.integral_m_s = (self.integral_m_s + e_x * dt).clamp(-bound, bound);
         }

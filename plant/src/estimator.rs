@@ -1,0 +1,200 @@
+//! Pitch from a raw IMU and the wheel encoders: what a hardware adapter
+//! with a gyro and an accelerometer (no attitude chip) reports on the wire.
+//!
+//! An accelerometer alone gives the tilt only while the robot does not
+//! accelerate (its forward specific force is f_x = ẍ cos α − g sin α, so a
+//! 0.5 m/s² start reads as 50 mrad of lean); a gyro alone drifts with its
+//! bias. The encoders measure the distance driven, whose second derivative
+//! is ẍ: a Kalman filter over (distance p, speed v, pitch α, gyro bias b),
+//!
+//! ```text
+//! ṗ = v,  v̇ = (f_x + g sin α) / cos α,  α̇ = ω_gyro − b,  ḃ = 0 (+ walk),
+//! measured: p = r (φ1 + φ2) / 2,
+//! ```
+//!
+//! separates them: a lean shows as an acceleration the encoders do not
+//! see. The gain is the steady-state one of the model linearised about
+//! upright, computed once at set-up (Riccati iteration), so an update is
+//! a few multiply-adds with no allocation. What is left: the
+//! accelerometer's own bias b_a reads as a tilt of b_a/g (not separable
+//! from a lean by any sensor here), and the lever arm of an IMU mounted
+//! off the axle (l_s α̈ in f_x; mount it at the axle or correct for it).
+
+use nalgebra::{Matrix4, RowVector4, Vector4};
+
+/// Gyro-bias random walk the filter allows for [rad/s per √s].
+pub const BIAS_WALK_RAD_S_PER_SQRT_S: f64 = 1e-3;
+/// Riccati iterations at set-up (converges in far fewer at 1 kHz).
+const RICCATI_ITERATIONS: usize = 200_000;
+
+/// What the filter is told about its sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorConfig {
+    pub period_s: f64,
+    pub g_m_s2: f64,
+    /// Gyro and accelerometer white noise (std dev per sample) [rad/s, m/s²].
+    pub gyro_noise_rad_s: f64,
+    pub accel_noise_m_s2: f64,
+    /// One encoder count as distance on the ground, r·2π/cpr [m].
+    pub encoder_step_m: f64,
+}
+
+/// One reading of the sensors.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuReading {
+    /// Pitch rate [rad/s].
+    pub gyro_rad_s: f64,
+    /// Specific force along the body's forward and up axes [m/s²].
+    pub accel_x_m_s2: f64,
+    pub accel_z_m_s2: f64,
+}
+
+/// The estimate after an update.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TiltEstimate {
+    pub alpha_rad: f64,
+    pub alpha_dot_rad_s: f64,
+    pub gyro_bias_rad_s: f64,
+    pub speed_m_s: f64,
+}
+
+/// The filter's state. `update` is allocation-free.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TiltEstimator {
+    cfg: EstimatorConfig,
+    gain: Vector4<f64>,
+    /// (p, v, α, b).
+    x: Option<Vector4<f64>>,
+    last: ImuReading,
+}
+
+/// The accelerometer's tilt, right only at rest: atan2(−f_x, f_z) [rad].
+pub fn accelerometer_tilt_rad(r: &ImuReading) -> f64 {
+    (-r.accel_x_m_s2).atan2(r.accel_z_m_s2)
+}
+
+impl TiltEstimator {
+    pub fn new(cfg: EstimatorConfig) -> Self {
+        Self { gain: steady_state_gain(&cfg), cfg, x: None, last: ImuReading::default() }
+    }
+
+    /// The Kalman gain on the distance innovation, for (p, v, α, b).
+    pub fn gain(&self) -> Vector4<f64> {
+        self.gain
+    }
+
+    /// One period: the encoders' distance `distance_m` and this period's IMU reading.
+    pub fn update(&mut self, distance_m: f64, imu: &ImuReading) -> TiltEstimate {
+        let x = match self.x {
+            None => Vector4::new(distance_m, 0.0, accelerometer_tilt_rad(imu), 0.0),
+            Some(x) => {
+                let predicted = self.predict(&x, &self.last);
+                predicted + self.gain * (distance_m - predicted[0])
+            }
+        };
+        self.x = Some(x);
+        self.last = *imu;
+        TiltEstimate { alpha_rad: x[2], alpha_dot_rad_s: imu.gyro_rad_s - x[3], gyro_bias_rad_s: x[3], speed_m_s: x[1] }
+    }
+
+    /// The model over one period with the previous period's readings held.
+    fn predict(&self, x: &Vector4<f64>, imu: &ImuReading) -> Vector4<f64> {
+        let dt = self.cfg.period_s;
+        let (s, c) = x[2].sin_cos();
+        let a = (imu.accel_x_m_s2 + self.cfg.g_m_s2 * s) / c.max(0.1);
+        Vector4::new(x[0] + x[1] * dt + 0.5 * a * dt * dt, x[1] + a * dt, x[2] + (imu.gyro_rad_s - x[3]) * dt, x[3])
+    }
+}
+
+/// The steady-state gain of the model linearised about upright.
+fn steady_state_gain(cfg: &EstimatorConfig) -> Vector4<f64> {
+    let dt = cfg.period_s;
+    let g = cfg.g_m_s2;
+    let f = Matrix4::new(
+        1.0,
+        dt,
+        0.5 * g * dt * dt,
+        0.0, //
+        0.0,
+        1.0,
+        g * dt,
+        0.0, //
+        0.0,
+        0.0,
+        1.0,
+        -dt, //
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    );
+    let accel = Vector4::new(0.5 * dt * dt, dt, 0.0, 0.0) * cfg.accel_noise_m_s2.max(1e-6);
+    let gyro = Vector4::new(0.0, 0.0, dt, 0.0) * cfg.gyro_noise_rad_s.max(1e-6);
+    let mut q = accel * accel.transpose() + gyro * gyro.transpose();
+    q[(3, 3)] = BIAS_WALK_RAD_S_PER_SQRT_S.powi(2) * dt;
+    // Quantisation: uniform over one count.
+    let r = cfg.encoder_step_m.max(1e-9).powi(2) / 12.0;
+    let h = RowVector4::new(1.0, 0.0, 0.0, 0.0);
+    let mut p = Matrix4::from_diagonal(&Vector4::new(r, 1.0, 0.1, 0.05 * 0.05));
+    let mut gain = Vector4::zeros();
+    for _ in 0..RICCATI_ITERATIONS {
+        let prior = f * p * f.transpose() + q;
+        let next = prior.column(0) / (prior[(0, 0)] + r);
+        p = (Matrix4::identity() - next * h) * prior;
+        let converged = (next - gain).amax() < 1e-12;
+        gain = next;
+        if converged {
+            break;
+        }
+    }
+    gain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> EstimatorConfig {
+        EstimatorConfig {
+            period_s: 1e-3,
+            g_m_s2: 9.81,
+            gyro_noise_rad_s: 0.005,
+            accel_noise_m_s2: 0.05,
+            encoder_step_m: 0.04 * std::f64::consts::TAU / 360.0,
+        }
+    }
+
+    /// A robot leaning 0.1 rad and accelerating at 0.5 m/s², a gyro biased
+    /// by 0.02 rad/s: the filter finds the lean and the bias, where the
+    /// accelerometer alone is off by ẍ/g.
+    #[test]
+    fn finds_the_lean_while_accelerating_and_the_gyro_bias() {
+        let cfg = config();
+        let mut est = TiltEstimator::new(cfg);
+        let (alpha, accel, bias) = (0.1f64, 0.5, 0.02);
+        let step = cfg.encoder_step_m;
+        let mut last = TiltEstimate::default();
+        let mut accel_only = 0.0;
+        for k in 0..20_000 {
+            let t = k as f64 * cfg.period_s;
+            let distance = 0.5 * accel * t * t;
+            let imu = ImuReading {
+                gyro_rad_s: bias,
+                accel_x_m_s2: accel * alpha.cos() - cfg.g_m_s2 * alpha.sin(),
+                accel_z_m_s2: accel * alpha.sin() + cfg.g_m_s2 * alpha.cos(),
+            };
+            last = est.update((distance / step).round() * step, &imu);
+            accel_only = accelerometer_tilt_rad(&imu);
+        }
+        assert!((last.alpha_rad - alpha).abs() < 1e-3, "{last:?}");
+        assert!((last.gyro_bias_rad_s - bias).abs() < 2e-3, "{last:?}");
+        assert!(last.alpha_dot_rad_s.abs() < 2e-3, "{last:?}");
+        assert!((accel_only - alpha).abs() > 0.04, "the accelerometer alone reads {accel_only}");
+    }
+
+    #[test]
+    fn the_gain_is_stable_and_converged() {
+        let g = TiltEstimator::new(config()).gain();
+        assert!(g.iter().all(|k| k.is_finite()) && g[0] > 0.0 && g[0] < 1.0, "{g}");
+    }
+}

@@ -1,0 +1,339 @@
+//! The outer loops: the built-in motion scenarios meet the issue's bounds
+//! (NXTway-GS, and the Cyberpod with bounds scaled by its wheel radius),
+//! the estimator against the accelerometer alone, two processes in
+//! lockstep equal to `balbot sim` (also with a third process commanding),
+//! the deadman after a commander's `kill -9`, bad input refused by name.
+
+mod common;
+
+use balbot::offline::simulate;
+use balbot_controller::output::{self as cout, ControllerStatsFile};
+use balbot_model::motion::wrap_angle;
+use balbot_model::Scenario;
+use balbot_plant::output as pout;
+use balbot_plant::summary::motion_scale;
+use balbot_plant::{trajectory, Summary, TrajectoryRow};
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
+
+fn builtin(name: &str) -> Scenario {
+    Scenario::builtin(name).unwrap().unwrap()
+}
+
+fn sim(name: &str) -> (Scenario, Vec<TrajectoryRow>, Summary) {
+    let s = builtin(name);
+    let rows = simulate(&s).unwrap();
+    let summary = Summary::of(&s, &rows);
+    println!("{summary}");
+    (s, rows, summary)
+}
+
+fn assert_limits_held(s: &Summary) {
+    assert!(!s.fell, "{}: fell at {:?}", s.scenario, s.time_to_fall_s);
+    assert!(s.feasible(), "{}: a drive limit or the friction was exceeded:\n{s}", s.scenario);
+    assert_eq!(s.within_torque_limit, Some(true));
+    assert_eq!(s.within_speed_limit, Some(true));
+    assert_eq!(s.within_friction, Some(true));
+}
+
+/// Distance of the robot from where it started.
+fn drift_m(rows: &[TrajectoryRow]) -> f64 {
+    let (first, last) = (rows[0], rows[rows.len() - 1]);
+    (last.x - first.x).hypot(last.y - first.y)
+}
+
+fn check_hold(prefix: &str) {
+    let (s, _, summary) = sim(&format!("{prefix}hold-position-real"));
+    let k = motion_scale(&s);
+    assert_limits_held(&summary);
+    assert!(summary.duration_s >= 600.0);
+    let err = summary.max_position_error_m.unwrap();
+    assert!(err < 0.05 * k, "{}: max_position_error_m {err}", s.name());
+    let excursion = summary.max_push_excursion_m.unwrap();
+    assert!(excursion > 0.0, "the push moved the robot");
+    let back = summary.push_recovery_s.unwrap();
+    assert!(back < 5.0, "back within {} m only {back} s after the push", 0.05 * k);
+    println!("{}: max position error {err:.4} m, push excursion {excursion:.4} m, back in {back:.2} s", s.name());
+}
+
+fn check_velocity_steps(prefix: &str) {
+    let (s, _, summary) = sim(&format!("{prefix}velocity-steps"));
+    assert_limits_held(&summary);
+    let e = summary.max_speed_error_m_s.unwrap();
+    assert!(e < 0.02 * motion_scale(&s), "{}: speed error {e} m/s after settling", s.name());
+    assert_eq!(summary.capped_commands, Some(0));
+}
+
+fn check_turn(prefix: &str) {
+    let (s, rows, summary) = sim(&format!("{prefix}turn-in-place"));
+    assert_limits_held(&summary);
+    let heading = wrap_angle(rows[rows.len() - 1].theta - std::f64::consts::FRAC_PI_2).abs();
+    assert!(heading < 0.01745, "{}: heading off by {heading} rad", s.name());
+    assert!(summary.final_heading_error_rad.unwrap() < 0.01745);
+    let d = drift_m(&rows);
+    assert!(d < 0.02 * motion_scale(&s), "{}: drifted {d} m while turning", s.name());
+}
+
+fn check_figure(prefix: &str) {
+    let (s, rows, summary) = sim(&format!("{prefix}figure-eight"));
+    assert_limits_held(&summary);
+    let e = summary.max_position_error_m.unwrap();
+    assert!(e < 0.05 * motion_scale(&s), "{}: max_position_error_m {e}", s.name());
+    // It drove the figure: both lobes, back at the start.
+    let (min_y, max_y) = rows.iter().fold((0.0f64, 0.0f64), |(a, b), r| (a.min(r.y), b.max(r.y)));
+    assert!(min_y < -0.5 * motion_scale(&s) && max_y > 0.5 * motion_scale(&s), "lobes {min_y}..{max_y}");
+    assert!(drift_m(&rows) < 0.05 * motion_scale(&s));
+}
+
+#[test]
+fn nxtway_holds_its_place_for_ten_minutes_and_shrugs_off_a_push() {
+    check_hold("");
+}
+
+#[test]
+fn nxtway_drives_turns_and_follows_a_figure_eight() {
+    check_velocity_steps("");
+    check_turn("");
+    check_figure("");
+}
+
+/// The Cyberpod's wheels are 4.9 times the NXTway-GS's: position and
+/// speed bounds scale by that (heading bounds do not).
+#[test]
+fn cyberpod_twins_meet_the_bounds_scaled_to_its_size() {
+    assert!((motion_scale(&builtin("cyberpod-hold-position-real")) - 4.875).abs() < 1e-9);
+    check_hold("cyberpod-");
+    check_velocity_steps("cyberpod-");
+    check_turn("cyberpod-");
+    check_figure("cyberpod-");
+}
+
+fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p) as usize]
+}
+
+/// The estimator's α against the truth on hold-position-real, beside the
+/// tilt an accelerometer alone reports (atan2(−f_x, f_z), off by ≈ ẍ/g
+/// while the body accelerates — the push, the recoveries).
+#[test]
+fn the_estimator_tracks_the_tilt_the_accelerometer_alone_misses() {
+    let s = builtin("hold-position-real");
+    let rows = simulate(&s).unwrap();
+    let g = s.robot.g_m_s2;
+    let est: Vec<f64> = rows.iter().map(|r| (r.alpha_est - r.alpha).abs()).collect();
+    let accel_only: Vec<f64> = rows
+        .windows(2)
+        .map(|w| {
+            let a = (w[1].v - w[0].v) / (w[1].t - w[0].t);
+            let (sn, c) = w[0].alpha.sin_cos();
+            let tilt = (-(a * c - g * sn)).atan2(a * sn + g * c);
+            (tilt - w[0].alpha).abs()
+        })
+        .collect();
+    let (p99_est, p99_acc) = (percentile(est.clone(), 0.99), percentile(accel_only.clone(), 0.99));
+    let (max_est, max_acc) = (percentile(est, 1.0), percentile(accel_only, 1.0));
+    println!("α error p99: estimator {p99_est:.5} rad, accelerometer alone {p99_acc:.5} rad (max {max_est:.4} vs {max_acc:.4})");
+    assert!(p99_est < 2e-3, "estimator p99 {p99_est}");
+    assert!(p99_acc > 3.0 * p99_est, "the accelerometer alone would do as well: {p99_acc}");
+}
+
+fn balbot(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_balbot")).args(args).output().expect("balbot runs")
+}
+
+fn assert_ok(what: &str, o: &std::process::Output) {
+    assert!(
+        o.status.success(),
+        "{what} failed:\nstdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Largest difference in x, y, θ, α and τ between two runs.
+fn max_diff(a: &[TrajectoryRow], b: &[TrajectoryRow]) -> f64 {
+    assert_eq!(a.len(), b.len(), "row counts");
+    let cols = |r: &TrajectoryRow| [r.x, r.y, r.theta, r.alpha, r.tau1, r.tau2];
+    a.iter().zip(b).flat_map(|(x, y)| cols(x).into_iter().zip(cols(y)).map(|(u, v)| (u - v).abs())).fold(0.0, |m, d| {
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(d)
+        }
+    })
+}
+
+#[test]
+fn figure_eight_in_two_processes_lockstep_equals_balbot_sim() {
+    let dir = tempfile::tempdir().unwrap();
+    let inst = common::unique_instance("fig8");
+    let out = dir.path().join("run");
+    let o = balbot(&[
+        "run",
+        "figure-eight",
+        "--lockstep",
+        "--duration",
+        "15",
+        "--instance",
+        &inst,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_ok("balbot run figure-eight --lockstep", &o);
+    let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
+    let one = simulate(&builtin("figure-eight").with_overrides(None, Some(15.0)).unwrap()).unwrap();
+    let d = max_diff(&two, &one);
+    println!("figure-eight, lockstep vs balbot sim: max difference {d:e} over {} rows", one.len());
+    assert!(d <= 1e-9, "lockstep differs from balbot sim by {d:e}");
+}
+
+const HOLD_FOR_DRIVE: &str = r#"
+name = "drive-target"
+description = "hold-position-real without its push, for a commander"
+duration_s = 6.0
+control_period_s = 0.001
+substeps = 4
+mode = "sampled"
+robot = { preset = "nxtway-gs-imu" }
+plant = { actuation = "body", realistic = true }
+
+[controller]
+gains = { k_m = [50.0, 50.0], k_p = 225.0, k_d = 30.0 }
+
+[motion]
+gains = { position = 0.8, velocity = 1.5, integral = 0.4, heading = 3.0, cross_track = 5.0, yaw_rate = 10.0, lean_filter_rad_s = 10.0 }
+limits = { speed_m_s = 0.4, accel_m_s2 = 0.5, jerk_m_s3 = 2.0, yaw_rate_rad_s = 2.0, yaw_accel_rad_s2 = 3.0, lean_rad = 0.15 }
+"#;
+
+const SCRIPT: &str = "commands = [\n  { at_s = 1.0, v_m_s = 0.2, omega_rad_s = 0.3 },\n  { at_s = 3.0, v_m_s = 0.0, omega_rad_s = 0.0 },\n]\n";
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+/// `balbot drive --script --plant-time` in a third process, started
+/// before the run: its entries wait in the command service's history and
+/// start on the ticks of their plant times, exactly as the same list in
+/// the scenario's `[motion] commands` does offline.
+#[test]
+fn a_script_from_a_third_process_equals_the_same_commands_offline() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write(dir.path(), "target.toml", HOLD_FOR_DRIVE);
+    let script = write(dir.path(), "script.toml", SCRIPT);
+    let with_commands = write(dir.path(), "offline.toml", &format!("{HOLD_FOR_DRIVE}{SCRIPT}"));
+    let inst = common::unique_instance("script");
+    let drive = common::spawn("balbot", &["drive", "--script", &script, "--plant-time", "--instance", &inst]);
+    std::thread::sleep(Duration::from_millis(300));
+    let out = dir.path().join("run");
+    let o = balbot(&["run", &scenario, "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
+    assert_ok("balbot run (lockstep, commanded)", &o);
+    let drove = common::finish(drive, Duration::from_secs(20));
+    assert_ok("balbot drive --script", &drove);
+    let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
+    let one = simulate(&Scenario::load(&with_commands).unwrap()).unwrap();
+    let d = max_diff(&two, &one);
+    let moved = drift_m(&two);
+    println!("commanded lockstep vs offline: max difference {d:e}; the robot moved {moved:.3} m");
+    assert!(moved > 0.2, "the commands moved the robot: {moved} m");
+    assert!(d <= 1e-9, "commanded lockstep differs from offline by {d:e}");
+    let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
+    assert_eq!((ctrl.stats.commands_taken, ctrl.stats.commands_rejected), (2, 0));
+}
+
+/// A live commander killed with `kill -9` while the robot drives: the
+/// deadman stops it within the timeout plus the braking ramp, and it holds
+/// within 5 cm of where it stopped.
+#[test]
+fn the_deadman_stops_and_holds_a_robot_whose_commander_died() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write(dir.path(), "target.toml", &HOLD_FOR_DRIVE.replace("duration_s = 6.0", "duration_s = 9.0"));
+    let script = write(dir.path(), "script.toml", "commands = [ { at_s = 0.5, v_m_s = 0.2 } ]\n");
+    let inst = common::unique_instance("deadman");
+    let out = dir.path().join("run");
+    let run = common::spawn("balbot", &["run", &scenario, "--instance", &inst, "--out", out.to_str().unwrap()]);
+    let mut tick = common::Tick::attach(&inst);
+    assert!(common::wait_until(Duration::from_secs(20), || tick.poll().is_some()), "the robot runs");
+    let mut drive = common::spawn("balbot", &["drive", "--script", &script, "--live", "--instance", &inst]);
+    assert!(common::wait_until(Duration::from_secs(20), || tick.poll().is_some_and(|s| s.plant_time_s() > 3.0)));
+    common::kill9(&mut drive);
+    let killed_s = tick.poll().unwrap().plant_time_s();
+    assert_ok("balbot run", &common::finish(run, Duration::from_secs(60)));
+    let rows = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
+    let at = |t: f64| rows.iter().find(|r| r.t >= t).unwrap();
+    assert!(at(killed_s).v > 0.15, "driving when the commander died: {} m/s", at(killed_s).v);
+    // Timeout 0.5 s, then braking from 0.2 m/s within the envelope's
+    // acceleration and jerk (0.4 + 0.25 s at 0.5 m/s², 2 m/s³) and the lean
+    // filter's settling (a triple pole at 10 rad/s, ~0.6 s to 2 %).
+    let stopped_by = killed_s + 0.5 + 1.5;
+    let stop = at(stopped_by);
+    let (x_stop, y_stop) = (stop.x_ref.unwrap(), stop.y_ref.unwrap());
+    assert!(stop.v_ref.unwrap().abs() < 5e-3, "the reference has stopped by {stopped_by:.2} s: {:?}", stop.v_ref);
+    let worst =
+        rows.iter().filter(|r| r.t >= stopped_by).map(|r| (r.x - x_stop).hypot(r.y - y_stop)).fold(0.0, f64::max);
+    println!("commander killed at plant time {killed_s:.2} s; stopped by {stopped_by:.2} s; held within {worst:.4} m");
+    assert!(worst < 0.05, "held within {worst} m of where it stopped");
+    let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
+    assert_eq!(ctrl.stats.deadman_stops, 1);
+}
+
+#[test]
+fn a_second_commander_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let script = write(dir.path(), "script.toml", SCRIPT);
+    let inst = common::unique_instance("second");
+    let mut first = common::spawn("balbot", &["drive", "--script", &script, "--plant-time", "--instance", &inst]);
+    std::thread::sleep(Duration::from_millis(500));
+    let o = balbot(&["drive", "--script", &script, "--plant-time", "--instance", &inst]);
+    common::kill9(&mut first);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("another commander") && err.contains(&inst), "{err}");
+}
+
+fn refused(args: &[&str], names: &[&str]) {
+    let o = balbot(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    for n in names {
+        assert!(err.contains(n), "{args:?}: the error should name `{n}`: {err}");
+    }
+}
+
+#[test]
+fn bad_motion_tables_and_scripts_are_refused_by_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases = [
+        ("unknown.toml", HOLD_FOR_DRIVE.replace("[motion]\n", "[motion]\nspeed = 1.0\n"), "speed"),
+        ("nan.toml", HOLD_FOR_DRIVE.replace("position = 0.8", "position = nan"), "motion.gains.position"),
+        ("fast.toml", format!("{HOLD_FOR_DRIVE}commands = [ {{ at_s = 1.0, v_m_s = 3.0 }} ]\n"), "commands[0].v_m_s"),
+        (
+            "order.toml",
+            format!("{HOLD_FOR_DRIVE}commands = [ {{ at_s = 2.0, v_m_s = 0.1 }}, {{ at_s = 1.0, hold = true }} ]\n"),
+            "commands[1].at_s",
+        ),
+    ];
+    for (file, text, key) in &cases {
+        let path = write(d, file, text);
+        refused(&["sim", &path, "--out", d.join("out").to_str().unwrap()], &[file, key]);
+    }
+    let target = write(d, "target.toml", HOLD_FOR_DRIVE);
+    let scripts = [
+        ("s-unknown.toml", "commands = [ { at_s = 1.0, speed = 0.1 } ]\n", "speed"),
+        ("s-inf.toml", "commands = [ { at_s = 1.0, v_m_s = inf } ]\n", "commands[0].v_m_s"),
+        ("s-fast.toml", "commands = [ { at_s = 1.0, v_m_s = 0.9 } ]\n", "commands[0].v_m_s"),
+        (
+            "s-order.toml",
+            "commands = [ { at_s = 2.0, v_m_s = 0.1 }, { at_s = 1.0, v_m_s = 0.0 } ]\n",
+            "commands[1].at_s",
+        ),
+    ];
+    for (file, text, key) in scripts {
+        let path = write(d, file, text);
+        refused(&["drive", "--script", &path, "--scenario", &target, "--instance", "never-started"], &[file, key]);
+    }
+}
