@@ -25,8 +25,9 @@ use balbot_wire::services::ServiceNames;
 use nalgebra::Vector2;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
+use std::sync::Arc;
 use std::time::Duration;
 
 /// Ticks (or served states) after which a loop thread's allocations count.
@@ -129,6 +130,10 @@ struct Run {
     plant_stall: Option<(u64, Duration)>,
     /// Pause the controller after this many served states for this long.
     controller_pause: Option<(u64, Duration)>,
+    /// The scenario (a `[motion]` one runs the outer loops and the estimator).
+    scenario: &'static str,
+    /// A third thread commands the robot live through the run.
+    commander: bool,
 }
 
 /// What the audited window of each loop thread saw.
@@ -144,8 +149,30 @@ struct Audit {
 }
 
 fn audited_run(run: &Run, tag: &str) -> Audit {
-    let scenario = Scenario::builtin("paper-fig3").unwrap().unwrap();
+    let scenario = Scenario::builtin(run.scenario).unwrap().unwrap();
     let names = ServiceNames::new(&format!("noalloc-{tag}-{}", std::process::id())).unwrap();
+    let commanding = Arc::new(AtomicBool::new(run.commander));
+    let commander = run.commander.then(|| {
+        let (names, on) = (names.clone(), Arc::clone(&commanding));
+        std::thread::spawn(move || {
+            let ports = balbot_wire::ports::CommanderPorts::open("noalloc-commander", &names).unwrap();
+            let mut seq = 0;
+            while on.load(Ordering::Relaxed) {
+                seq += 1;
+                let v = if seq % 200 < 100 { 0.2 } else { -0.2 };
+                let cmd = balbot_wire::MotionCommand {
+                    seq,
+                    publish_time_ns: balbot_wire::clock::monotonic_ns(),
+                    mode: balbot_wire::motion_mode::VELOCITY,
+                    v_m_s: v,
+                    ..Default::default()
+                };
+                ports.command.send_copy(cmd).unwrap();
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            seq
+        })
+    });
     let (ready_tx, ready_rx) = mpsc::channel();
     let (controller_names, controller_scenario) = (names.clone(), scenario.clone());
     let (wait, pause) = (run.wait, run.controller_pause);
@@ -237,6 +264,10 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
     let after = audit(false);
     assert!(plant.finish_records().is_none());
     let (controller_own, controller_upstream, controller_answers, controller_stats) = controller.join().unwrap();
+    commanding.store(false, Ordering::Relaxed);
+    if let Some(c) = commander {
+        assert!(c.join().unwrap() > 0);
+    }
     Audit {
         plant_own: after.0 - before.0,
         plant_upstream: after.1 - before.1,
@@ -272,11 +303,33 @@ fn lockstep_loops_do_not_allocate_per_tick() {
             apply: ApplyMode::SameTick,
             plant_stall: None,
             controller_pause: None,
+            scenario: "paper-fig3",
+            commander: false,
         };
         let a = audited_run(&run, tag);
         assert_eq!(a.plant.answered_in_time, 5_001, "every tick went through the loop");
         assert_no_own_allocations(&format!("lockstep {tag}"), &a);
     }
+}
+
+/// The outer loops, the command intake with a live commander, the deadman
+/// and the plant's raw IMU estimator, in real time at 1 kHz.
+#[test]
+fn motion_loops_with_a_commander_do_not_allocate_per_tick() {
+    let run = Run {
+        lockstep: false,
+        ticks: 3_000,
+        wait: WaitMode::Event,
+        apply: ApplyMode::SameTick,
+        plant_stall: None,
+        controller_pause: None,
+        scenario: "hold-position-real",
+        commander: true,
+    };
+    let a = audited_run(&run, "motion");
+    println!("motion: {} commands taken, {} rejected", a.controller.commands_taken, a.controller.commands_rejected);
+    assert!(a.controller.commands_taken > 100, "the commander's commands were taken: {}", a.controller.commands_taken);
+    assert_no_own_allocations("motion with a commander", &a);
 }
 
 /// Real time at 1 kHz with the faults a robot meets: the controller stalls
@@ -292,6 +345,8 @@ fn real_time_loops_do_not_allocate_through_misses_safe_mode_overruns_and_outages
             apply,
             plant_stall: Some((2_000, Duration::from_millis(60))),
             controller_pause: Some((1_000, Duration::from_millis(40))),
+            scenario: "paper-fig3",
+            commander: false,
         };
         let a = audited_run(&run, apply.name());
         let (p, c) = (&a.plant, &a.controller);
