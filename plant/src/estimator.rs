@@ -68,6 +68,14 @@ pub struct TiltEstimator {
     last: ImuReading,
 }
 
+/// What an ideal accelerometer at the axle reads along the body's forward
+/// and up axes, leaning `alpha_rad` while the axle accelerates forward by
+/// `forward_m_s2`: (ẍ cos α − g sin α, ẍ sin α + g cos α) [m/s²].
+pub fn specific_force_m_s2(alpha_rad: f64, forward_m_s2: f64, g_m_s2: f64) -> (f64, f64) {
+    let (s, c) = alpha_rad.sin_cos();
+    (forward_m_s2 * c - g_m_s2 * s, forward_m_s2 * s + g_m_s2 * c)
+}
+
 /// The accelerometer's tilt, right only at rest: atan2(−f_x, f_z) [rad].
 pub fn accelerometer_tilt_rad(r: &ImuReading) -> f64 {
     (-r.accel_x_m_s2).atan2(r.accel_z_m_s2)
@@ -178,11 +186,8 @@ mod tests {
         for k in 0..20_000 {
             let t = k as f64 * cfg.period_s;
             let distance = 0.5 * accel * t * t;
-            let imu = ImuReading {
-                gyro_rad_s: bias,
-                accel_x_m_s2: accel * alpha.cos() - cfg.g_m_s2 * alpha.sin(),
-                accel_z_m_s2: accel * alpha.sin() + cfg.g_m_s2 * alpha.cos(),
-            };
+            let (fx, fz) = specific_force_m_s2(alpha, accel, cfg.g_m_s2);
+            let imu = ImuReading { gyro_rad_s: bias, accel_x_m_s2: fx, accel_z_m_s2: fz };
             last = est.update((distance / step).round() * step, &imu);
             accel_only = accelerometer_tilt_rad(&imu);
         }

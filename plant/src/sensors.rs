@@ -6,7 +6,7 @@
 //! scenario gives the same readings. Fixed-size buffers: no heap after
 //! construction.
 
-use crate::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
+use crate::estimator::{specific_force_m_s2, EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_model::params::MAX_DELAY_PERIODS;
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, SensorModel};
@@ -79,13 +79,11 @@ impl Sensors {
     /// The raw IMU's reading of the true state (None without a raw IMU).
     fn imu_reading(&mut self, truth: &RobotState, accel: &BodyAccel) -> Option<ImuReading> {
         let imu = self.model?.imu?;
-        let (s, c) = truth.alpha().sin_cos();
-        let g = self.g_m_s2;
-        let a = accel.forward_m_s2;
+        let (fx, fz) = specific_force_m_s2(truth.alpha(), accel.forward_m_s2, self.g_m_s2);
         Some(ImuReading {
             gyro_rad_s: truth.alpha_dot + imu.gyro_bias_rad_s + gaussian(&mut self.rng, imu.gyro_noise_rad_s),
-            accel_x_m_s2: a * c - g * s + imu.accel_bias_m_s2 + gaussian(&mut self.rng, imu.accel_noise_m_s2),
-            accel_z_m_s2: a * s + g * c + gaussian(&mut self.rng, imu.accel_noise_m_s2),
+            accel_x_m_s2: fx + imu.accel_bias_m_s2 + gaussian(&mut self.rng, imu.accel_noise_m_s2),
+            accel_z_m_s2: fz + gaussian(&mut self.rng, imu.accel_noise_m_s2),
         })
     }
 

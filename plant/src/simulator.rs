@@ -3,6 +3,7 @@
 //! real drive applies a setpoint until the next one arrives.
 
 use crate::drive::{Applied, Drive};
+use crate::estimator::{specific_force_m_s2, ImuReading};
 use crate::integrator::rk4_span;
 use crate::sensors::{BodyAccel, Sensors};
 use balbot_model::{Actuation, Model, Push, RobotState, Scenario};
@@ -121,10 +122,24 @@ impl Simulator {
 
     /// What the sensors report of the current state (advances their noise).
     pub fn measure(&mut self) -> RobotState {
+        let accel = self.body_accel();
+        self.sensors.measure_moving(&self.state, &accel)
+    }
+
+    /// The body's acceleration now, under the torque of the last period
+    /// (and the push, if one acts).
+    pub fn body_accel(&self) -> BodyAccel {
         let force = self.push.map_or(0.0, |p| p.force_at(self.t_s()));
         let a = self.model.accel_pushed(self.form, &self.state, &self.last_tau_nm, force);
-        let accel = BodyAccel { forward_m_s2: self.model.forward_speed(&a.eta_dot) };
-        self.sensors.measure_moving(&self.state, &accel)
+        BodyAccel { forward_m_s2: self.model.forward_speed(&a.eta_dot) }
+    }
+
+    /// What an ideal IMU at the axle reads now (no noise, no bias): what a
+    /// stand-in device hands to an adapter's estimator.
+    pub fn ideal_imu(&self) -> ImuReading {
+        let (fx, fz) =
+            specific_force_m_s2(self.state.alpha(), self.body_accel().forward_m_s2, self.model.params.g_m_s2);
+        ImuReading { gyro_rad_s: self.state.alpha_dot, accel_x_m_s2: fx, accel_z_m_s2: fz }
     }
 
     /// What the drives would deliver for `command` now, without advancing them.

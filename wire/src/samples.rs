@@ -120,7 +120,8 @@ pub struct StateSample {
     pub drive_status: u32,
 }
 
-/// Controller → plant, once per state. 80 bytes, alignment 8.
+/// Controller → plant, once per state. 128 bytes, alignment 8: the v2
+/// prefix (80 bytes) and the outer loops' reference.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[type_name("balbot::TorqueCommand::v3")]

@@ -5,9 +5,12 @@
 //! only the [`Backend`] differs. The controller does not change at all.
 //!
 //! This template runs here without hardware: its "device" is a loopback
-//! that answers like a real drive and IMU would (raw encoder counts, IMU
-//! readings in degrees, motor current setpoints in amperes), backed by the
-//! simulator. Replace [`LoopbackDevice`] with your driver (ODrive, moteus,
+//! that answers like a real drive and IMU would (raw encoder counts, a raw
+//! gyro in degrees per second and accelerometer in g, motor current
+//! setpoints in amperes), backed by the simulator. The pitch the wire
+//! carries comes from balbot's [`TiltEstimator`] fed with the gyro, the
+//! accelerometer and the encoders — keep it when your IMU gives raw
+//! readings; skip it if your IMU chip reports an attitude. Replace [`LoopbackDevice`] with your driver (ODrive, moteus,
 //! VESC over CAN/USB/UART; your IMU over SPI/I²C) and keep the rest.
 //!
 //! Start-up and shut-down order, enforced by the shared loop:
@@ -27,6 +30,7 @@ use anyhow::Result;
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, Scenario};
 use balbot_plant::backend::{Backend, BackendError};
+use balbot_plant::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_plant::{app, Applied, Simulator};
 use nalgebra::Vector2;
 use std::f64::consts::PI;
@@ -37,14 +41,20 @@ const ENCODER_CPR: f64 = 4096.0;
 const TORQUE_CONSTANT_NM_PER_A: f64 = 0.05;
 /// The drives' current limit [A]; the adapter clamps before sending.
 const MAX_CURRENT_A: f64 = 20.0;
+/// Standard gravity: the accelerometer's unit [m/s² per g].
+const G_M_S2: f64 = 9.80665;
+/// The IMU's datasheet noise per sample: gyro [°/s], accelerometer [g].
+const GYRO_NOISE_DEG_S: f64 = 0.3;
+const ACCEL_NOISE_G: f64 = 0.005;
 
 /// What a real driver hands back: raw device units.
 struct RawReading {
     encoder_counts: [i64; 2],
     /// Encoder speed as the drive reports it [counts/s].
     encoder_speed_cps: [f64; 2],
-    imu_pitch_deg: f64,
-    imu_pitch_rate_deg_s: f64,
+    gyro_pitch_deg_s: f64,
+    /// Specific force along the body's forward and up axes [g].
+    accel_g: [f64; 2],
 }
 
 /// The stand-in for your drives and IMU. Replace this.
@@ -73,12 +83,13 @@ impl LoopbackDevice {
 
     fn read_raw(&mut self) -> RawReading {
         let s = self.sim.measure();
+        let imu = self.sim.ideal_imu();
         let counts = |phi: f64| (phi / (2.0 * PI) * ENCODER_CPR).round() as i64;
         RawReading {
             encoder_counts: [counts(s.q[q_index::PHI1]), counts(s.q[q_index::PHI2])],
             encoder_speed_cps: [s.eta[0] / (2.0 * PI) * ENCODER_CPR, s.eta[1] / (2.0 * PI) * ENCODER_CPR],
-            imu_pitch_deg: s.q[q_index::ALPHA].to_degrees(),
-            imu_pitch_rate_deg_s: s.alpha_dot.to_degrees(),
+            gyro_pitch_deg_s: imu.gyro_rad_s.to_degrees(),
+            accel_g: [imu.accel_x_m_s2 / G_M_S2, imu.accel_z_m_s2 / G_M_S2],
         }
     }
 
@@ -100,6 +111,9 @@ impl LoopbackDevice {
 struct AdapterBackend {
     device: Option<LoopbackDevice>,
     sim: Option<Simulator>,
+    /// Wheel radius [m]: encoder counts to distance for the estimator.
+    wheel_radius_m: f64,
+    estimator: Option<TiltEstimator>,
 }
 
 impl AdapterBackend {
@@ -122,6 +136,13 @@ impl Backend for AdapterBackend {
         let mut device = LoopbackDevice::open(sim)?;
         device.enable(false); // drives stay off until the controller answers
         self.device = Some(device);
+        self.estimator = Some(TiltEstimator::new(EstimatorConfig {
+            period_s: period_ns as f64 * 1e-9,
+            g_m_s2: G_M_S2,
+            gyro_noise_rad_s: GYRO_NOISE_DEG_S.to_radians(),
+            accel_noise_m_s2: ACCEL_NOISE_G * G_M_S2,
+            encoder_step_m: self.wheel_radius_m * 2.0 * PI / ENCODER_CPR,
+        }));
         Ok(())
     }
 
@@ -142,9 +163,22 @@ impl Backend for AdapterBackend {
         s.q[q_index::THETA] = theta;
         s.q[q_index::PHI1] = rad(raw.encoder_counts[0] as f64);
         s.q[q_index::PHI2] = rad(raw.encoder_counts[1] as f64);
-        s.q[q_index::ALPHA] = raw.imu_pitch_deg.to_radians();
         s.eta = Vector2::new(rad(raw.encoder_speed_cps[0]), rad(raw.encoder_speed_cps[1]));
-        s.alpha_dot = raw.imu_pitch_rate_deg_s.to_radians();
+        // Pitch from the raw IMU, the body's own acceleration taken out
+        // with the encoders' distance.
+        let distance_m = self.wheel_radius_m * (s.q[q_index::PHI1] + s.q[q_index::PHI2]) / 2.0;
+        let imu = ImuReading {
+            gyro_rad_s: raw.gyro_pitch_deg_s.to_radians(),
+            accel_x_m_s2: raw.accel_g[0] * G_M_S2,
+            accel_z_m_s2: raw.accel_g[1] * G_M_S2,
+        };
+        let estimator = self
+            .estimator
+            .as_mut()
+            .ok_or(BackendError { backend: "adapter-template", reason: "not configured".into() })?;
+        let tilt = estimator.update(distance_m, &imu);
+        s.q[q_index::ALPHA] = tilt.alpha_rad;
+        s.alpha_dot = tilt.alpha_dot_rad_s;
         Ok(s)
     }
 
@@ -166,6 +200,11 @@ impl Backend for AdapterBackend {
 
 fn main() -> std::process::ExitCode {
     app::main_with("balbot-adapter-template", |scenario: &Scenario| {
-        Ok(AdapterBackend { device: None, sim: Some(Simulator::for_scenario(scenario)) })
+        Ok(AdapterBackend {
+            device: None,
+            sim: Some(Simulator::for_scenario(scenario)),
+            wheel_radius_m: scenario.robot.r_m,
+            estimator: None,
+        })
     })
 }
