@@ -170,20 +170,10 @@ fn figure_eight_in_two_processes_lockstep_equals_balbot_sim() {
     let dir = tempfile::tempdir().unwrap();
     let inst = common::unique_instance("fig8");
     let out = dir.path().join("run");
-    let o = balbot(&[
-        "run",
-        "figure-eight",
-        "--lockstep",
-        "--duration",
-        "15",
-        "--instance",
-        &inst,
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = balbot(&["run", "figure-eight", "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
     assert_ok("balbot run figure-eight --lockstep", &o);
     let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
-    let one = simulate(&builtin("figure-eight").with_overrides(None, Some(15.0)).unwrap()).unwrap();
+    let one = simulate(&builtin("figure-eight")).unwrap();
     let d = max_diff(&two, &one);
     println!("figure-eight, lockstep vs balbot sim: max difference {d:e} over {} rows", one.len());
     assert!(d <= 1e-9, "lockstep differs from balbot sim by {d:e}");

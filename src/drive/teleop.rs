@@ -93,3 +93,18 @@ pub fn run(args: &DriveArgs) -> Result<()> {
     println!();
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_step_speed_and_yaw_rate_and_space_stops() {
+        assert_eq!(key(KeyCode::Up, 0.0, 0.0), Some((SPEED_STEP_M_S, 0.0)));
+        assert_eq!(key(KeyCode::Char('s'), 0.1, 0.0), Some((0.1 - SPEED_STEP_M_S, 0.0)));
+        assert_eq!(key(KeyCode::Char('a'), 0.0, 0.0), Some((0.0, YAW_STEP_RAD_S)));
+        assert_eq!(key(KeyCode::Right, 0.0, 0.0), Some((0.0, -YAW_STEP_RAD_S)));
+        assert_eq!(key(KeyCode::Char(' '), 0.3, 0.4), Some((0.0, 0.0)));
+        assert_eq!(key(KeyCode::Char('x'), 0.3, 0.4), None);
+    }
+}
