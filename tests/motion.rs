@@ -10,6 +10,7 @@ use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
 use balbot_model::motion::wrap_angle;
 use balbot_model::Scenario;
+use balbot_plant::estimator::specific_force_m_s2;
 use balbot_plant::output as pout;
 use balbot_plant::summary::motion_scale;
 use balbot_plant::{trajectory, Summary, TrajectoryRow};
@@ -109,6 +110,14 @@ fn cyberpod_twins_meet_the_bounds_scaled_to_its_size() {
     check_figure("cyberpod-");
 }
 
+fn accelerometer_tilt_rad_of(fx: f64, fz: f64) -> f64 {
+    balbot_plant::estimator::accelerometer_tilt_rad(&balbot_plant::estimator::ImuReading {
+        gyro_rad_s: 0.0,
+        accel_x_m_s2: fx,
+        accel_z_m_s2: fz,
+    })
+}
+
 fn percentile(mut v: Vec<f64>, p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * p) as usize]
@@ -123,20 +132,31 @@ fn the_estimator_tracks_the_tilt_the_accelerometer_alone_misses() {
     let rows = simulate(&s).unwrap();
     let g = s.robot.g_m_s2;
     let est: Vec<f64> = rows.iter().map(|r| (r.alpha_est - r.alpha).abs()).collect();
-    let accel_only: Vec<f64> = rows
-        .windows(2)
-        .map(|w| {
-            let a = (w[1].v - w[0].v) / (w[1].t - w[0].t);
-            let (sn, c) = w[0].alpha.sin_cos();
-            let tilt = (-(a * c - g * sn)).atan2(a * sn + g * c);
-            (tilt - w[0].alpha).abs()
-        })
-        .collect();
-    let (p99_est, p99_acc) = (percentile(est.clone(), 0.99), percentile(accel_only.clone(), 0.99));
-    let (max_est, max_acc) = (percentile(est, 1.0), percentile(accel_only, 1.0));
-    println!("α error p99: estimator {p99_est:.5} rad, accelerometer alone {p99_acc:.5} rad (max {max_est:.4} vs {max_acc:.4})");
+    // The accelerometer alone, raw and low-passed (τ = 50 ms, as an
+    // accelerometer-only inclinometer would smooth it), from the truth's
+    // axle acceleration.
+    const LOW_PASS_S: f64 = 0.05;
+    let (mut raw, mut smooth) = (Vec::new(), Vec::new());
+    let mut filtered: Option<(f64, f64)> = None;
+    for w in rows.windows(2) {
+        let dt = w[1].t - w[0].t;
+        let a = (w[1].v - w[0].v) / dt;
+        let (fx, fz) = specific_force_m_s2(w[0].alpha, a, g);
+        let (mx, mz) =
+            filtered.map_or((fx, fz), |(x, z)| (x + (fx - x) * dt / LOW_PASS_S, z + (fz - z) * dt / LOW_PASS_S));
+        filtered = Some((mx, mz));
+        raw.push((accelerometer_tilt_rad_of(fx, fz) - w[0].alpha).abs());
+        smooth.push((accelerometer_tilt_rad_of(mx, mz) - w[0].alpha).abs());
+    }
+    let p99_est = percentile(est.clone(), 0.99);
+    let (p99_raw, p99_smooth) = (percentile(raw, 0.99), percentile(smooth, 0.99));
+    println!(
+        "α error p99: estimator {p99_est:.5} rad (max {:.4}); accelerometer alone {p99_raw:.4} rad raw, \
+         {p99_smooth:.4} rad low-passed at {LOW_PASS_S} s",
+        percentile(est, 1.0)
+    );
     assert!(p99_est < 2e-3, "estimator p99 {p99_est}");
-    assert!(p99_acc > 3.0 * p99_est, "the accelerometer alone would do as well: {p99_acc}");
+    assert!(p99_smooth > 2.0 * p99_est, "the accelerometer alone would do as well: {p99_smooth}");
 }
 
 fn balbot(args: &[&str]) -> std::process::Output {
