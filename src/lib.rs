@@ -8,6 +8,8 @@ pub mod merge;
 pub mod observer;
 pub mod offline;
 pub mod plot;
+pub mod record;
+pub mod replay;
 pub mod report;
 pub mod soak;
 pub mod status;

@@ -35,6 +35,28 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// Record a running robot's states, torques and commands to an MCAP file.
+    Record {
+        /// The MCAP file to write.
+        file: PathBuf,
+        /// Robot instance to record.
+        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
+        instance: String,
+        /// The scenario the robot runs (recorded as metadata, for replay).
+        #[arg(long)]
+        scenario: Option<String>,
+    },
+    /// Re-run a controller on a recording's states and compare its torques with the recorded ones.
+    Replay {
+        /// The MCAP file (from `balbot run --record` or `balbot record --scenario`).
+        file: PathBuf,
+        /// Another controller binary to replay against (default: balbot-controller beside this binary).
+        #[arg(long)]
+        controller: Option<PathBuf>,
+        /// Accept a file cut short (a recorder killed mid-run): replay up to its last chunk.
+        #[arg(long)]
+        lenient: bool,
+    },
     /// Command a running robot: teleop from the terminal, or --script FILE.
     Drive(balbot::drive::DriveArgs),
     /// A long two-process run judged on memory, lost samples and safe-mode entries.
@@ -117,6 +139,10 @@ struct RunArgs {
     /// SIGINT/SIGTERM (Ctrl-C), in bounded memory.
     #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
+    /// Record the run's states, torques and commands to this MCAP file
+    /// (a subscriber in the launcher: the loop does not wait for it).
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// When the plant applies the torque answering state k: same-tick (by the
     /// deadline within tick k) or next-tick (at tick k + 1, a fieldbus drive's timing).
     #[arg(long)]
@@ -164,6 +190,8 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Sim { scenario, duration, apply, out } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
+        Command::Replay { file, controller, lenient } => replay(&file, controller.as_deref(), lenient),
         Command::Drive(args) => balbot::drive::run(&args),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
@@ -227,6 +255,7 @@ fn run(cli: Cli) -> Result<()> {
                 anyhow::bail!("--minutes must be positive, got {minutes}");
             }
             let args = RunArgs {
+                record: None,
                 scenario,
                 rate: Some(rate),
                 duration: Some(minutes * 60.0),
@@ -287,8 +316,73 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
     Ok(())
 }
 
+type RecorderThread = (
+    PathBuf,
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::thread::JoinHandle<Result<balbot::record::recorder::RecordStats>>,
+);
+
+/// `run --record`: a recorder thread subscribed before the plant starts
+/// (it catches tick 0), ending at the plant's final state or when told.
+fn start_recorder(file: &Path, scenario: &Scenario, name: &str, instance: &str) -> Result<RecorderThread> {
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let meta = balbot::record::recorder::run_metadata(Some(scenario), Some(name), instance);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let (f, i, d) = (file.to_path_buf(), instance.to_string(), std::sync::Arc::clone(&done));
+    let handle = std::thread::spawn(move || {
+        balbot::record::recorder::record(&f, &i, meta, &d, || {
+            let _ = tx.send(());
+        })
+    });
+    if rx.recv().is_err() {
+        // The thread ended before subscribing: its error says why.
+        let err = handle.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?.err();
+        anyhow::bail!(
+            "--record {}: {}",
+            file.display(),
+            err.map_or("the recorder stopped".to_string(), |e| format!("{e:#}"))
+        );
+    }
+    Ok((file.to_path_buf(), done, handle))
+}
+
 /// Most restarts `--respawn` may allow.
 const MAX_RESPAWN: u32 = 100;
+
+fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
+    let loaded = scenario.map(Scenario::load).transpose()?;
+    let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
+    let meta = balbot::record::recorder::run_metadata(loaded.as_ref(), scenario, instance);
+    let s = balbot::record::recorder::record(file, instance, meta, &stop, || {
+        eprintln!("balbot record: recording robot `{instance}` to {} (Ctrl-C ends it)", file.display())
+    })?;
+    report_recording(file, &s);
+    Ok(())
+}
+
+fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {
+    eprintln!(
+        "balbot record: {} states, {} torques, {} commands to {}; {} state(s) lost{}",
+        s.states,
+        s.torques,
+        s.commands,
+        file.display(),
+        s.lost_states,
+        if s.lost_states > 0 { " (the recorder fell behind: its subscriber overflowed)" } else { "" }
+    );
+}
+
+fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<()> {
+    let o = balbot::replay::replay(file, controller, lenient)?;
+    println!("torques: {} compared, {} differ", o.compared, o.differ);
+    if let Some(first) = &o.first {
+        println!("first difference: {first}");
+    }
+    if o.differ > 0 || o.compared == 0 {
+        std::process::exit(1);
+    }
+    Ok(())
+}
 
 fn run_two_processes(args: RunArgs) -> Result<()> {
     // Validate everything before any process or shared memory exists.
@@ -323,8 +417,15 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
-    let outcome =
-        balbot::supervisor::supervise(&spec, &names, scenario.ticks(), scenario.spec.control_period_s, &stop)?;
+    let recorder =
+        args.record.as_ref().map(|file| start_recorder(file, &scenario, &args.scenario, &spec.instance)).transpose()?;
+    let outcome = balbot::supervisor::supervise(&spec, &names, scenario.ticks(), scenario.spec.control_period_s, &stop);
+    if let Some((file, done, handle)) = recorder {
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        let stats = handle.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))??;
+        report_recording(&file, &stats);
+    }
+    let outcome = outcome?;
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;
     let text = report::build(&scenario, &args.out, &outcome, &merged)?;
     std::fs::write(args.out.join(report::REPORT_TXT), &text).context("writing report.txt")?;

@@ -1,0 +1,156 @@
+//! `balbot replay FILE.mcap`: the recorded states, in order, played to a
+//! controller in lockstep on a private instance — balbot's own
+//! `balbot-controller` by default, any build with `--controller CMD` — and
+//! its torques compared with the recorded ones, bit for bit. The
+//! controller runs exactly as on the robot (same binary, same screening),
+//! so a difference is a difference in the controller, not in the harness.
+
+use crate::record::reader::{self, Recording};
+use anyhow::{anyhow, bail, Context, Result};
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::ports::PlantPorts;
+use balbot_wire::services::ServiceNames;
+use balbot_wire::wait::{EventWait, Wake};
+use balbot_wire::{state_flags, TorqueCommand};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How long a controller may take to connect, and to answer one state.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+const ANSWER_TIMEOUT_NS: u64 = 5_000_000_000;
+
+/// What a replay found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub compared: usize,
+    pub differ: usize,
+    /// The first difference, described.
+    pub first: Option<String>,
+}
+
+/// The scenario argument for the controller: a built-in's name, or the
+/// recorded file text written next to the replay's output.
+fn scenario_arg(rec: &Recording, file: &Path, work: &Path) -> Result<String> {
+    let Some(name) = rec.metadata.get("scenario") else {
+        bail!("{}: the recording names no scenario (record with `balbot run --record`)", file.display());
+    };
+    if balbot_model::builtin::scenario_text(name).is_some() {
+        return Ok(name.clone());
+    }
+    let text = rec.metadata.get("scenario_toml").ok_or_else(|| {
+        anyhow!("{}: scenario `{name}` is not built in and its text was not recorded", file.display())
+    })?;
+    let path = work.join("recorded-scenario.toml");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path.display().to_string())
+}
+
+fn spawn_controller(binary: &Path, scenario: &str, instance: &str, out: &Path) -> Result<Child> {
+    Command::new(binary)
+        .args([scenario, "--instance", instance, "--wait", "event", "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting the controller {}", binary.display()))
+}
+
+fn same(a: &TorqueCommand, b: &TorqueCommand) -> Option<String> {
+    let pairs = [
+        ("tau_nm[0]", a.tau_nm[0], b.tau_nm[0]),
+        ("tau_nm[1]", a.tau_nm[1], b.tau_nm[1]),
+        ("alpha_d_rad", a.alpha_d_rad, b.alpha_d_rad),
+        ("e_alpha_rad", a.e_alpha_rad, b.e_alpha_rad),
+    ];
+    for (name, x, y) in pairs {
+        if x.to_bits() != y.to_bits() {
+            return Some(format!("{name}: recorded {x:e}, replayed {y:e}"));
+        }
+    }
+    (a.flags != b.flags).then(|| format!("flags: recorded {:#x}, replayed {:#x}", a.flags, b.flags))
+}
+
+/// Replay `file` against `controller` (default: the sibling `balbot-controller`).
+pub fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<Outcome> {
+    let rec = reader::read(file, lenient)?;
+    if rec.states.is_empty() {
+        bail!("{}: no states recorded", file.display());
+    }
+    let work = std::env::temp_dir().join(format!("balbot-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&work).with_context(|| format!("creating {}", work.display()))?;
+    let scenario = scenario_arg(&rec, file, &work)?;
+    let binary: PathBuf = match controller {
+        Some(c) => c.to_path_buf(),
+        None => crate::launch::sibling_binary("balbot-controller")?,
+    };
+    let instance = format!("replay-{}", std::process::id());
+    let names = ServiceNames::new(&instance)?;
+    let plant = PlantPorts::open("replay", &names)?;
+    let mut child = spawn_controller(&binary, &scenario, &instance, &work.join("controller"))?;
+    let outcome = serve(&plant, &rec, &mut child);
+    let _ = child.kill();
+    let _ = child.wait();
+    let _ = std::fs::remove_dir_all(&work);
+    outcome
+}
+
+fn wait_connected(plant: &PlantPorts, child: &mut Child) -> Result<()> {
+    let start = Instant::now();
+    while !plant.services.controller_connected() {
+        if let Some(status) = child.try_wait()? {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                use std::io::Read;
+                let _ = e.read_to_string(&mut err);
+            }
+            bail!("the controller exited ({status}) before connecting: {}", err.trim());
+        }
+        if start.elapsed() > CONNECT_TIMEOUT {
+            bail!("the controller did not connect within {CONNECT_TIMEOUT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}
+
+fn serve(plant: &PlantPorts, rec: &Recording, child: &mut Child) -> Result<Outcome> {
+    wait_connected(plant, child)?;
+    let recorded: HashMap<u64, TorqueCommand> = rec.torques.iter().map(|t| (t.seq, *t)).collect();
+    let mut out = Outcome { compared: 0, differ: 0, first: None };
+    let last = rec.states.len() - 1;
+    for (i, state) in rec.states.iter().enumerate() {
+        let mut s = *state;
+        s.publish_time_ns = monotonic_ns();
+        s.flags |= state_flags::LOCKSTEP;
+        if i == last {
+            s.flags |= state_flags::FINAL;
+        }
+        plant.state.send_copy(s).map_err(|e| anyhow!("publishing state {}: {e:?}", s.seq))?;
+        plant.state_ready.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
+        let answer = answer(plant, s.seq)?;
+        if let Some(original) = recorded.get(&s.seq) {
+            out.compared += 1;
+            if let Some(d) = same(original, &answer) {
+                out.differ += 1;
+                out.first.get_or_insert(format!("state {} (plant time {:.3} s): {d}", s.seq, s.plant_time_s()));
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn answer(plant: &PlantPorts, seq: u64) -> Result<TorqueCommand> {
+    let deadline = monotonic_ns() + ANSWER_TIMEOUT_NS;
+    loop {
+        while let Some(t) = plant.torque.receive().map_err(|e| anyhow!("receiving torque: {e:?}"))? {
+            if t.seq == seq {
+                return Ok(*t);
+            }
+        }
+        if EventWait::PRECISE.until(&plant.torque_ready, deadline) == Wake::Deadline && monotonic_ns() >= deadline {
+            bail!("the controller did not answer state {seq} within 5 s");
+        }
+    }
+}
