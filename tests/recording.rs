@@ -1,0 +1,193 @@
+//! Recordings: `balbot run --record` read back by the standard `mcap`
+//! reader (Python's, no balbot code) against `trajectory.csv`; replay
+//! against the controller that ran and against a changed one; a recorder
+//! killed with `kill -9`; files that are not recordings refused by name.
+
+mod common;
+
+use balbot::record::reader;
+use balbot_plant::output as pout;
+use balbot_plant::trajectory;
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+fn balbot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_balbot")).args(args).output().expect("balbot runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// The standard reader's dump: (topic, seq) → the values it read.
+struct Dump {
+    values: HashMap<(String, u64), Vec<f64>>,
+    counts: HashMap<String, usize>,
+    complete: bool,
+}
+
+fn python_dump(file: &Path) -> Dump {
+    let tool = concat!(env!("CARGO_MANIFEST_DIR"), "/python/tools/mcap_dump.py");
+    let o = Command::new("python3").arg(tool).arg(file).output().expect("python3 runs");
+    assert!(o.status.success(), "mcap_dump.py: {}", text(&o));
+    let mut d = Dump { values: HashMap::new(), counts: HashMap::new(), complete: false };
+    for line in String::from_utf8_lossy(&o.stdout).lines() {
+        if let Some(rest) = line.strip_prefix("# ") {
+            let mut it = rest.split_whitespace();
+            match (it.next(), it.next()) {
+                (Some("complete"), Some(v)) => d.complete = v == "True",
+                (Some(topic), Some(n)) if topic.starts_with('/') => {
+                    d.counts.insert(topic.to_string(), n.parse().unwrap());
+                }
+                _ => {}
+            }
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let values = f[3..].iter().filter(|s| !s.is_empty()).map(|s| s.parse().unwrap()).collect();
+        d.values.insert((f[0].to_string(), f[2].parse().unwrap()), values);
+    }
+    d
+}
+
+#[test]
+fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, file) = (dir.path().join("run"), dir.path().join("run.mcap"));
+    let inst = common::unique_instance("rec");
+    let o = balbot(&[
+        "run",
+        "paper-fig3",
+        "--duration",
+        "5",
+        "--instance",
+        &inst,
+        "--out",
+        out.to_str().unwrap(),
+        "--record",
+        file.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
+    let ticks = 5001usize;
+    let dump = python_dump(&file);
+    assert!(dump.complete);
+    let (states, torques) = (dump.counts["/state"], dump.counts["/torque"]);
+    println!("recorded {states} states and {torques} torques of {ticks} ticks ({} CSV rows)", rows.len());
+    assert!(states * 100 >= ticks * 99 && torques * 100 >= ticks * 99, "{states} / {torques} of {ticks}");
+
+    // Row for row: α of every recorded state, and the torque of every
+    // answer the plant applied (the next state's applied_seq says which).
+    let rec = reader::read(&file, false).unwrap();
+    let period = 1e-3;
+    let by_tick: HashMap<u64, &balbot_plant::TrajectoryRow> =
+        rows.iter().map(|r| ((r.t / period).round() as u64, r)).collect();
+    let mut compared = (0, 0);
+    for s in &rec.states {
+        let row = by_tick[&s.seq];
+        assert_eq!(dump.values[&("/state".to_string(), s.seq)][0], row.alpha, "α at tick {}", s.seq);
+        compared.0 += 1;
+        let applied = s.applied_seq;
+        if s.seq > 0 && applied == s.seq - 1 {
+            if let (Some(tau), Some(prev)) = (dump.values.get(&("/torque".to_string(), applied)), by_tick.get(&applied))
+            {
+                if !s.has(balbot_wire::state_flags::SATURATED) {
+                    assert_eq!((tau[0], tau[1]), (prev.tau1, prev.tau2), "τ at tick {applied}");
+                    compared.1 += 1;
+                }
+            }
+        }
+    }
+    println!("equal to trajectory.csv: α of {} states, τ of {} applied answers", compared.0, compared.1);
+    assert!(compared.1 * 100 >= ticks * 95);
+
+    let o = balbot(&["replay", file.to_str().unwrap()]);
+    println!("{}", text(&o));
+    assert!(o.status.success() && text(&o).contains(&format!("torques: {torques} compared, 0 differ")), "{}", text(&o));
+
+    // Another controller: the same binary with a changed gain.
+    let changed = dir.path().join("changed.toml");
+    let fig3 = balbot_model::builtin::scenario_text("paper-fig3").unwrap();
+    std::fs::write(&changed, fig3.replace("k_p = 100.0", "k_p = 101.0")).unwrap();
+    assert!(std::fs::read_to_string(&changed).unwrap().contains("k_p = 101.0"));
+    let wrapper = dir.path().join("changed-controller.sh");
+    let controller = common::binary("balbot-controller");
+    std::fs::write(
+        &wrapper,
+        format!("#!/bin/sh\nshift\nexec '{}' '{}' \"$@\"\n", controller.display(), changed.display()),
+    )
+    .unwrap();
+    Command::new("chmod").arg("+x").arg(&wrapper).status().unwrap();
+    let o = balbot(&["replay", file.to_str().unwrap(), "--controller", wrapper.to_str().unwrap()]);
+    let t = text(&o);
+    println!("{t}");
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    let differ: usize = t.split(" compared, ").nth(1).and_then(|r| r.split(' ').next()).unwrap().parse().unwrap();
+    assert!(differ > 0 && t.contains("first difference: state"), "{t}");
+}
+
+#[test]
+fn a_recorder_killed_mid_run_leaves_a_file_readable_to_its_last_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, file) = (dir.path().join("run"), dir.path().join("cut.mcap"));
+    let inst = common::unique_instance("reckill");
+    let run = common::spawn(
+        "balbot",
+        &["run", "paper-fig3", "--duration", "6", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    let mut tick = common::Tick::attach(&inst);
+    assert!(common::wait_until(Duration::from_secs(20), || tick.poll().is_some()));
+    let mut recorder =
+        common::spawn("balbot", &["record", file.to_str().unwrap(), "--instance", &inst, "--scenario", "paper-fig3"]);
+    std::thread::sleep(Duration::from_secs(3));
+    common::kill9(&mut recorder);
+    let o = common::finish(run, Duration::from_secs(60));
+    assert!(o.status.success(), "{}", text(&o));
+    let dump = python_dump(&file);
+    assert!(!dump.complete, "a killed recorder leaves no footer");
+    let states = dump.counts.get("/state").copied().unwrap_or(0);
+    println!("the standard reader read {states} states from the killed recorder's file");
+    assert!(states >= 1000, "{states} states before the kill");
+    let lenient = reader::read(&file, true).unwrap();
+    assert!(lenient.truncated && lenient.states.len() == states);
+    // Refused without --lenient, by name and reason.
+    let o = balbot(&["replay", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("cut.mcap") && text(&o).contains("truncated"), "{}", text(&o));
+    // The loop saw nothing of it.
+    let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
+    assert!(report.contains("0 seq gaps (plant), 0 seq gaps (controller), 0 records dropped"), "{report}");
+}
+
+#[test]
+fn files_that_are_not_balbot_recordings_are_refused_by_name_and_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let text_file = dir.path().join("notes.mcap");
+    std::fs::write(&text_file, "not an mcap file\n").unwrap();
+    let o = balbot(&["replay", text_file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("notes.mcap: not an MCAP file"), "{}", text(&o));
+
+    // A recording of another wire version.
+    let old = dir.path().join("v2.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&old).unwrap())).unwrap();
+    let mut meta = balbot::record::recorder::run_metadata(None, Some("paper-fig3"), "x");
+    meta.metadata.insert("wire_version".into(), "2".into());
+    w.write_metadata(&meta).unwrap();
+    w.finish().unwrap();
+    drop(w);
+    let o = balbot(&["replay", old.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("v2.mcap: recorded with balbot wire 2"), "{}", text(&o));
+
+    // MCAP, but not balbot's.
+    let other = dir.path().join("other.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&other).unwrap())).unwrap();
+    w.finish().unwrap();
+    drop(w);
+    let o = balbot(&["replay", other.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("other.mcap: no `balbot.run` metadata"), "{}", text(&o));
+}
