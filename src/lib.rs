@@ -5,6 +5,7 @@ pub mod check_plant;
 pub mod drive;
 pub mod launch;
 pub mod merge;
+pub mod monitor;
 pub mod observer;
 pub mod offline;
 pub mod plot;

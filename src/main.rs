@@ -35,6 +35,8 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
+    Monitor(balbot::monitor::MonitorArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
     Record {
         /// The MCAP file to write.
@@ -193,6 +195,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
         Command::Replay { file, controller, lenient } => replay(&file, controller.as_deref(), lenient),
         Command::Drive(args) => balbot::drive::run(&args),
+        Command::Monitor(args) => balbot::monitor::run(&args),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
                 balbot_bench::suite::SuiteSpec::quick(out)

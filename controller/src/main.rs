@@ -61,7 +61,9 @@ fn run(args: ControllerArgs) -> Result<()> {
         fall_limit_rad: args.fall_limit,
         command_timeout_s: args.command_timeout,
     };
-    let mut lp = ControllerLoop::new(cfg, controller, events)?;
+    let stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::CONTROLLER)
+        .context("starting the stats writer")?;
+    let mut lp = ControllerLoop::new(cfg, controller, events)?.with_stats(stats);
     lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);
     lp.stats.rss_end_kb = rss_kb();

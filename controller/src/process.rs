@@ -16,6 +16,7 @@ use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
 use balbot_runtime::record::RecordSink;
+use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{ControllerPorts, PortError};
@@ -40,6 +41,8 @@ pub enum ControllerError {
     Ports(#[from] PortError),
     #[error("iceoryx2 {what}: {detail}")]
     Ipc { what: &'static str, detail: String },
+    #[error("starting a record writer: {0}")]
+    Writer(#[from] std::io::Error),
 }
 
 fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> ControllerError {
@@ -232,6 +235,9 @@ pub struct ControllerLoop {
     event_wait: EventWait,
     /// Motion commands, when the controller runs outer loops.
     commands: Option<Commands>,
+    /// Per-state timings to the stats service's writer.
+    stats_sink: RecordSink<TickTiming>,
+    last_compute_ns: u64,
 }
 
 /// The command subscriber and its screening.
@@ -292,6 +298,8 @@ impl ControllerLoop {
             cpu_start: None,
             event_wait,
             commands,
+            stats_sink: RecordSink::discard(64)?,
+            last_compute_ns: balbot_runtime::stats::NONE,
         })
     }
 
@@ -510,7 +518,8 @@ impl ControllerLoop {
                 LawOutput::default()
             }
         };
-        self.latency.compute.record_ns(monotonic_ns().saturating_sub(t0));
+        self.last_compute_ns = monotonic_ns().saturating_sub(t0);
+        self.latency.compute.record_ns(self.last_compute_ns);
         flags |= match out.status {
             LawStatus::Ok => 0,
             LawStatus::Singular => torque_flags::SINGULAR,
@@ -525,6 +534,31 @@ impl ControllerLoop {
             self.stats.reinitialisations += 1;
         }
         (out, flags)
+    }
+
+    /// Send this state's timings to a stats writer (the process's main
+    /// sets one up; tests leave the discarding one).
+    pub fn with_stats(mut self, sink: RecordSink<TickTiming>) -> Self {
+        self.stats_sink = sink;
+        self
+    }
+
+    /// This state's compute time and the counters after it, to the stats
+    /// writer (a copy into a ring: no work here).
+    fn push_timing(&mut self) {
+        let s = &self.stats;
+        let t = TickTiming {
+            compute_ns: self.last_compute_ns,
+            ticks: s.states_received,
+            answered: s.torques_published,
+            skipped: s.skipped_ticks,
+            safe_mode_ticks: s.safe_mode_states,
+            rejected_inputs: s.rejected_states + s.future_states + s.bad_period_states + s.commands_rejected,
+            restarts: s.new_sessions,
+            ..TickTiming::default()
+        };
+        self.stats_sink.push(t);
+        self.last_compute_ns = balbot_runtime::stats::NONE;
     }
 
     /// Every waiting motion command into the outer loops, then the deadman.
@@ -594,6 +628,7 @@ impl ControllerLoop {
         self.ports.torque_ready.notify().map_err(ipc("notify torque"))?;
         self.stats.torques_published += 1;
         self.latency.receive_to_publish.record_ns(monotonic_ns().saturating_sub(receive_ns));
+        self.push_timing();
         Ok(())
     }
 }

@@ -117,7 +117,11 @@ pub fn sinks_to_dir(
     } else {
         RecordSink::discard(TICK_RING_CAPACITY)?
     };
-    Ok(PlantSinks { ticks, events: RecordSink::spawn("balbot-events", EVENT_RING_CAPACITY, events)? })
+    Ok(PlantSinks {
+        ticks,
+        events: RecordSink::spawn("balbot-events", EVENT_RING_CAPACITY, events)?,
+        stats: RecordSink::discard(64)?,
+    })
 }
 
 pub fn latency_table(latency: &PlantLatency) -> String {

@@ -26,6 +26,7 @@ use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
 use balbot_runtime::record::RecordSink;
+use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{PlantPorts, PortError};
@@ -223,12 +224,18 @@ pub struct PlantLatency {
 pub struct PlantSinks {
     pub ticks: RecordSink<TickRecord>,
     pub events: RecordSink<PlantEvent>,
+    /// Per-tick timings to the stats service's writer (discarded by default).
+    pub stats: RecordSink<TickTiming>,
 }
 
 impl PlantSinks {
     /// Records to nowhere (tests).
     pub fn discard() -> std::io::Result<Self> {
-        Ok(Self { ticks: RecordSink::discard(1024)?, events: RecordSink::discard(64)? })
+        Ok(Self {
+            ticks: RecordSink::discard(1024)?,
+            events: RecordSink::discard(64)?,
+            stats: RecordSink::discard(64)?,
+        })
     }
 }
 
@@ -292,6 +299,8 @@ pub struct PlantLoop<B: Backend> {
     last_valid_tick: Option<u64>,
     rearm: Option<std::sync::Arc<AtomicBool>>,
     event_wait: EventWait,
+    /// This tick's latencies, for the stats service.
+    tick_timing: TickTiming,
 }
 
 impl<B: Backend> PlantLoop<B> {
@@ -326,6 +335,7 @@ impl<B: Backend> PlantLoop<B> {
             last_valid_tick: None,
             rearm: None,
             event_wait,
+            tick_timing: TickTiming::default(),
         })
     }
 
@@ -414,6 +424,7 @@ impl<B: Backend> PlantLoop<B> {
                     scheduled = start + seq * period;
                 }
                 self.latency.jitter.record_ns(now.saturating_sub(scheduled));
+                self.tick_timing.jitter_ns = now.saturating_sub(scheduled);
             }
             let state = self.backend.read(seq)?;
             let decision = match self.cfg.apply {
@@ -435,6 +446,7 @@ impl<B: Backend> PlantLoop<B> {
                 }
             };
             let applied = self.apply(&decision, &state)?;
+            self.push_timing();
             let record = self.tick_record(seq, &state, applied, decision.trace);
             match self.cfg.apply {
                 ApplyMode::SameTick => {
@@ -646,6 +658,7 @@ impl<B: Backend> PlantLoop<B> {
                     ApplyMode::NextTick => a.command.publish_time_ns,
                 };
                 self.latency.round_trip.record_ns(answered_ns.saturating_sub(publish_ns));
+                self.tick_timing.round_trip_ns = answered_ns.saturating_sub(publish_ns);
                 let c = &a.command;
                 match judge(c, a.receive_ns, self.cfg.command_limit_nm) {
                     Verdict::Apply { tau_nm, clamped } => {
@@ -725,6 +738,24 @@ impl<B: Backend> PlantLoop<B> {
         }
         self.last_applied = AppliedRecord { seq: decision.seq, tau_nm: applied.tau_nm };
         Ok(applied.tau_nm)
+    }
+
+    /// This tick's latencies and the counters after it, to the stats
+    /// writer (a copy into a ring: no work here), then reset for the next.
+    fn push_timing(&mut self) {
+        let s = &self.stats;
+        let t = TickTiming {
+            ticks: s.states_published,
+            answered: s.answered_in_time,
+            misses: s.deadline_misses,
+            skipped: s.skipped_ticks,
+            safe_mode_entries: s.safe_mode_entries,
+            safe_mode_ticks: s.safe_mode_ticks,
+            rejected_inputs: s.rejected_commands + s.future_commands,
+            ..self.tick_timing
+        };
+        self.sinks.stats.push(t);
+        self.tick_timing = TickTiming::default();
     }
 
     fn tick_record(

@@ -13,6 +13,7 @@ pub mod latency;
 pub mod probe;
 pub mod realtime;
 pub mod record;
+pub mod stats;
 pub mod wait_mode;
 
 pub use wait_mode::WaitMode;

@@ -8,8 +8,8 @@ use super::script::KEEPALIVE;
 use super::DriveArgs;
 use anyhow::{Context, Result};
 use balbot_model::Goal;
-use crossterm::event::{self, Event, KeyCode, KeyEventKind};
-use crossterm::{cursor, execute, terminal};
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind};
+use ratatui::crossterm::{cursor, execute, terminal};
 use std::io::Write;
 use std::time::{Duration, Instant};
 

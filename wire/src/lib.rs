@@ -70,6 +70,7 @@ mod command;
 pub mod ports;
 mod samples;
 pub mod services;
+mod stats;
 pub mod wait;
 
 pub use command::{command_flags, motion_mode, MotionCommand, COMMAND_TYPE_NAME};
@@ -77,3 +78,4 @@ pub use samples::{
     drive_status, ns_to_s, plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS,
     NO_COMMAND, STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,
 };
+pub use stats::{stats_role, LatencyStats, StatsSample, STATS_TYPE_NAME};

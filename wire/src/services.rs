@@ -7,6 +7,7 @@
 
 use crate::command::{MotionCommand, COMMAND_TYPE_NAME};
 use crate::samples::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
+use crate::stats::{StatsSample, STATS_TYPE_NAME};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError};
@@ -47,6 +48,21 @@ pub const COMMAND_BUFFER: usize = 64;
 pub type StateService = publish_subscribe::PortFactory<ipc::Service, StateSample, ()>;
 /// The torque service (`balbot/<instance>/torque`).
 pub type TorqueService = publish_subscribe::PortFactory<ipc::Service, TorqueCommand, ()>;
+/// A stats service (`balbot/<instance>/stats/…`).
+pub type StatsService = publish_subscribe::PortFactory<ipc::Service, StatsSample, ()>;
+/// A stats subscriber gets the newest at once and keeps a second's worth.
+pub const STATS_BUFFER: usize = 16;
+
+/// Open (or create) a stats service (`names.stats_plant` or
+/// `names.stats_controller`), from any iceoryx2 service variant (the stats
+/// writer thread publishes through `ipc_threadsafe`).
+pub fn stats_service<S: iceoryx2::service::Service>(
+    node: &Node<S>,
+    name: &str,
+) -> Result<publish_subscribe::PortFactory<S, StatsSample, ()>, ServiceError> {
+    sample_service(node, name, STATS_TYPE_NAME, HISTORY_SIZE, STATS_BUFFER)
+}
+
 /// The command service (`balbot/<instance>/command`).
 pub type CommandService = publish_subscribe::PortFactory<ipc::Service, MotionCommand, ()>;
 /// A wake-up event service (`…/state/ready`, `…/torque/ready`).
@@ -96,6 +112,10 @@ pub struct ServiceNames {
     pub torque_ready: String,
     /// `balbot/<instance>/command`: [`MotionCommand`]s, commander → controller.
     pub command: String,
+    /// `balbot/<instance>/stats/plant`: the plant's [`StatsSample`]s at 10 Hz.
+    pub stats_plant: String,
+    /// `balbot/<instance>/stats/controller`: the controller's.
+    pub stats_controller: String,
 }
 
 impl ServiceNames {
@@ -115,6 +135,8 @@ impl ServiceNames {
             state_ready: format!("{base}/state/ready"),
             torque_ready: format!("{base}/torque/ready"),
             command: format!("{base}/command"),
+            stats_plant: format!("{base}/stats/plant"),
+            stats_controller: format!("{base}/stats/controller"),
         })
     }
 }
@@ -145,13 +167,13 @@ fn pubsub_error(service: &str, ours: &'static str, e: PublishSubscribeOpenOrCrea
 }
 
 /// Open (or create) a sample service with balbot's QoS — the one place it is set.
-fn sample_service<T: core::fmt::Debug + ZeroCopySend>(
-    node: &Node<ipc::Service>,
+fn sample_service<S: iceoryx2::service::Service, T: core::fmt::Debug + ZeroCopySend>(
+    node: &Node<S>,
     name: &str,
     type_name: &'static str,
     history: usize,
     buffer: usize,
-) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, ServiceError> {
+) -> Result<publish_subscribe::PortFactory<S, T, ()>, ServiceError> {
     node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .max_publishers(MAX_PUBLISHERS)
@@ -202,6 +224,15 @@ pub fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventServi
 /// A node for one balbot process. Signal handling stays with the process
 /// (its loop checks a flag), so iceoryx2 installs none.
 pub fn create_node(role: &str, names: &ServiceNames) -> Result<Node<ipc::Service>, ServiceError> {
+    create_node_of::<ipc::Service>(role, names)
+}
+
+/// [`create_node`] for another iceoryx2 service variant (e.g. `ipc_threadsafe`
+/// for ports that move to another thread).
+pub fn create_node_of<S: iceoryx2::service::Service>(
+    role: &str,
+    names: &ServiceNames,
+) -> Result<Node<S>, ServiceError> {
     // iceoryx2 logs at info by default (e.g. that it uses its built-in config);
     // keep its warnings and errors, let IOX2_LOG_LEVEL ask for more.
     set_log_level_from_env_or(LogLevel::Error);
@@ -211,7 +242,7 @@ pub fn create_node(role: &str, names: &ServiceNames) -> Result<Node<ipc::Service
     NodeBuilder::new()
         .name(&name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(|e| ServiceError::Setup { service: node_name, detail: format!("node: {e:?}") })
 }
 

@@ -1,0 +1,35 @@
+//! `balbot monitor`: attach to a running robot, watch it, detach at any
+//! time. A subscriber like any other (the loop never waits for it):
+//! states, torques, commands and both stats services. `--once` prints one
+//! plain-text snapshot (scripts, tests, ssh without a terminal); otherwise
+//! a terminal UI (`tui.rs`).
+
+pub mod snapshot;
+pub mod tui;
+pub mod view;
+
+use anyhow::Result;
+use clap::Args;
+
+/// Options of `balbot monitor`.
+#[derive(Debug, Clone, Args)]
+pub struct MonitorArgs {
+    /// Robot instance to watch.
+    #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Print one plain-text snapshot and exit.
+    #[arg(long)]
+    pub once: bool,
+}
+
+pub fn run(args: &MonitorArgs) -> Result<()> {
+    let mut watch = snapshot::Watch::attach(&args.instance)?;
+    watch.wait_for_robot()?;
+    if args.once {
+        // Long enough for a stats sample (10 Hz) to arrive.
+        watch.gather(std::time::Duration::from_millis(300))?;
+        println!("{}", view::text(&watch));
+        return Ok(());
+    }
+    tui::run(&mut watch)
+}
