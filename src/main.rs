@@ -35,6 +35,14 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// Draw the PNG panels (e_α, e_η1, the path) from a trajectory.csv or an MCAP recording.
+    Plot {
+        /// `trajectory.csv` or a `.mcap` recording.
+        file: PathBuf,
+        /// Where to write the PNGs.
+        #[arg(long, default_value = "out/plot")]
+        out: PathBuf,
+    },
     /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
     Monitor(balbot::monitor::MonitorArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
@@ -58,6 +66,16 @@ enum Command {
         /// Accept a file cut short (a recorder killed mid-run): replay up to its last chunk.
         #[arg(long)]
         lenient: bool,
+        /// Instead of comparing: play the recorded states and torques onto
+        /// robot --instance's services at the recorded rate.
+        #[arg(long)]
+        publish: bool,
+        /// With --publish: the robot instance to play onto.
+        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
+        instance: String,
+        /// With --publish: how much faster than recorded.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
     },
     /// Command a running robot: teleop from the terminal, or --script FILE.
     Drive(balbot::drive::DriveArgs),
@@ -193,9 +211,15 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim { scenario, duration, apply, out } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
         Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
-        Command::Replay { file, controller, lenient } => replay(&file, controller.as_deref(), lenient),
+        Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
+            let n = balbot::replay::publish(&file, &instance, speed, lenient)?;
+            eprintln!("balbot replay: {n} samples published on robot `{instance}`");
+            Ok(())
+        }
+        Command::Replay { file, controller, lenient, .. } => replay(&file, controller.as_deref(), lenient),
         Command::Drive(args) => balbot::drive::run(&args),
         Command::Monitor(args) => balbot::monitor::run(&args),
+        Command::Plot { file, out } => plot_file(&file, &out),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
                 balbot_bench::suite::SuiteSpec::quick(out)
@@ -301,19 +325,7 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
     trajectory::write_csv(&out.join("trajectory.csv"), &rows).context("writing trajectory.csv")?;
     let summary = Summary::of(&scenario, &rows);
     std::fs::write(out.join("summary.toml"), toml::to_string(&summary)?).context("writing summary.toml")?;
-    if scenario.spec.controller.is_some() {
-        let series = |f: fn(&balbot_plant::TrajectoryRow) -> Option<f64>| -> Vec<(f64, f64)> {
-            rows.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect()
-        };
-        let title = |what: &str| format!("{what} — {}", scenario.name());
-        plot::time_plot(&out.join("e_alpha.png"), &title("e_α(t)"), "e_α [rad]", &series(|r| r.e_alpha))?;
-        plot::time_plot(&out.join("e_eta1.png"), &title("e_η1(t)"), "e_η1 [rad/s]", &series(|r| r.e_eta1))?;
-    }
-    if scenario.spec.motion.is_some() {
-        let robot: Vec<(f64, f64)> = rows.iter().map(|r| (r.x, r.y)).collect();
-        let reference: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((r.x_ref?, r.y_ref?))).collect();
-        plot::path_plot(&out.join("path.png"), &format!("path — {}", scenario.name()), &robot, &reference)?;
-    }
+    plot::panels(out, scenario.name(), &rows)?;
     println!("{summary}");
     println!("wrote {}", out.display());
     Ok(())
@@ -351,6 +363,22 @@ fn start_recorder(file: &Path, scenario: &Scenario, name: &str, instance: &str) 
 
 /// Most restarts `--respawn` may allow.
 const MAX_RESPAWN: u32 = 100;
+
+fn plot_file(file: &Path, out: &Path) -> Result<()> {
+    let rows = if file.extension().is_some_and(|e| e == "mcap") {
+        balbot::record::reader::read(file, true)?.rows()
+    } else {
+        trajectory::read_csv(file).with_context(|| format!("reading {}", file.display()))?
+    };
+    if rows.is_empty() {
+        anyhow::bail!("{}: no rows to plot", file.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let name = file.file_stem().map_or("run".to_string(), |s| s.to_string_lossy().to_string());
+    let drawn = plot::panels(out, &name, &rows)?;
+    println!("wrote {} to {}", drawn.join(", "), out.display());
+    Ok(())
+}
 
 fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
     let loaded = scenario.map(Scenario::load).transpose()?;

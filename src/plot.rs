@@ -1,6 +1,7 @@
 //! PNG time plots of the tracking errors (the paper's Fig. 2/3 panels).
 
 use anyhow::{Context, Result};
+use balbot_plant::TrajectoryRow;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -67,4 +68,26 @@ pub fn path_plot(path: &Path, title: &str, robot: &[(f64, f64)], reference: &[(f
         Ok(())
     };
     draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))
+}
+
+/// The panels a run has: e_α and e_η1 in closed loop, the path where the
+/// outer loops ran. Returns the files drawn.
+pub fn panels(out: &Path, name: &str, rows: &[TrajectoryRow]) -> Result<Vec<&'static str>> {
+    let series = |f: fn(&TrajectoryRow) -> Option<f64>| -> Vec<(f64, f64)> {
+        rows.iter().filter_map(|r| f(r).map(|v| (r.t, v))).collect()
+    };
+    let title = |what: &str| format!("{what} — {name}");
+    let mut drawn = Vec::new();
+    if rows.iter().any(|r| r.e_alpha.is_some()) {
+        time_plot(&out.join("e_alpha.png"), &title("e_α(t)"), "e_α [rad]", &series(|r| r.e_alpha))?;
+        time_plot(&out.join("e_eta1.png"), &title("e_η1(t)"), "e_η1 [rad/s]", &series(|r| r.e_eta1))?;
+        drawn.extend(["e_alpha.png", "e_eta1.png"]);
+    }
+    if rows.iter().any(|r| r.x_ref.is_some()) {
+        let robot: Vec<(f64, f64)> = rows.iter().map(|r| (r.x, r.y)).collect();
+        let reference: Vec<(f64, f64)> = rows.iter().filter_map(|r| Some((r.x_ref?, r.y_ref?))).collect();
+        path_plot(&out.join("path.png"), &format!("path — {name}"), &robot, &reference)?;
+        drawn.push("path.png");
+    }
+    Ok(drawn)
 }

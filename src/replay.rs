@@ -154,3 +154,46 @@ fn answer(plant: &PlantPorts, seq: u64) -> Result<TorqueCommand> {
         }
     }
 }
+
+/// `balbot replay --publish`: the recorded states and torques onto robot
+/// `instance`'s services, paced as recorded (divided by `speed`), re-stamped
+/// with the current clock: a monitor, recorder or bridge can be developed
+/// without a robot. Returns the samples published.
+pub fn publish(file: &Path, instance: &str, speed: f64, lenient: bool) -> Result<usize> {
+    if !(speed.is_finite() && speed > 0.0) {
+        bail!("--speed must be a positive factor, got {speed}");
+    }
+    let rec = reader::read(file, lenient)?;
+    let names = ServiceNames::new(instance)?;
+    let services = balbot_wire::ports::Services::open("replay-publisher", &names)?;
+    fn port<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+        anyhow!("{e:?}")
+    }
+    let states = services.state.publisher_builder().create().map_err(port)?;
+    let torques = services.torque.publisher_builder().create().map_err(port)?;
+    let ready = services.state_ready.notifier_builder().create().map_err(port)?;
+    // Both streams in recorded order, by their publish times.
+    let mut events: Vec<(u64, Option<usize>, Option<usize>)> =
+        rec.states.iter().enumerate().map(|(i, s)| (s.publish_time_ns, Some(i), None)).collect();
+    events.extend(rec.torques.iter().enumerate().map(|(i, t)| (t.publish_time_ns, None, Some(i))));
+    events.sort_by_key(|e| e.0);
+    let Some(first) = events.first().map(|e| e.0) else { bail!("{}: nothing recorded", file.display()) };
+    let start = monotonic_ns();
+    for (t, s, q) in &events {
+        let due = start + ((t - first) as f64 / speed) as u64;
+        balbot_wire::clock::sleep_until_ns(due);
+        let now = monotonic_ns();
+        if let Some(i) = s {
+            let mut sample = rec.states[*i];
+            sample.publish_time_ns = now;
+            states.send_copy(sample).map_err(port)?;
+            ready.notify().map_err(port)?;
+        }
+        if let Some(i) = q {
+            let mut sample = rec.torques[*i];
+            sample.publish_time_ns = now;
+            torques.send_copy(sample).map_err(port)?;
+        }
+    }
+    Ok(events.len())
+}

@@ -126,6 +126,32 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     assert_eq!(o.status.code(), Some(1), "{t}");
     let differ: usize = t.split(" compared, ").nth(1).and_then(|r| r.split(' ').next()).unwrap().parse().unwrap();
     assert!(differ > 0 && t.contains("first difference: state"), "{t}");
+
+    // The panels, from the recording and from the CSV.
+    for (src, sub) in [(file.clone(), "from-mcap"), (out.join(pout::TRAJECTORY_CSV), "from-csv")] {
+        let o = balbot(&["plot", src.to_str().unwrap(), "--out", dir.path().join(sub).to_str().unwrap()]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(std::fs::metadata(dir.path().join(sub).join("e_alpha.png")).unwrap().len() > 1000);
+    }
+
+    // Played back onto a robot's services, as a robot would publish them.
+    let play = common::unique_instance("play");
+    let mut probe = common::Tick::attach(&play);
+    let player =
+        common::spawn("balbot", &["replay", file.to_str().unwrap(), "--publish", "--instance", &play, "--speed", "5"]);
+    let mut seen = Vec::new();
+    let o = loop {
+        if let Some(s) = probe.poll().filter(|s| seen.last() != Some(&s.seq)) {
+            seen.push(s.seq);
+        }
+        if seen.last().is_some_and(|s| *s + 1 >= ticks as u64) {
+            break common::finish(player, Duration::from_secs(30));
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    assert!(o.status.success(), "{}", text(&o));
+    println!("replay --publish: a subscriber saw {} states, the last {:?}", seen.len(), seen.last());
+    assert!(seen.windows(2).all(|w| w[1] > w[0]) && seen.len() > 10);
 }
 
 #[test]

@@ -102,3 +102,45 @@ pub fn read(path: &Path, lenient: bool) -> Result<Recording, ReadError> {
     }
     Ok(rec)
 }
+
+impl Recording {
+    /// The recording as trajectory rows (what the wire carried: the
+    /// measured state, the controller's report of each state's answer), for
+    /// plots. Contact forces are not recorded and stay zero.
+    pub fn rows(&self) -> Vec<balbot_plant::TrajectoryRow> {
+        use balbot_wire::torque_flags;
+        let answers: std::collections::HashMap<u64, &TorqueCommand> = self.torques.iter().map(|t| (t.seq, t)).collect();
+        self.states
+            .iter()
+            .map(|s| {
+                let t = answers.get(&s.seq);
+                let motion = t.filter(|t| t.has(torque_flags::MOTION));
+                balbot_plant::TrajectoryRow {
+                    t: s.plant_time_s(),
+                    x: s.q[0],
+                    y: s.q[1],
+                    theta: s.q[2],
+                    phi1: s.q[3],
+                    phi2: s.q[4],
+                    alpha: s.q[5],
+                    eta1: s.eta[0],
+                    eta2: s.eta[1],
+                    alpha_dot: s.alpha_dot,
+                    tau1: s.delivered_tau_nm[0],
+                    tau2: s.delivered_tau_nm[1],
+                    alpha_d: t.map(|t| t.alpha_d_rad),
+                    e_alpha: t.map(|t| t.e_alpha_rad),
+                    e_eta1: t.map(|t| t.e_eta_rad_s[0]),
+                    e_eta2: t.map(|t| t.e_eta_rad_s[1]),
+                    x_ref: motion.map(|t| t.x_ref_m),
+                    y_ref: motion.map(|t| t.y_ref_m),
+                    theta_ref: motion.map(|t| t.theta_ref_rad),
+                    v_ref: motion.map(|t| t.v_ref_m_s),
+                    omega_ref: motion.map(|t| t.omega_ref_rad_s),
+                    alpha_est: s.q[5],
+                    ..Default::default()
+                }
+            })
+            .collect()
+    }
+}
