@@ -140,15 +140,13 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     let player =
         common::spawn("balbot", &["replay", file.to_str().unwrap(), "--publish", "--instance", &play, "--speed", "5"]);
     let mut seen = Vec::new();
-    let o = loop {
+    common::wait_until(Duration::from_secs(30), || {
         if let Some(s) = probe.poll().filter(|s| seen.last() != Some(&s.seq)) {
             seen.push(s.seq);
         }
-        if seen.last().is_some_and(|s| *s + 1 >= ticks as u64) {
-            break common::finish(player, Duration::from_secs(30));
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    };
+        seen.last().is_some_and(|s| *s + 1 >= ticks as u64)
+    });
+    let o = common::finish(player, Duration::from_secs(30));
     assert!(o.status.success(), "{}", text(&o));
     println!("replay --publish: a subscriber saw {} states, the last {:?}", seen.len(), seen.last());
     assert!(seen.windows(2).all(|w| w[1] > w[0]) && seen.len() > 10);
