@@ -88,3 +88,69 @@ fn a_robot_that_is_not_running_is_refused_at_once() {
     assert!(err.contains("is not running"), "{err}");
     assert!(took < Duration::from_secs(2), "{took:?}");
 }
+
+/// A WebSocket client speaking Foxglove's protocol subscribes to `/state`
+/// on `balbot monitor --foxglove` and gets the robot's own values.
+#[test]
+fn foxglove_clients_receive_the_robots_states() {
+    use tungstenite::client::IntoClientRequest;
+    use tungstenite::Message;
+    let inst = common::unique_instance("fox");
+    let dir = tempfile::tempdir().unwrap();
+    let run = common::spawn(
+        "balbot",
+        &["run", "paper-fig3", "--duration", "6", "--instance", &inst, "--out", dir.path().to_str().unwrap()],
+    );
+    let mut tick = common::Tick::attach(&inst);
+    assert!(common::wait_until(Duration::from_secs(20), || tick.poll().is_some()));
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut server = common::spawn("balbot", &["monitor", "--instance", &inst, "--foxglove", &addr]);
+    let mut request = format!("ws://{addr}").into_client_request().unwrap();
+    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let mut socket = None;
+    common::wait_until(Duration::from_secs(20), || {
+        socket = tungstenite::connect(request.clone()).ok().map(|(s, _)| s);
+        socket.is_some()
+    });
+    let mut socket = socket.expect("the Foxglove server accepts a client");
+    let mut state_channel = None;
+    let mut states: Vec<(u64, f64)> = Vec::new();
+    let start = Instant::now();
+    while states.len() < 200 && start.elapsed() < Duration::from_secs(20) {
+        match socket.read().unwrap() {
+            Message::Text(t) => {
+                let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                if v["op"] == "advertise" {
+                    for c in v["channels"].as_array().unwrap() {
+                        if c["topic"] == "/state" && state_channel.is_none() {
+                            state_channel = c["id"].as_u64();
+                            let sub = serde_json::json!({ "op": "subscribe", "subscriptions": [{ "id": 7, "channelId": state_channel }] });
+                            socket.send(Message::Text(sub.to_string().into())).unwrap();
+                        }
+                    }
+                }
+            }
+            Message::Binary(b) => {
+                assert_eq!(
+                    (b[0], u32::from_le_bytes(b[1..5].try_into().unwrap())),
+                    (1, 7),
+                    "message data on our subscription"
+                );
+                let v: serde_json::Value = serde_json::from_slice(&b[13..]).unwrap();
+                states.push((v["seq"].as_u64().unwrap(), v["q"][5].as_f64().unwrap()));
+            }
+            _ => {}
+        }
+    }
+    common::kill9(&mut server);
+    assert!(states.len() >= 200, "{} states over Foxglove", states.len());
+    let o = common::finish(run, Duration::from_secs(60));
+    assert!(o.status.success());
+    let rows = balbot_plant::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
+    let alpha: std::collections::HashMap<u64, f64> =
+        rows.iter().map(|r| ((r.t * 1e3).round() as u64, r.alpha)).collect();
+    let matched = states.iter().filter(|(seq, a)| alpha.get(seq) == Some(a)).count();
+    println!("{} states over Foxglove, {matched} equal to trajectory.csv", states.len());
+    assert_eq!(matched, states.len(), "every state a Foxglove client got is the robot's");
+}

@@ -4,6 +4,7 @@
 //! plain-text snapshot (scripts, tests, ssh without a terminal); otherwise
 //! a terminal UI (`tui.rs`).
 
+pub mod foxglove;
 pub mod snapshot;
 pub mod tui;
 pub mod view;
@@ -20,11 +21,19 @@ pub struct MonitorArgs {
     /// Print one plain-text snapshot and exit.
     #[arg(long)]
     pub once: bool,
+    /// Serve the robot live to Foxglove over its WebSocket protocol, on
+    /// HOST:PORT (default 127.0.0.1:8765; wider only if you say so).
+    #[arg(long, num_args = 0..=1, default_missing_value = foxglove::DEFAULT_ADDR)]
+    pub foxglove: Option<String>,
 }
 
 pub fn run(args: &MonitorArgs) -> Result<()> {
     let mut watch = snapshot::Watch::attach(&args.instance)?;
     watch.wait_for_robot()?;
+    if let Some(addr) = &args.foxglove {
+        let stop = balbot_runtime::realtime::termination_flag()?;
+        return foxglove::serve(&mut watch, addr, &stop);
+    }
     if args.once {
         // Long enough for a stats sample (10 Hz) to arrive.
         watch.gather(std::time::Duration::from_millis(300))?;

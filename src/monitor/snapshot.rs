@@ -86,8 +86,21 @@ impl Watch {
 
     /// Take everything waiting.
     pub fn poll(&mut self) -> Result<()> {
+        self.poll_each(|_| {}, |_| {}, |_| {}, |_| {})
+    }
+
+    /// Take everything waiting, handing each sample on as it comes (a
+    /// bridge to another transport sees every one, not only the newest).
+    pub fn poll_each(
+        &mut self,
+        mut on_state: impl FnMut(&StateSample),
+        mut on_torque: impl FnMut(&TorqueCommand),
+        mut on_command: impl FnMut(&MotionCommand),
+        mut on_stats: impl FnMut(&StatsSample),
+    ) -> Result<()> {
         while let Some(s) = self.ports.state.receive().context("receiving states")? {
             let s = *s;
+            on_state(&s);
             self.flags_seen |= s.flags;
             if s.plant_time_ns >= self.next_history_ns {
                 push(&mut self.alpha_history, s.q[5]);
@@ -97,16 +110,20 @@ impl Watch {
             self.state = Some(s);
         }
         while let Some(t) = self.ports.torque.receive().context("receiving torques")? {
+            on_torque(&t);
             self.torque_flags_seen |= t.flags;
             self.torque = Some(*t);
         }
         while let Some(c) = self.commands.receive().context("receiving commands")? {
+            on_command(&c);
             self.command = Some(*c);
         }
         while let Some(s) = self.stats_plant.receive().context("receiving plant stats")? {
+            on_stats(&s);
             self.plant_stats = Some(*s);
         }
         while let Some(s) = self.stats_controller.receive().context("receiving controller stats")? {
+            on_stats(&s);
             self.controller_stats = Some(*s);
         }
         Ok(())

@@ -168,3 +168,34 @@ mod tests {
         assert!(state_from_json(&json!({ "seq": 1 })).is_err());
     }
 }
+
+fn latency_json(l: &balbot_wire::LatencyStats) -> Value {
+    json!({ "last_second_ns": l.last_second_ns, "since_start_ns": l.since_start_ns })
+}
+
+/// JSON Schema of a `StatsSample` message.
+pub fn stats_schema() -> Value {
+    let i = json!({ "type": "integer" });
+    let lat = json!({ "type": "object", "properties": {
+        "last_second_ns": { "type": "array", "items": { "type": "integer" } },
+        "since_start_ns": { "type": "array", "items": { "type": "integer" } } } });
+    json!({
+        "title": balbot_wire::STATS_TYPE_NAME,
+        "type": "object",
+        "properties": {
+            "seq": i, "publish_time_ns": i, "role": i, "uptime_ns": i, "ticks": i, "answered": i, "misses": i,
+            "skipped": i, "safe_mode_entries": i, "safe_mode_ticks": i, "rejected_inputs": i, "restarts": i,
+            "round_trip": lat, "compute": lat, "jitter": lat
+        }
+    })
+}
+
+pub fn stats_json(s: &balbot_wire::StatsSample) -> Value {
+    json!({
+        "seq": s.seq, "publish_time_ns": s.publish_time_ns, "role": s.role, "uptime_ns": s.uptime_ns,
+        "ticks": s.ticks, "answered": s.answered, "misses": s.misses, "skipped": s.skipped,
+        "safe_mode_entries": s.safe_mode_entries, "safe_mode_ticks": s.safe_mode_ticks,
+        "rejected_inputs": s.rejected_inputs, "restarts": s.restarts,
+        "round_trip": latency_json(&s.round_trip), "compute": latency_json(&s.compute), "jitter": latency_json(&s.jitter)
+    })
+}
