@@ -143,32 +143,6 @@ pub fn torque_from_json(v: &Value) -> Result<TorqueCommand, Missing> {
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn samples_survive_their_json_form_bit_for_bit() {
-        let s = StateSample {
-            seq: 9,
-            q: [0.1, -2.0, 3.5, 1e-17, 5.0, -0.3],
-            alpha_dot: 1.0 / 3.0,
-            flags: 5,
-            ..Default::default()
-        };
-        assert_eq!(state_from_json(&state_json(&s)).unwrap(), s);
-        let t = TorqueCommand {
-            seq: 9,
-            tau_nm: [0.1 / 7.0, -1e-300],
-            x_ref_m: 2.5,
-            rejected_commands: 3,
-            ..Default::default()
-        };
-        assert_eq!(torque_from_json(&torque_json(&t)).unwrap(), t);
-        assert!(state_from_json(&json!({ "seq": 1 })).is_err());
-    }
-}
-
 fn latency_json(l: &balbot_wire::LatencyStats) -> Value {
     json!({ "last_second_ns": l.last_second_ns, "since_start_ns": l.since_start_ns })
 }
@@ -198,4 +172,30 @@ pub fn stats_json(s: &balbot_wire::StatsSample) -> Value {
         "rejected_inputs": s.rejected_inputs, "restarts": s.restarts,
         "round_trip": latency_json(&s.round_trip), "compute": latency_json(&s.compute), "jitter": latency_json(&s.jitter)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_survive_their_json_form_bit_for_bit() {
+        let s = StateSample {
+            seq: 9,
+            q: [0.1, -2.0, 3.5, 1e-17, 5.0, -0.3],
+            alpha_dot: 1.0 / 3.0,
+            flags: 5,
+            ..Default::default()
+        };
+        assert_eq!(state_from_json(&state_json(&s)).unwrap(), s);
+        let t = TorqueCommand {
+            seq: 9,
+            tau_nm: [0.1 / 7.0, -1e-300],
+            x_ref_m: 2.5,
+            rejected_commands: 3,
+            ..Default::default()
+        };
+        assert_eq!(torque_from_json(&torque_json(&t)).unwrap(), t);
+        assert!(state_from_json(&json!({ "seq": 1 })).is_err());
+    }
 }
