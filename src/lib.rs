@@ -7,6 +7,7 @@ pub mod launch;
 pub mod merge;
 pub mod monitor;
 pub mod observer;
+pub mod observers;
 pub mod offline;
 pub mod plot;
 pub mod record;

@@ -43,6 +43,23 @@ enum Command {
         #[arg(long, default_value = "out/plot")]
         out: PathBuf,
     },
+    /// Does the loop notice who watches it? Runs alone and watched (recorder, Foxglove, monitor), side by side.
+    BenchObservers {
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// Length of each run [s].
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        #[arg(long, default_value = "paper-fig3")]
+        scenario: String,
+        /// Run both sides with `balbot run --rt` (SCHED_FIFO, pinned), as a robot would.
+        #[arg(long)]
+        rt: bool,
+        #[arg(long, default_value = "out/bench-observers")]
+        out: PathBuf,
+    },
+    #[command(hide = true)]
+    FoxgloveClient { addr: String },
     /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
     Monitor(balbot::monitor::MonitorArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
@@ -220,6 +237,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Drive(args) => balbot::drive::run(&args),
         Command::Monitor(args) => balbot::monitor::run(&args),
         Command::Plot { file, out } => plot_file(&file, &out),
+        Command::BenchObservers { rounds, duration, scenario, rt, out } => {
+            println!("{}", balbot::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
+            Ok(())
+        }
+        Command::FoxgloveClient { addr } => balbot::observers::foxglove_client_main(&addr),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
                 balbot_bench::suite::SuiteSpec::quick(out)
@@ -393,10 +415,11 @@ fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
 
 fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {
     eprintln!(
-        "balbot record: {} states, {} torques, {} commands to {}; {} state(s) lost{}",
+        "balbot record: {} states, {} torques, {} commands, {} stats to {}; {} state(s) lost{}",
         s.states,
         s.torques,
         s.commands,
+        s.stats,
         file.display(),
         s.lost_states,
         if s.lost_states > 0 { " (the recorder fell behind: its subscriber overflowed)" } else { "" }

@@ -77,6 +77,8 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     let (states, torques) = (dump.counts["/state"], dump.counts["/torque"]);
     println!("recorded {states} states and {torques} torques of {ticks} ticks ({} CSV rows)", rows.len());
     assert!(states * 100 >= ticks * 99 && torques * 100 >= ticks * 99, "{states} / {torques} of {ticks}");
+    let stats = dump.counts.get("/stats").copied().unwrap_or(0);
+    assert!(stats >= 40, "both roles' stats at 10 Hz over 5 s: {stats}");
 
     // Row for row: α of every recorded state, and the torque of every
     // answer the plant applied (the next state's applied_seq says which).

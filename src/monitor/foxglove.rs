@@ -6,15 +6,13 @@
 //! monitor: the loop never waits for it, nor for the network.
 
 use super::snapshot::Watch;
-use crate::record::{schema, COMMAND_TOPIC, STATE_TOPIC, TORQUE_TOPIC};
+use crate::record::{schema, COMMAND_TOPIC, STATE_TOPIC, STATS_TOPIC, TORQUE_TOPIC};
 use anyhow::{anyhow, Context, Result};
 use foxglove::{ChannelBuilder, RawChannel, Schema, WebSocketServer};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-/// The stats channel's topic.
-pub const STATS_TOPIC: &str = "/stats";
 /// Where the server listens unless told otherwise (Foxglove's default).
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 

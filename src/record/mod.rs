@@ -1,4 +1,4 @@
-//! Recordings in MCAP: every state, torque and motion command of a run,
+//! Recordings in MCAP: every state, torque, motion command and stats sample of a run,
 //! JSON-encoded with JSON Schemas (self-describing: Foxglove, the `mcap`
 //! CLI and Python's `mcap` read them without balbot; the bytes are the
 //! wire's fields by name, so a reader needs no struct layout), with the
@@ -13,6 +13,7 @@ pub mod schema;
 pub const STATE_TOPIC: &str = "/state";
 pub const TORQUE_TOPIC: &str = "/torque";
 pub const COMMAND_TOPIC: &str = "/command";
+pub const STATS_TOPIC: &str = "/stats";
 /// The metadata record with the run's configuration.
 pub const RUN_METADATA: &str = "balbot.run";
 /// Chunk size: what a `kill -9` may lose at most, and what the writer

@@ -4,7 +4,7 @@
 //! behind, so the loop never waits for it; the recorder counts what it lost
 //! (gaps in the state seq the plant did not flag SKIPPED).
 
-use super::{schema, CHUNK_BYTES, COMMAND_TOPIC, RUN_METADATA, STATE_TOPIC, TORQUE_TOPIC};
+use super::{schema, CHUNK_BYTES, COMMAND_TOPIC, RUN_METADATA, STATE_TOPIC, STATS_TOPIC, TORQUE_TOPIC};
 use anyhow::{Context, Result};
 use balbot_wire::ports::MonitorPorts;
 use balbot_wire::services::{self, ServiceNames};
@@ -29,6 +29,7 @@ pub struct RecordStats {
     pub states: u64,
     pub torques: u64,
     pub commands: u64,
+    pub stats: u64,
     /// States that never reached the recorder (seq gaps not flagged SKIPPED).
     pub lost_states: u64,
 }
@@ -37,6 +38,7 @@ struct Channels {
     state: u16,
     torque: u16,
     command: u16,
+    stats: u16,
 }
 
 type McapWriter = mcap::Writer<BufWriter<File>>;
@@ -85,8 +87,14 @@ pub fn record(
     let names = ServiceNames::new(instance)?;
     let ports = MonitorPorts::open("recorder", &names)?;
     let command_service = services::command_service(&ports.services.node, &names)?;
-    let commands =
-        command_service.subscriber_builder().create().map_err(|e| anyhow::anyhow!("command subscriber: {e:?}"))?;
+    let sub = |e| anyhow::anyhow!("subscriber: {e:?}");
+    let commands = command_service.subscriber_builder().create().map_err(sub)?;
+    let stats_plant = services::stats_service(&ports.services.node, &names.stats_plant)?;
+    let stats_controller = services::stats_service(&ports.services.node, &names.stats_controller)?;
+    let stats_subs = [
+        stats_plant.subscriber_builder().create().map_err(sub)?,
+        stats_controller.subscriber_builder().create().map_err(sub)?,
+    ];
     let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let options = mcap::WriteOptions::new().chunk_size(Some(CHUNK_BYTES)).compression(None).library("balbot");
     let mut w = options.create(BufWriter::new(file))?;
@@ -95,12 +103,13 @@ pub fn record(
         state: add(&mut w, STATE_TOPIC, balbot_wire::STATE_TYPE_NAME, schema::state_schema())?,
         torque: add(&mut w, TORQUE_TOPIC, balbot_wire::TORQUE_TYPE_NAME, schema::torque_schema())?,
         command: add(&mut w, COMMAND_TOPIC, balbot_wire::COMMAND_TYPE_NAME, schema::command_schema())?,
+        stats: add(&mut w, STATS_TOPIC, balbot_wire::STATS_TYPE_NAME, schema::stats_schema())?,
     };
     ready();
     let mut stats = RecordStats::default();
     let mut last_seq: Option<u64> = None;
     let mut final_at: Option<Instant> = None;
-    let mut seqs = [0u32; 3];
+    let mut seqs = [0u32; 4];
     let mut put =
         |w: &mut McapWriter, channel: u16, slot: usize, time_ns: u64, json: serde_json::Value| -> Result<()> {
             seqs[slot] = seqs[slot].wrapping_add(1);
@@ -130,6 +139,12 @@ pub fn record(
         while let Some(c) = commands.receive().context("receiving commands")? {
             put(&mut w, ch.command, 2, c.publish_time_ns, schema::command_json(&c))?;
             stats.commands += 1;
+        }
+        for subscriber in &stats_subs {
+            while let Some(x) = subscriber.receive().context("receiving stats")? {
+                put(&mut w, ch.stats, 3, x.publish_time_ns, schema::stats_json(&x))?;
+                stats.stats += 1;
+            }
         }
         if stopping {
             break;
