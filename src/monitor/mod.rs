@@ -21,6 +21,10 @@ pub struct MonitorArgs {
     /// Print one plain-text snapshot and exit.
     #[arg(long)]
     pub once: bool,
+    /// The scenario the robot runs: τ and wheel speeds are then shown
+    /// against its drive limits.
+    #[arg(long)]
+    pub scenario: Option<String>,
     /// Serve the robot live to Foxglove over its WebSocket protocol, on
     /// HOST:PORT (default 127.0.0.1:8765; wider only if you say so).
     #[arg(long, num_args = 0..=1, default_missing_value = foxglove::DEFAULT_ADDR)]
@@ -28,7 +32,12 @@ pub struct MonitorArgs {
 }
 
 pub fn run(args: &MonitorArgs) -> Result<()> {
+    let limits = match &args.scenario {
+        Some(name) => balbot_model::Scenario::load(name)?.robot.drive,
+        None => None,
+    };
     let mut watch = snapshot::Watch::attach(&args.instance)?;
+    watch.limits = limits;
     watch.wait_for_robot()?;
     if let Some(addr) = &args.foxglove {
         let stop = balbot_runtime::realtime::termination_flag()?;

@@ -35,6 +35,8 @@ pub struct Watch {
     pub alpha_history: VecDeque<f64>,
     pub tau_history: VecDeque<f64>,
     next_history_ns: u64,
+    /// The drive's limits, when the monitor was told the scenario.
+    pub limits: Option<balbot_model::DriveLimits>,
 }
 
 impl Watch {
@@ -63,6 +65,7 @@ impl Watch {
             alpha_history: VecDeque::with_capacity(HISTORY_LEN),
             tau_history: VecDeque::with_capacity(HISTORY_LEN),
             next_history_ns: 0,
+            limits: None,
         })
     }
 

@@ -112,18 +112,30 @@ pub fn goal_line(w: &Watch) -> String {
 pub fn robot_lines(w: &Watch) -> Vec<String> {
     let Some(s) = w.state else { return vec!["no state yet".to_string()] };
     let t = w.torque.filter(|t| t.seq <= s.seq);
+    let of = |v: f64, limit: Option<f64>, unit: &str| {
+        limit.map_or(String::new(), |m| format!(" ({:.0} % of the {m} {unit} limit)", 100.0 * v.abs() / m))
+    };
+    let lim = w.limits.unwrap_or_default();
+    let tau_peak = s.delivered_tau_nm[0].abs().max(s.delivered_tau_nm[1].abs());
+    let speed_peak = (s.eta[0] - s.alpha_dot).abs().max((s.eta[1] - s.alpha_dot).abs());
     let (alpha_d, e_alpha, tflags) = t.map_or((f64::NAN, f64::NAN, 0), |t| (t.alpha_d_rad, t.e_alpha_rad, t.flags));
     vec![
         format!("robot       {} — state {}, plant time {:.3} s", w.instance, s.seq, s.plant_time_s()),
         format!("alpha       {:+.5} rad   alpha_d {:+.5} rad   e_alpha {:+.3e} rad", s.q[5], alpha_d, e_alpha),
         format!(
-            "wheels      eta1 {:+.3} eta2 {:+.3} rad/s   pose x {:+.3} y {:+.3} m θ {:+.3} rad",
-            s.eta[0], s.eta[1], s.q[0], s.q[1], s.q[2]
+            "wheels      eta1 {:+.3} eta2 {:+.3} rad/s{}   pose x {:+.3} y {:+.3} m θ {:+.3} rad",
+            s.eta[0],
+            s.eta[1],
+            of(speed_peak, lim.max_wheel_speed_rad_s, "rad/s"),
+            s.q[0],
+            s.q[1],
+            s.q[2]
         ),
         format!(
-            "tau         {:+.4} {:+.4} N m delivered (commanded {})",
+            "tau         {:+.4} {:+.4} N m delivered{} (commanded {})",
             s.delivered_tau_nm[0],
             s.delivered_tau_nm[1],
+            of(tau_peak, lim.max_torque_nm, "N m"),
             t.map_or("-".to_string(), |t| format!("{:+.4} {:+.4}", t.tau_nm[0], t.tau_nm[1]))
         ),
         format!(

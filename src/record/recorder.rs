@@ -96,7 +96,10 @@ pub fn record(
         stats_controller.subscriber_builder().create().map_err(sub)?,
     ];
     let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let options = mcap::WriteOptions::new().chunk_size(Some(CHUNK_BYTES)).compression(None).library("balbot");
+    let options = mcap::WriteOptions::new()
+        .chunk_size(Some(CHUNK_BYTES))
+        .compression(Some(mcap::Compression::Lz4))
+        .library("balbot");
     let mut w = options.create(BufWriter::new(file))?;
     w.write_metadata(&metadata)?;
     let ch = Channels {
