@@ -48,8 +48,11 @@ impl Backend for SimBackend {
 
     fn read(&mut self, tick: u64) -> Result<RobotState, BackendError> {
         // Skipped ticks (the plant woke late): the robot did not pause; the
-        // drives held the last command over them.
+        // drives held the last command over them, and the sensors (their
+        // speed windows, the raw IMU's estimator) sampled at every tick as
+        // a real IMU and encoder run at their own rate.
         while self.sim.tick() < tick {
+            let _ = self.sim.measure();
             self.sim.step(&self.held);
         }
         self.truth = *self.sim.state();
