@@ -99,14 +99,21 @@ impl Controller {
         self.eta_r
     }
 
-    /// Forget η_r: the next valid state re-initialises it (after a plant
-    /// restart or a gap in the samples).
+    /// Forget η_r and the outer loops' state: the next valid state
+    /// re-initialises both (after a plant restart or a gap in the samples).
     pub fn reset(&mut self) {
-        self.initialised = false;
-        self.eta_r_dot = Vector2::zeros();
+        self.reset_law();
         if let Some(m) = self.motion_mut() {
             m.reset();
         }
+    }
+
+    /// Forget η_r only: the next valid state re-initialises it, while the
+    /// outer loops keep their goal, reference and learnt bias (a brief
+    /// safe mode, after which the robot should hold the same place).
+    pub fn reset_law(&mut self) {
+        self.initialised = false;
+        self.eta_r_dot = Vector2::zeros();
     }
 
     /// One control period: the state measured at plant time `t_s`.
@@ -142,7 +149,7 @@ impl Controller {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use balbot_model::{Actuation, Gains, Model, RobotParams};
+    use balbot_model::{Actuation, Gains, Model, RobotParams, Scenario};
 
     fn controller() -> Controller {
         let law = Law::new(Model::new(RobotParams::nxtway_gs()), Actuation::Body, Actuation::Body, Gains::PAPER);
@@ -158,6 +165,28 @@ mod tests {
         assert_eq!(out0.e_eta_rad_s, Vector2::zeros());
         c.step(&s, 2.001);
         assert!((c.eta_r() - (s.eta + out0.eta_r_dot * (2.001 - 2.0))).norm() < 1e-15);
+    }
+
+    /// A safe-mode blip restarts η_r but not the outer loops: the hold point
+    /// stays where it was, though the robot drifted meanwhile.
+    #[test]
+    fn a_law_reset_keeps_the_outer_loops_goal() {
+        let scenario = Scenario::builtin("hold-position-real").unwrap().unwrap();
+        let mut c = Controller::for_scenario(&scenario).unwrap();
+        let mut s = RobotState::default();
+        for k in 0..100 {
+            c.step(&s, k as f64 * 1e-3);
+        }
+        let before = c.motion_output().unwrap().reference;
+        s.q[0] = 0.05; // drifted 5 cm during the blip
+        c.reset_law();
+        c.step(&s, 0.1);
+        assert!(c.is_initialised() && c.eta_r() == s.eta);
+        let after = c.motion_output().unwrap().reference;
+        assert!((after.x_m - before.x_m).abs() < 1e-6, "the hold point stays: {before:?} → {after:?}");
+        c.reset();
+        c.step(&s, 0.101);
+        assert!((c.motion_output().unwrap().reference.x_m - 0.05).abs() < 1e-9, "a full reset starts from the robot");
     }
 
     #[test]

@@ -483,9 +483,11 @@ impl ControllerLoop {
         }
         if sample.has(state_flags::SAFE_MODE) {
             // The drives ignore us and the state drifts: restart η_r from each
-            // state, so tracking resumes from where the robot is.
+            // state, so tracking resumes from where the robot is. The outer
+            // loops keep their goal: a few ticks of safe mode must not move
+            // the place the robot holds (a new session or an outage resets them).
             self.stats.safe_mode_states += 1;
-            self.controller.reset();
+            self.controller.reset_law();
         }
         Some(verdict)
     }
