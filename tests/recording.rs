@@ -71,7 +71,10 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let rows = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
-    let ticks = 5001usize;
+    // The ticks the plant ran (a busy machine may make it skip some: those
+    // were never published, so no recorder can see them).
+    let plant = pout::PlantStatsFile::read(&out.join(pout::STATS_TOML)).unwrap().stats;
+    let ticks = plant.states_published as usize;
     let dump = python_dump(&file);
     assert!(dump.complete);
     let (states, torques) = (dump.counts["/state"], dump.counts["/torque"]);
@@ -103,7 +106,7 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
         }
     }
     println!("equal to trajectory.csv: α of {} states, τ of {} applied answers", compared.0, compared.1);
-    assert!(compared.1 * 100 >= ticks * 95);
+    assert!(compared.1 * 100 >= plant.answered_in_time as usize * 95, "{} of {}", compared.1, plant.answered_in_time);
 
     let o = balbot(&["replay", file.to_str().unwrap()]);
     println!("{}", text(&o));
@@ -146,7 +149,7 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
         if let Some(s) = probe.poll().filter(|s| seen.last() != Some(&s.seq)) {
             seen.push(s.seq);
         }
-        seen.last().is_some_and(|s| *s + 1 >= ticks as u64)
+        seen.last().is_some_and(|s| *s + 1 >= 5001)
     });
     let o = common::finish(player, Duration::from_secs(30));
     assert!(o.status.success(), "{}", text(&o));

@@ -245,6 +245,7 @@ struct Commands {
     subscriber: Subscriber<ipc::Service, MotionCommand, ()>,
     intake: Intake,
     _service: CommandService,
+    _node: iceoryx2::node::Node<ipc::Service>,
 }
 
 /// What serving one state did.
@@ -268,18 +269,24 @@ impl ControllerLoop {
         controller: Controller,
         events: RecordSink<ControllerEvent>,
     ) -> Result<Self, ControllerError> {
-        let ports = ControllerPorts::open("controller", &cfg.names)?;
+        // The command subscriber first, on a node of its own: it must exist
+        // before the torque publisher (whose appearance starts the plant's
+        // clock), so a commander's planned goals reach us before tick 0.
         let commands = match controller.motion() {
             Some(motion) => {
-                let (service, subscriber) = balbot_wire::ports::command_subscriber(&ports.services.node, &cfg.names)?;
+                let node =
+                    balbot_wire::services::create_node("controller-commands", &cfg.names).map_err(PortError::from)?;
+                let (service, subscriber) = balbot_wire::ports::command_subscriber(&node, &cfg.names)?;
                 Some(Commands {
                     subscriber,
                     intake: Intake::new(cfg.command_timeout_s, *motion.limits()),
                     _service: service,
+                    _node: node,
                 })
             }
             None => None,
         };
+        let ports = ControllerPorts::open("controller", &cfg.names)?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         let event_wait = EventWait::calibrated();
         Ok(Self {

@@ -51,6 +51,10 @@ pub const DEFAULT_SPIN_MARGIN_NS: u64 = 200_000;
 /// margin, unless told otherwise (capped at a twentieth of the period) [ns].
 /// It leaves the plant time to take the sample before the tick it applies at.
 pub const DEFAULT_APPLY_MARGIN_NS: u64 = 20_000;
+/// How long a lockstep plant waits for its record writer before it drops
+/// a row (a writer that stopped draining: its error is reported).
+const LOCKSTEP_WRITER_PATIENCE: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// Longest single block on the wake-up event in lockstep, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
 /// Tick records the ring holds: 3.3 s at 10 kHz of slack for a stalled disk.
@@ -450,7 +454,7 @@ impl<B: Backend> PlantLoop<B> {
             let record = self.tick_record(seq, &state, applied, decision.trace);
             match self.cfg.apply {
                 ApplyMode::SameTick => {
-                    self.sinks.ticks.push(record);
+                    self.push_record(record);
                 }
                 // The row waits for the trace of this state's answer.
                 ApplyMode::NextTick => previous = Some(Pending { seq, publish_ns, scheduled_ns: scheduled, record }),
@@ -481,7 +485,7 @@ impl<B: Backend> PlantLoop<B> {
             self.collect_answer(p.seq, self.cfg.answer_deadline_ns(p.scheduled_ns))
         };
         let decision = self.decide(p.seq, p.publish_ns, answer, state);
-        self.sinks.ticks.push(TickRecord { trace: decision.trace, ..p.record });
+        self.push_record(TickRecord { trace: decision.trace, ..p.record });
         Ok(decision)
     }
 
@@ -738,6 +742,17 @@ impl<B: Backend> PlantLoop<B> {
         }
         self.last_applied = AppliedRecord { seq: decision.seq, tau_nm: applied.tau_nm };
         Ok(applied.tau_nm)
+    }
+
+    /// A tick's row to its writer. In real time the ring never blocks (a
+    /// full one drops and counts); in lockstep there is no clock to keep,
+    /// so the loop waits for the writer rather than lose a row.
+    fn push_record(&mut self, record: TickRecord) {
+        if self.cfg.lockstep {
+            self.sinks.ticks.push_waiting(record, LOCKSTEP_WRITER_PATIENCE);
+        } else {
+            self.sinks.ticks.push(record);
+        }
     }
 
     /// This tick's latencies and the counters after it, to the stats

@@ -96,6 +96,31 @@ impl<T> RecordSink<T> {
         }
     }
 
+    /// Hand a record to the writer, waiting for room when the ring is full:
+    /// for loops without a clock (lockstep), where waiting on the writer
+    /// costs nothing and a dropped row would be a lost one. Gives up (and
+    /// counts a drop) only if the writer has stopped draining for `patience`.
+    pub fn push_waiting(&mut self, record: T, patience: std::time::Duration) -> bool {
+        let start = std::time::Instant::now();
+        let mut record = record;
+        loop {
+            match self.producer.push(record) {
+                Ok(()) => {
+                    self.pushed += 1;
+                    return true;
+                }
+                Err(rtrb::PushError::Full(back)) => {
+                    if start.elapsed() > patience {
+                        self.dropped += 1;
+                        return false;
+                    }
+                    record = back;
+                    std::thread::sleep(std::time::Duration::from_micros(200));
+                }
+            }
+        }
+    }
+
     /// Records the ring had no room for.
     pub fn dropped(&self) -> u64 {
         self.dropped
