@@ -240,6 +240,22 @@ pub struct ControllerLoop {
     last_compute_ns: u64,
 }
 
+/// A commander already connected gets to hand over what it has (a
+/// script's planned goals, a teleop's current one) before the plant's clock
+/// starts: set-up only, bounded, nothing consumed.
+const COMMAND_HANDOVER_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(1);
+
+fn await_pending_commands(service: &CommandService, subscriber: &Subscriber<ipc::Service, MotionCommand, ()>) {
+    use iceoryx2::prelude::PortFactory as _;
+    if service.dynamic_config().number_of_publishers() == 0 {
+        return;
+    }
+    let start = std::time::Instant::now();
+    while !subscriber.has_samples().unwrap_or(true) && start.elapsed() < COMMAND_HANDOVER_TIMEOUT {
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+}
+
 /// The command subscriber and its screening.
 struct Commands {
     subscriber: Subscriber<ipc::Service, MotionCommand, ()>,
@@ -277,6 +293,7 @@ impl ControllerLoop {
                 let node =
                     balbot_wire::services::create_node("controller-commands", &cfg.names).map_err(PortError::from)?;
                 let (service, subscriber) = balbot_wire::ports::command_subscriber(&node, &cfg.names)?;
+                await_pending_commands(&service, &subscriber);
                 Some(Commands {
                     subscriber,
                     intake: Intake::new(cfg.command_timeout_s, *motion.limits()),

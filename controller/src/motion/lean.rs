@@ -4,6 +4,7 @@
 //! lean. Also what the drives and the ground allow: the limits a reference
 //! is shaped within, with headroom left for balancing.
 
+use balbot_model::motion::MotionLimits;
 use balbot_model::{Actuation, Model, MotionSpec, RobotParams};
 use nalgebra::Vector3;
 
@@ -58,49 +59,32 @@ impl LeanMap {
     }
 }
 
-/// The limits the references keep to: the scenario's, tightened to what the
-/// robot's drives and ground allow with [`HEADROOM`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Envelope {
-    pub speed_m_s: f64,
-    pub accel_m_s2: f64,
-    pub jerk_m_s3: f64,
-    pub yaw_rate_rad_s: f64,
-    pub yaw_accel_rad_s2: f64,
-    pub lean_rad: f64,
-}
+/// The limits the references keep to: the scenario's (the same fields),
+/// tightened to what the robot's drives and ground allow with [`HEADROOM`].
+pub type Envelope = MotionLimits;
 
-impl Envelope {
-    /// The scenario's limits within the robot's physics.
-    pub fn new(spec: &MotionSpec, robot: &RobotParams, friction_mu: Option<f64>, map: &LeanMap) -> Self {
-        let l = &spec.limits;
-        let r = robot.r_m;
-        let drive = robot.drive.unwrap_or_default();
-        let mut speed = l.speed_m_s;
-        let mut accel = l.accel_m_s2.min(map.accel(l.lean_rad).abs());
-        let mut yaw_rate = l.yaw_rate_rad_s;
-        if let Some(w) = drive.max_wheel_speed_rad_s {
-            speed = speed.min(SPEED_HEADROOM * r * w);
-            // Turning spins one wheel faster by b·ω/r on top of the forward speed.
-            yaw_rate = yaw_rate.min(SPEED_HEADROOM * r * w / robot.b_m);
-        }
-        if let Some(t) = drive.max_torque_nm {
-            // Accelerating the whole robot takes τ1 + τ2 = (m r + 2 I_wa / r) a.
-            let m = robot.m_b_kg + 2.0 * robot.m_w_kg;
-            accel = accel.min(HEADROOM * 2.0 * t / (m * r + 2.0 * robot.i_wa_kg_m2 / r));
-        }
-        if let Some(mu) = friction_mu {
-            accel = accel.min(HEADROOM * mu * robot.g_m_s2);
-        }
-        Self {
-            speed_m_s: speed,
-            accel_m_s2: accel,
-            jerk_m_s3: l.jerk_m_s3,
-            yaw_rate_rad_s: yaw_rate,
-            yaw_accel_rad_s2: l.yaw_accel_rad_s2,
-            lean_rad: l.lean_rad,
-        }
+/// The scenario's limits within the robot's physics.
+pub fn envelope(spec: &MotionSpec, robot: &RobotParams, friction_mu: Option<f64>, map: &LeanMap) -> Envelope {
+    let l = &spec.limits;
+    let r = robot.r_m;
+    let drive = robot.drive.unwrap_or_default();
+    let mut speed = l.speed_m_s;
+    let mut accel = l.accel_m_s2.min(map.accel(l.lean_rad).abs());
+    let mut yaw_rate = l.yaw_rate_rad_s;
+    if let Some(w) = drive.max_wheel_speed_rad_s {
+        speed = speed.min(SPEED_HEADROOM * r * w);
+        // Turning spins one wheel faster by b·ω/r on top of the forward speed.
+        yaw_rate = yaw_rate.min(SPEED_HEADROOM * r * w / robot.b_m);
     }
+    if let Some(t) = drive.max_torque_nm {
+        // Accelerating the whole robot takes τ1 + τ2 = (m r + 2 I_wa / r) a.
+        let m = robot.m_b_kg + 2.0 * robot.m_w_kg;
+        accel = accel.min(HEADROOM * 2.0 * t / (m * r + 2.0 * robot.i_wa_kg_m2 / r));
+    }
+    if let Some(mu) = friction_mu {
+        accel = accel.min(HEADROOM * mu * robot.g_m_s2);
+    }
+    MotionLimits { speed_m_s: speed, accel_m_s2: accel, yaw_rate_rad_s: yaw_rate, ..*l }
 }
 
 #[cfg(test)]

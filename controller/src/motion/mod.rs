@@ -17,7 +17,7 @@ use balbot_model::motion::{MotionGains, MotionLimits, TimedCommand};
 use balbot_model::{Goal, Model, RobotState, Scenario, WaveSample};
 pub use filter::Smoother;
 pub use intake::{Intake, Rejection};
-pub use lean::{Envelope, LeanMap};
+pub use lean::{envelope, Envelope, LeanMap};
 pub use reference::{wrap, RefPoint, Reference};
 use std::collections::VecDeque;
 
@@ -91,7 +91,7 @@ impl Motion {
         let spec = scenario.spec.motion.as_ref()?;
         let model = Model::new(scenario.robot);
         let map = LeanMap::new(model, scenario.row_form());
-        let envelope = Envelope::new(spec, &scenario.robot, scenario.friction_mu(), &map);
+        let envelope = envelope(spec, &scenario.robot, scenario.friction_mu(), &map);
         let mut motion = Self {
             gains: spec.gains,
             limits: spec.limits,
