@@ -1,7 +1,9 @@
-//! PNG time plots of the tracking errors (the paper's Fig. 2/3 panels).
+//! PNG plots: the tracking errors over time (the paper's Fig. 2/3 panels)
+//! and the path in the plane, drawn through one chart set-up.
 
 use anyhow::{Context, Result};
 use balbot_plant::TrajectoryRow;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -15,17 +17,44 @@ pub fn time_plot(path: &Path, title: &str, y_label: &str, points: &[(f64, f64)])
     let pad = ((hi - lo) * 0.05).max(1e-12);
     lo -= pad;
     hi += pad;
-    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
+    let axes = Axes { x: t_min..t_max, y: lo..hi, x_desc: "t [s]", y_desc: y_label, y_label_area: 80 };
+    png(path, (900, 540), title, axes, |chart| {
+        chart.draw_series(LineSeries::new(points.iter().copied(), BLUE.stroke_width(2)))?;
+        Ok(())
+    })
+}
+
+type Chart<'a> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// A chart's ranges and axis labels.
+struct Axes<'a> {
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    x_desc: &'a str,
+    y_desc: &'a str,
+    y_label_area: u32,
+}
+
+/// One PNG chart: white canvas, caption, mesh with labels, then `series`.
+fn png(
+    path: &Path,
+    size: (u32, u32),
+    title: &str,
+    axes: Axes,
+    series: impl FnOnce(&mut Chart) -> DrawResult,
+) -> Result<()> {
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    let draw = || -> DrawResult {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 24))
             .margin(15)
             .x_label_area_size(45)
-            .y_label_area_size(80)
-            .build_cartesian_2d(t_min..t_max, lo..hi)?;
-        chart.configure_mesh().x_desc("t [s]").y_desc(y_label).draw()?;
-        chart.draw_series(LineSeries::new(points.iter().copied(), BLUE.stroke_width(2)))?;
+            .y_label_area_size(axes.y_label_area)
+            .build_cartesian_2d(axes.x, axes.y)?;
+        chart.configure_mesh().x_desc(axes.x_desc).y_desc(axes.y_desc).draw()?;
+        series(&mut chart)?;
         root.present()?;
         Ok(())
     };
@@ -45,16 +74,9 @@ pub fn path_plot(path: &Path, title: &str, robot: &[(f64, f64)], reference: &[(f
     // A square window around the path, 5 % margin, at least 10 cm across.
     let half = ((x1 - x0).max(y1 - y0) * 0.55).max(0.05);
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let root = BitMapBackend::new(path, (720, 720)).into_drawing_area();
-    let draw = || -> Result<(), Box<dyn std::error::Error>> {
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
-        chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+    let axes =
+        Axes { x: cx - half..cx + half, y: cy - half..cy + half, x_desc: "x [m]", y_desc: "y [m]", y_label_area: 70 };
+    png(path, (720, 720), title, axes, |chart| {
         chart
             .draw_series(LineSeries::new(reference.iter().copied(), RED.stroke_width(1)))?
             .label("reference")
@@ -64,10 +86,8 @@ pub fn path_plot(path: &Path, title: &str, robot: &[(f64, f64)], reference: &[(f
             .label("robot")
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE));
         chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
-        root.present()?;
         Ok(())
-    };
-    draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))
+    })
 }
 
 /// The panels a run has: e_α and e_η1 in closed loop, the path where the
