@@ -69,10 +69,10 @@ fn run() -> Result<()> {
     };
     let args = PlantArgs::parse_from(argv);
     let (scenario, mut cfg) = app::setup(&args)?;
-    let limit_nm = cfg.command_limit_nm.unwrap_or(1.0);
+    let limit_nm = cfg.tick.command_limit_nm.unwrap_or(1.0);
     if fault == Fault::SilentClamp {
         // The loop would clamp and flag it; this plant leaves it to a drive that says nothing.
-        cfg.command_limit_nm = None;
+        cfg.tick.command_limit_nm = None;
     }
     match app::run_with("faulty_plant", &args, &scenario, cfg, Faulty { fault, limit_nm }) {
         Err(e) if fault == Fault::StaysWhenRefused && is_refusal(&e) => loop {

@@ -134,7 +134,7 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         resume_after: u64,
         /// The plant's fall limit: FALLEN must be set exactly beyond it [rad].
-        #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+        #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD)]
         fall_limit: f64,
         /// The drive's peak torque [N m] (default: the scenario robot's).
         #[arg(long)]

@@ -81,7 +81,7 @@ fn run_once(
     let p = PlantStatsFile::read(&out.join(STATS_TOML)).with_context(|| format!("reading {}", out.display()))?;
     let rt = p.latency.get("round_trip").map_or(0, |l| l.p99_ns);
     Ok(RunFigures {
-        miss_pct: 100.0 * p.stats.deadline_misses as f64 / p.stats.states_published.max(1) as f64,
+        miss_pct: 100.0 * p.stats.counters.deadline_misses as f64 / p.stats.counters.states_published.max(1) as f64,
         round_trip_p99_us: rt as f64 / 1e3,
     })
 }

@@ -1,17 +1,26 @@
 //! The offline simulator behind `balbot sim`: plant and law in one process,
 //! faster than real time.
 //!
-//! *Sampled* mode is exactly what the two processes do (the law once per
-//! control period, zero-order hold; with `plant.apply = "next-tick"` the
-//! torque computed from state k is applied at tick k + 1, as the plant then
-//! does). *Continuous* mode evaluates the law at every integrator stage and
+//! *Sampled* mode is exactly what the two processes do, because it runs
+//! their tick cores (`PlantTick`, `ControllerTick`) over the simulator
+//! backend, in lockstep on a virtual clock: the law once per control
+//! period, zero-order hold, the plant's screening, clamping and watchdog,
+//! the controller's screening (with `plant.apply = "next-tick"` the torque
+//! computed from state k is applied at tick k + 1). *Continuous* mode evaluates the law at every integrator stage and
 //! integrates η_r with the state, as the paper's Simulink model ran.
 
+use balbot_controller::counters::ControllerCounters;
+use balbot_controller::tick::{ControllerRules, ControllerTick};
 use balbot_controller::{Controller, Law, LawOutput};
+use balbot_model::scenario::OpenLoopSpec;
 use balbot_model::state::STATE_DIM;
-use balbot_model::{ApplyMode, ControlMode, Model, RobotState, Scenario};
+use balbot_model::{ControlMode, Model, RobotState, Scenario};
+use balbot_plant::counters::PlantCounters;
 use balbot_plant::integrator::rk4_span;
-use balbot_plant::{ControlTrace, Drive, MotionTrace, Simulator, TrajectoryRow};
+use balbot_plant::records::TickRecord;
+use balbot_plant::tick::{Output, PlantTick, TickConfig};
+use balbot_plant::{Backend, ControlTrace, Drive, SimBackend, Simulator, TrajectoryRow};
+use balbot_wire::{StateSample, TorqueCommand};
 use nalgebra::{SVector, Vector2};
 
 /// Robot state plus η_r, integrated together in continuous mode.
@@ -26,67 +35,114 @@ pub fn trace(out: &LawOutput) -> ControlTrace {
     }
 }
 
-/// The trace of a sampled controller's step: the law's, and the outer
-/// loops' reference when they run (what the torque command carries).
-fn step_trace(c: &Controller, out: &LawOutput) -> ControlTrace {
-    let zero = !matches!(out.status, balbot_controller::LawStatus::Ok);
-    ControlTrace {
-        motion: c.motion_output().filter(|_| !zero).map(|m| MotionTrace {
-            x_ref_m: m.reference.x_m,
-            y_ref_m: m.reference.y_m,
-            theta_ref_rad: m.reference.theta_rad,
-            v_ref_m_s: m.reference.v_m_s,
-            omega_ref_rad_s: m.reference.omega_rad_s,
-            capped_commands: m.capped_commands,
-        }),
-        ..trace(out)
-    }
-}
-
 #[derive(Debug, thiserror::Error)]
 pub enum OfflineError {
     #[error("{0}: duration 0 runs until stopped, which only the two processes can (`balbot run`); give a duration")]
     Unbounded(String),
 }
 
+/// A whole offline run: its rows and both sides' counters.
+#[derive(Debug, Clone)]
+pub struct SimRun {
+    pub rows: Vec<TrajectoryRow>,
+    pub plant: PlantCounters,
+    /// None for an open-loop scenario.
+    pub controller: Option<ControllerCounters>,
+}
+
 /// Run a scenario; one row per control period, t = 0 to the duration inclusive.
 pub fn simulate(scenario: &Scenario) -> Result<Vec<TrajectoryRow>, OfflineError> {
+    Ok(simulate_run(scenario)?.rows)
+}
+
+/// Run a scenario, with the counters of both sides.
+pub fn simulate_run(scenario: &Scenario) -> Result<SimRun, OfflineError> {
     let ticks = scenario.ticks().ok_or_else(|| OfflineError::Unbounded(scenario.origin.clone()))?;
     Ok(match scenario.spec.mode {
-        ControlMode::Sampled => sampled(scenario, ticks),
-        ControlMode::Continuous => continuous(scenario, ticks),
+        ControlMode::Sampled => sampled(scenario),
+        ControlMode::Continuous => {
+            SimRun { rows: continuous(scenario, ticks), plant: PlantCounters::default(), controller: None }
+        }
     })
 }
 
-fn sampled(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
-    let mut sim = Simulator::for_scenario(scenario);
-    let mut controller = Controller::for_scenario(scenario);
-    let open_loop = scenario.spec.open_loop.clone();
-    // next-tick: the torque computed from the previous state (none before the first).
-    let mut pending = Vector2::zeros();
-    let mut rows = Vec::with_capacity(ticks as usize + 1);
-    for k in 0..=ticks {
-        let t = sim.t_s();
-        let truth = *sim.state();
-        // The controller sees what the sensors report; the record keeps the truth.
-        let measured = sim.measure();
-        let (computed, trace) = match (&mut controller, &open_loop) {
-            (Some(c), _) => {
-                let out = c.step(&measured, t);
-                (out.tau_nm, Some(step_trace(c, &out)))
-            }
-            (None, Some(ol)) => (ol.torque_nm(t), None),
-            (None, None) => (Vector2::zeros(), None),
+/// Who answers the plant's states in memory.
+enum Answerer {
+    Law(Box<ControllerTick>),
+    OpenLoop(OpenLoopSpec),
+}
+
+impl Answerer {
+    fn answer(&mut self, now_ns: u64, sample: &StateSample) -> Option<TorqueCommand> {
+        let command = match self {
+            Answerer::Law(c) => c.on_state(now_ns, 0, sample, || None)?.command,
+            Answerer::OpenLoop(ol) => TorqueCommand {
+                seq: sample.seq,
+                tau_nm: ol.torque_nm(sample.plant_time_s()).into(),
+                receive_time_ns: now_ns,
+                ..TorqueCommand::default()
+            },
         };
-        let command = match scenario.apply() {
-            ApplyMode::SameTick => computed,
-            ApplyMode::NextTick => core::mem::replace(&mut pending, computed),
-        };
-        let applied = if k < ticks { sim.step(&command) } else { sim.preview(&command) };
-        let row = TrajectoryRow::new(sim.model(), sim.form(), t, &truth, &applied.tau_nm, trace);
-        rows.push(row.with_alpha_est(measured.alpha()));
+        Some(TorqueCommand { publish_time_ns: now_ns, ..command })
     }
-    rows
+}
+
+/// The two processes' tick cores in one, in lockstep on a virtual clock
+/// (each tick at its scheduled time, every answer at once), over the
+/// simulator backend the plant process runs: the same rules, the same
+/// drives, the same rows.
+fn sampled(scenario: &Scenario) -> SimRun {
+    let mut backend = SimBackend::new(Simulator::for_scenario(scenario));
+    let _ = backend.activate();
+    let model = Model::new(scenario.robot);
+    let form = scenario.actuation();
+    let mut plant = PlantTick::new(TickConfig::for_scenario(scenario, true));
+    let mut answerer = match (Controller::for_scenario(scenario), &scenario.spec.open_loop) {
+        (Some(c), _) => Answerer::Law(Box::new(ControllerTick::new(ControllerRules::DEFAULT, c))),
+        (None, Some(ol)) => Answerer::OpenLoop(ol.clone()),
+        // Validation gives every scenario a controller or an open loop.
+        (None, None) => {
+            let zero = balbot_model::Waveform::Constant { value: 0.0 };
+            Answerer::OpenLoop(OpenLoopSpec { tau1: zero, tau2: zero })
+        }
+    };
+    // An open loop has no law to trace.
+    let traced = matches!(answerer, Answerer::Law(_));
+    let mut rows = Vec::with_capacity(scenario.ticks().unwrap_or(0) as usize + 1);
+    let mut keep = |plant: &mut PlantTick| {
+        plant.drain(|o| {
+            if let Output::Row(r) = o {
+                let r = TickRecord { trace: r.trace.filter(|_| traced), ..r };
+                rows.push(r.row(&model, form));
+            }
+        })
+    };
+    plant.start(0);
+    while !plant.is_done() {
+        let now = plant.next_tick_ns();
+        let tick = plant.tick_due(now, false);
+        // Simulator reads and writes are infallible.
+        let measured = backend.read(tick.seq).unwrap_or_default();
+        let truth = backend.ground_truth().unwrap_or(measured);
+        let header = plant.state_read(&measured, &truth);
+        let sample = header.sample(&measured, now, 0);
+        plant.published(now);
+        if let Some(answer) = answerer.answer(now, &sample) {
+            plant.on_torque(now, &answer);
+        }
+        let decision = plant.decide(now);
+        let applied = backend.write(&decision.command_nm).unwrap_or_default();
+        plant.applied(&applied);
+        keep(&mut plant);
+    }
+    plant.finish(plant.next_tick_ns());
+    keep(&mut plant);
+    plant.close();
+    let controller = match answerer {
+        Answerer::Law(c) => Some(c.counters().clone()),
+        Answerer::OpenLoop(_) => None,
+    };
+    SimRun { rows, plant: plant.counters().clone(), controller }
 }
 
 fn split(y: &SVector<f64, AUGMENTED_DIM>) -> (RobotState, Vector2<f64>) {

@@ -77,31 +77,31 @@ fn latency_and_budget(
     let _ = writeln!(
         out,
         "CPU per tick (user + system): plant loop {:.2} us (process {:.2} us), controller loop {:.2} us (process {:.2} us)",
-        per_tick(s.cpu_loop.total_ns(), s.states_published),
-        per_tick(s.cpu_process.total_ns(), s.states_published),
-        per_tick(ctrl.stats.cpu_loop.total_ns(), ctrl.stats.states_received),
-        per_tick(ctrl.stats.cpu_process.total_ns(), ctrl.stats.states_received),
+        per_tick(s.cpu_loop.total_ns(), s.counters.states_published),
+        per_tick(s.cpu_process.total_ns(), s.counters.states_published),
+        per_tick(ctrl.stats.cpu_loop.total_ns(), ctrl.stats.counters.states_received),
+        per_tick(ctrl.stats.cpu_process.total_ns(), ctrl.stats.counters.states_received),
     );
     let _ = writeln!(
         out,
         "\nticks: {} states published, {} answered in time, {} deadline misses{}, {} late answers, \
          {} overruns skipping {} ticks, {} seq gaps (plant), {} seq gaps (controller), {} records dropped",
-        s.states_published,
-        s.answered_in_time,
-        s.deadline_misses,
-        s.first_miss_tick.map_or(String::new(), |t| format!(" (first at tick {t})")),
-        s.late_answers,
-        s.overruns,
-        s.skipped_ticks,
-        s.seq_gaps,
-        ctrl.stats.seq_gaps,
-        s.dropped_records + ctrl.stats.dropped_records
+        s.counters.states_published,
+        s.counters.answered_in_time,
+        s.counters.deadline_misses,
+        s.counters.first_miss_tick.map_or(String::new(), |t| format!(" (first at tick {t})")),
+        s.counters.late_answers,
+        s.counters.overruns,
+        s.counters.skipped_ticks,
+        s.counters.seq_gaps,
+        ctrl.stats.counters.seq_gaps,
+        s.counters.dropped_records + ctrl.stats.counters.dropped_records
     );
-    if s.safe_mode_entries > 0 {
+    if s.counters.safe_mode_entries > 0 {
         let _ = writeln!(
             out,
             "safe mode: entered {} time(s), left {} time(s), {} ticks in it",
-            s.safe_mode_entries, s.safe_mode_exits, s.safe_mode_ticks
+            s.counters.safe_mode_entries, s.counters.safe_mode_exits, s.counters.safe_mode_ticks
         );
     }
 
@@ -123,18 +123,19 @@ fn latency_and_budget(
         if fits { "FITS the deadline" } else { "EXCEEDS the deadline" }
     );
     if s.lockstep {
-        let _ = writeln!(out, "  loop: lockstep (no deadline): {} states, every one answered", s.states_published);
+        let _ =
+            writeln!(out, "  loop: lockstep (no deadline): {} states, every one answered", s.counters.states_published);
     } else {
-        let on_time = 100.0 * s.answered_in_time as f64 / s.states_published.max(1) as f64;
+        let on_time = 100.0 * s.counters.answered_in_time as f64 / s.counters.states_published.max(1) as f64;
         let _ = writeln!(
             out,
             "  loop: round trip p99.99 {:.2} us, max {:.2} us; {on_time:.3} % of ticks answered before the deadline -> {}",
             rtt.p9999_ns as f64 / 1e3,
             rtt.max_ns as f64 / 1e3,
-            if s.deadline_misses == 0 {
+            if s.counters.deadline_misses == 0 {
                 "MET on every tick".to_string()
             } else {
-                format!("MISSED {} ticks", s.deadline_misses)
+                format!("MISSED {} ticks", s.counters.deadline_misses)
             }
         );
     }

@@ -44,30 +44,31 @@ pub fn verdict(dir: &Path, minutes: f64) -> Result<SoakVerdict> {
     let (p_line, p_flat) = rss_line("plant", plant.rss_start_kb, plant.rss_end_kb);
     let (c_line, c_flat) = rss_line("controller", ctrl.rss_start_kb, ctrl.rss_end_kb);
     let _ = writeln!(text, "{p_line}\n{c_line}");
-    let lost = plant.seq_gaps + ctrl.seq_gaps;
+    let lost = plant.counters.seq_gaps + ctrl.counters.seq_gaps;
     let _ = writeln!(
         text,
         "  samples: {} states published, {} received by the controller, {} torques published; lost: {} (plant {}, controller {})",
-        plant.states_published, ctrl.states_received, ctrl.torques_published, lost, plant.seq_gaps, ctrl.seq_gaps
+        plant.counters.states_published, ctrl.counters.states_received, ctrl.counters.torques_published, lost, plant.counters.seq_gaps, ctrl.counters.seq_gaps
     );
     let _ = writeln!(
         text,
         "  deadline misses {} ({:.4} %), late answers {}, safe-mode entries {} ({} ticks), controller outages {}",
-        plant.deadline_misses,
-        100.0 * plant.deadline_misses as f64 / plant.states_published.max(1) as f64,
-        plant.late_answers,
-        plant.safe_mode_entries,
-        plant.safe_mode_ticks,
-        ctrl.outages
+        plant.counters.deadline_misses,
+        100.0 * plant.counters.deadline_misses as f64 / plant.counters.states_published.max(1) as f64,
+        plant.counters.late_answers,
+        plant.counters.safe_mode_entries,
+        plant.counters.safe_mode_ticks,
+        ctrl.counters.outages
     );
     let _ = writeln!(
         text,
         "  overruns {} skipping {} ticks ({:.4} % of the run); records dropped: {} trajectory rows, {} events",
-        plant.overruns,
-        plant.skipped_ticks,
-        100.0 * plant.skipped_ticks as f64 / (plant.states_published + plant.skipped_ticks).max(1) as f64,
-        plant.dropped_records,
-        plant.dropped_events
+        plant.counters.overruns,
+        plant.counters.skipped_ticks,
+        100.0 * plant.counters.skipped_ticks as f64
+            / (plant.counters.states_published + plant.counters.skipped_ticks).max(1) as f64,
+        plant.counters.dropped_records,
+        plant.counters.dropped_events
     );
     let passed = p_flat && c_flat && lost == 0;
     let _ = writeln!(text, "  verdict: {}", if passed { "PASS (memory flat, nothing lost)" } else { "FAIL" });

@@ -53,11 +53,11 @@ fn quick_bench_report_is_complete() {
         for (run, apply) in [("balbot", "same-tick"), ("balbot-next-tick", "next-tick")] {
             let plant = PlantStatsFile::read(&c.join(run).join("plant-stats.toml")).unwrap();
             assert_eq!(plant.stats.apply, apply, "{tag} {run}");
-            let ticks = plant.stats.states_published;
+            let ticks = plant.stats.counters.states_published;
             assert!(ticks > 100, "{tag} {run}: {ticks} ticks");
             let rtt = Hgrm::read(&c.join(run).join("plant-round-trip.hgrm")).unwrap();
             assert_eq!(
-                rtt.total_count + plant.stats.deadline_misses,
+                rtt.total_count + plant.stats.counters.deadline_misses,
                 ticks,
                 "{tag} {run}: every tick answered or missed"
             );

@@ -55,13 +55,13 @@ fn a_frozen_controller_does_not_slow_the_plants_clock() {
     let s = &stats.stats;
     println!(
         "safe mode {} / {} ticks; overshoot {:?}; jitter p99 {:.1} us",
-        s.safe_mode_entries,
-        s.safe_mode_ticks,
+        s.counters.safe_mode_entries,
+        s.counters.safe_mode_ticks,
         stats.latency.get("deadline_overshoot").map(|p| (p.count, p.p99_ns)),
         stats.latency["jitter"].p99_ns as f64 / 1e3
     );
-    assert!(s.safe_mode_entries >= 1 && s.safe_mode_exits >= 1, "{s:?}");
-    assert!(s.safe_mode_ticks as f64 >= 0.9 * expected as f64, "safe through the freeze: {s:?}");
+    assert!(s.counters.safe_mode_entries >= 1 && s.counters.safe_mode_exits >= 1, "{s:?}");
+    assert!(s.counters.safe_mode_ticks as f64 >= 0.9 * expected as f64, "safe through the freeze: {s:?}");
     assert!(stats.latency["deadline_overshoot"].count >= expected * 9 / 10, "every unanswered deadline measured");
 }
 
@@ -113,5 +113,5 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
     let short = intervals.windows(3).any(|w| w.iter().all(|d| *d < PERIOD_NS / 4));
     assert!(!short, "three consecutive ticks less than a quarter period apart after the freeze: {intervals:?}");
     let stats = balbot_plant::output::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
-    assert!(stats.skipped_ticks >= skipped && stats.overruns >= 1, "{stats:?}");
+    assert!(stats.counters.skipped_ticks >= skipped && stats.counters.overruns >= 1, "{stats:?}");
 }

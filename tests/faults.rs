@@ -44,8 +44,8 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
     let rec = monitor.stop();
 
     let stats = PlantStatsFile::read(&dir.path().join("p/plant-stats.toml")).unwrap().stats;
-    assert!(stats.safe_mode_entries >= 1, "{stats:?}");
-    assert!(stats.safe_mode_exits >= 1, "resumed after the restart: {stats:?}");
+    assert!(stats.counters.safe_mode_entries >= 1, "{stats:?}");
+    assert!(stats.counters.safe_mode_exits >= 1, "resumed after the restart: {stats:?}");
     // Read off the samples: state k + 1 carries the mode decided at tick k.
     let kill_tick = rec.states.iter().filter(|s| s.publish_time_ns < kill_ns).map(|s| s.seq).max().unwrap();
     let first_safe = rec
@@ -63,8 +63,8 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
         first_safe.seq - 1,
         (restarted_ns - kill_ns) as f64 / 1e6,
         resumed.seq - 1,
-        stats.longest_invalid_streak,
-        stats.safe_mode_ticks,
+        stats.counters.longest_invalid_streak,
+        stats.counters.safe_mode_ticks,
     );
     // Three invalid ticks trip the watchdog; the kill may also cost the
     // answer to the tick it interrupted.
@@ -108,23 +108,23 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
     println!(
         "plant killed: controller saw {} outage(s), longest {:.1} ms, {} new session(s), {} re-initialisations; \
          restarted plant: {} states, {} answered in time, {} seq gaps (restart took {restart_s:.2} s)",
-        c.outages,
-        c.longest_outage_ns as f64 / 1e6,
-        c.new_sessions,
-        c.reinitialisations,
-        p2.states_published,
-        p2.answered_in_time,
-        p2.seq_gaps
+        c.counters.outages,
+        c.counters.longest_outage_ns as f64 / 1e6,
+        c.counters.new_sessions,
+        c.counters.reinitialisations,
+        p2.counters.states_published,
+        p2.counters.answered_in_time,
+        p2.counters.seq_gaps
     );
     assert!(stderr(&controller_out).contains("no state for 20 periods"), "{}", stderr(&controller_out));
     // A stall of the VM longer than 20 periods would also count as an outage.
-    assert!(c.outages >= 1, "{c:?}");
-    assert_eq!(c.new_sessions, 1);
-    assert!(c.reinitialisations >= 2, "first state and after the restart: {c:?}");
-    assert!(c.longest_outage_ns as f64 >= 0.5e9, "{c:?}");
-    assert_eq!(p2.states_published + p2.skipped_ticks, 2001);
-    assert_eq!(p2.seq_gaps, 0);
-    assert_eq!(c.seq_gaps, 0);
+    assert!(c.counters.outages >= 1, "{c:?}");
+    assert_eq!(c.counters.new_sessions, 1);
+    assert!(c.counters.reinitialisations >= 2, "first state and after the restart: {c:?}");
+    assert!(c.counters.longest_outage_ns as f64 >= 0.5e9, "{c:?}");
+    assert_eq!(p2.counters.states_published + p2.counters.skipped_ticks, 2001);
+    assert_eq!(p2.counters.seq_gaps, 0);
+    assert_eq!(c.counters.seq_gaps, 0);
     // The first answer to the new plant starts η_r afresh.
     let first_new = rec.torques.iter().rev().find(|t| t.seq == 0).expect("an answer to the new plant's seq 0");
     assert!(first_new.has(torque_flags::REINITIALISED));
@@ -269,11 +269,17 @@ fn bad_states_are_rejected(wait: &str) {
     let rec = monitor.stop();
     let c = ControllerStatsFile::read(&dir.path().join("controller-stats.toml")).unwrap().stats;
     assert_eq!(
-        (c.rejected_states, c.future_states, c.bad_period_states, c.fallen_states, c.stale_states),
+        (
+            c.counters.rejected_states,
+            c.counters.future_states,
+            c.counters.bad_period_states,
+            c.counters.fallen_states,
+            c.counters.stale_states
+        ),
         (3, 1, 1, 2, 2),
         "{c:?}"
     );
-    assert_eq!((c.seq_gaps, c.skipped_ticks), (2, 4), "a gap is a loss, a flagged one a skip: {c:?}");
+    assert_eq!((c.counters.seq_gaps, c.counters.skipped_ticks), (2, 4), "a gap is a loss, a flagged one a skip: {c:?}");
     assert_all_torques_finite(&rec);
 }
 
@@ -348,11 +354,14 @@ fn bad_torques_are_refused_or_clamped_by_the_plant() {
     let p = PlantStatsFile::read(&dir.path().join("plant-stats.toml")).unwrap().stats;
     println!(
         "plant refused {} non-finite and {} future-stamped torques, clamped {}, ignored {} foreign; safe-mode entries {}",
-        p.rejected_commands, p.future_commands, p.clamped_commands, p.foreign_answers, p.safe_mode_entries
+        p.counters.rejected_commands, p.counters.future_commands, p.counters.clamped_commands, p.counters.foreign_answers, p.counters.safe_mode_entries
     );
-    assert_eq!((p.rejected_commands, p.future_commands, p.clamped_commands), (nan, future, big));
-    assert_eq!(p.foreign_answers, foreign);
-    assert_eq!(p.safe_mode_entries, 0, "isolated bad commands do not trip the watchdog");
+    assert_eq!(
+        (p.counters.rejected_commands, p.counters.future_commands, p.counters.clamped_commands),
+        (nan, future, big)
+    );
+    assert_eq!(p.counters.foreign_answers, foreign);
+    assert_eq!(p.counters.safe_mode_entries, 0, "isolated bad commands do not trip the watchdog");
     let limit = balbot_model::RobotParams::nxtway_gs().drive.unwrap().max_torque_nm.unwrap();
     let traj = trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
     assert!(traj.iter().all(|r| r.tau1.is_finite() && r.tau2.is_finite()));

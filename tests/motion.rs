@@ -263,7 +263,7 @@ fn a_script_from_a_third_process_equals_the_same_commands_offline() {
     assert!(moved > 0.2, "the commands moved the robot: {moved} m");
     assert!(d <= 1e-9, "commanded lockstep differs from offline by {d:e}");
     let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
-    assert_eq!((ctrl.stats.commands_taken, ctrl.stats.commands_rejected), (2, 0));
+    assert_eq!((ctrl.stats.counters.commands_taken, ctrl.stats.counters.commands_rejected), (2, 0));
 }
 
 /// A live commander killed with `kill -9` while the robot drives: the
@@ -305,7 +305,7 @@ fn the_deadman_stops_and_holds_a_robot_whose_commander_died() {
     println!("commander killed at plant time {killed_s:.2} s; stopped by {stopped_by:.2} s; held within {worst:.4} m");
     assert!(worst < 0.05, "held within {worst} m of where it stopped");
     let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
-    assert!(ctrl.stats.deadman_stops >= 1, "the deadman stopped it");
+    assert!(ctrl.stats.counters.deadman_stops >= 1, "the deadman stopped it");
 }
 
 #[test]

@@ -19,6 +19,7 @@ use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
 use balbot_controller::Controller;
 use balbot_model::{ApplyMode, RobotState, Scenario};
 use balbot_plant::process::{PlantConfig, PlantLoop};
+use balbot_plant::tick::TickConfig;
 use balbot_plant::{Applied, Backend, BackendError, SimBackend, Simulator};
 use balbot_runtime::WaitMode;
 use balbot_wire::services::ServiceNames;
@@ -228,18 +229,20 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
 
     let cfg = PlantConfig {
         names,
-        period_ns: scenario.period_ns(),
-        ticks: Some(run.ticks),
-        deadline_ns: scenario.period_ns() / 2,
-        apply: run.apply,
-        apply_margin_ns: 20_000,
+        tick: TickConfig {
+            period_ns: scenario.period_ns(),
+            ticks: Some(run.ticks),
+            deadline_ns: scenario.period_ns() / 2,
+            apply: run.apply,
+            apply_margin_ns: 20_000,
+            lockstep: run.lockstep,
+            fall_limit_rad: balbot_model::DEFAULT_FALL_LIMIT_RAD,
+            watchdog: Default::default(),
+            command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
+        },
         wait: run.wait,
-        lockstep: run.lockstep,
         spin_margin_ns: 0,
         startup_timeout_ns: 5_000_000_000,
-        fall_limit_rad: std::f64::consts::FRAC_PI_2,
-        watchdog: Default::default(),
-        command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     };
     let backend = Audited {
         inner: SimBackend::new(Simulator::for_scenario(&scenario)),
@@ -253,7 +256,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         model,
         scenario.actuation(),
         "no-alloc plant",
-        cfg.period_ns,
+        cfg.tick.period_ns,
         true,
     )
     .unwrap();
@@ -307,7 +310,7 @@ fn lockstep_loops_do_not_allocate_per_tick() {
             commander: false,
         };
         let a = audited_run(&run, tag);
-        assert_eq!(a.plant.answered_in_time, 5_001, "every tick went through the loop");
+        assert_eq!(a.plant.counters.answered_in_time, 5_001, "every tick went through the loop");
         assert_no_own_allocations(&format!("lockstep {tag}"), &a);
     }
 }
@@ -327,8 +330,15 @@ fn motion_loops_with_a_commander_do_not_allocate_per_tick() {
         commander: true,
     };
     let a = audited_run(&run, "motion");
-    println!("motion: {} commands taken, {} rejected", a.controller.commands_taken, a.controller.commands_rejected);
-    assert!(a.controller.commands_taken > 100, "the commander's commands were taken: {}", a.controller.commands_taken);
+    println!(
+        "motion: {} commands taken, {} rejected",
+        a.controller.counters.commands_taken, a.controller.counters.commands_rejected
+    );
+    assert!(
+        a.controller.counters.commands_taken > 100,
+        "the commander's commands were taken: {}",
+        a.controller.counters.commands_taken
+    );
     assert_no_own_allocations("motion with a commander", &a);
 }
 
@@ -353,16 +363,19 @@ fn real_time_loops_do_not_allocate_through_misses_safe_mode_overruns_and_outages
         println!(
             "{}: {} misses, {} safe-mode entries / {} exits, {} overruns skipping {} ticks, {} controller outage(s)",
             apply.name(),
-            p.deadline_misses,
-            p.safe_mode_entries,
-            p.safe_mode_exits,
-            p.overruns,
-            p.skipped_ticks,
-            c.outages
+            p.counters.deadline_misses,
+            p.counters.safe_mode_entries,
+            p.counters.safe_mode_exits,
+            p.counters.overruns,
+            p.counters.skipped_ticks,
+            c.counters.outages
         );
-        assert!(p.deadline_misses >= 3 && p.safe_mode_entries >= 1 && p.safe_mode_exits >= 1, "{p:?}");
-        assert!(p.overruns >= 1 && p.skipped_ticks >= 10, "{p:?}");
-        assert!(c.outages >= 1, "{c:?}");
+        assert!(
+            p.counters.deadline_misses >= 3 && p.counters.safe_mode_entries >= 1 && p.counters.safe_mode_exits >= 1,
+            "{p:?}"
+        );
+        assert!(p.counters.overruns >= 1 && p.counters.skipped_ticks >= 10, "{p:?}");
+        assert!(c.counters.outages >= 1, "{c:?}");
         assert_no_own_allocations(apply.name(), &a);
     }
 }

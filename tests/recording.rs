@@ -74,7 +74,7 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     // The ticks the plant ran (a busy machine may make it skip some: those
     // were never published, so no recorder can see them).
     let plant = pout::PlantStatsFile::read(&out.join(pout::STATS_TOML)).unwrap().stats;
-    let ticks = plant.states_published as usize;
+    let ticks = plant.counters.states_published as usize;
     let dump = python_dump(&file);
     assert!(dump.complete);
     let (states, torques) = (dump.counts["/state"], dump.counts["/torque"]);
@@ -106,7 +106,12 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
         }
     }
     println!("equal to trajectory.csv: α of {} states, τ of {} applied answers", compared.0, compared.1);
-    assert!(compared.1 * 100 >= plant.answered_in_time as usize * 95, "{} of {}", compared.1, plant.answered_in_time);
+    assert!(
+        compared.1 * 100 >= plant.counters.answered_in_time as usize * 95,
+        "{} of {}",
+        compared.1,
+        plant.counters.answered_in_time
+    );
 
     let o = balbot(&["replay", file.to_str().unwrap()]);
     println!("{}", text(&o));

@@ -70,7 +70,7 @@ fn assert_covers_the_run(out: &Path, rows: usize) {
     let events = balbot_plant::output::read_events(&out.join("plant-events.csv")).unwrap();
     let skipped: u64 = events.iter().filter(|e| e.event == "overrun").filter_map(|e| e.count).sum();
     let dropped = balbot_plant::output::PlantStatsFile::read(&out.join("plant-stats.toml"))
-        .map_or(0, |s| s.stats.dropped_records);
+        .map_or(0, |s| s.stats.counters.dropped_records);
     println!("trajectory.csv: {rows} rows, {skipped} ticks skipped by overruns, {dropped} rows dropped");
     assert!(rows as u64 + skipped + dropped >= 7900, "{rows} rows + {skipped} skipped + {dropped} dropped");
     assert!(rows >= 4000, "{rows} rows");

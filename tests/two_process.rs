@@ -76,11 +76,11 @@ fn max_diff(a: &[TrajectoryRow], b: &[TrajectoryRow], n: usize) -> f64 {
 
 fn check_histograms(dir: &Path, plant: &PlantStatsFile, ctrl: &ControllerStatsFile) {
     let count = |name: &str| Hgrm::read(&dir.join(name)).unwrap_or_else(|e| panic!("{e}")).total_count;
-    assert_eq!(count(pout::JITTER_HGRM), if plant.stats.lockstep { 0 } else { plant.stats.states_published });
-    assert_eq!(count(pout::ROUND_TRIP_HGRM), plant.stats.answered_in_time);
-    assert_eq!(count(cout::COMPUTE_HGRM), ctrl.stats.torques_published);
-    assert_eq!(count(cout::RECEIVE_TO_PUBLISH_HGRM), ctrl.stats.torques_published);
-    assert_eq!(count(cout::TRANSPORT_HGRM), ctrl.stats.states_received);
+    assert_eq!(count(pout::JITTER_HGRM), if plant.stats.lockstep { 0 } else { plant.stats.counters.states_published });
+    assert_eq!(count(pout::ROUND_TRIP_HGRM), plant.stats.counters.answered_in_time);
+    assert_eq!(count(cout::COMPUTE_HGRM), ctrl.stats.counters.torques_published);
+    assert_eq!(count(cout::RECEIVE_TO_PUBLISH_HGRM), ctrl.stats.counters.torques_published);
+    assert_eq!(count(cout::TRANSPORT_HGRM), ctrl.stats.counters.states_received);
 }
 
 #[test]
@@ -100,9 +100,12 @@ fn lockstep_equals_offline_and_real_time_equals_lockstep_until_the_first_miss() 
     let d = max_diff(&lockstep, &offline, offline.len());
     println!("lockstep vs balbot sim (sampled): max difference {d:e} over {} rows", offline.len());
     assert!(d <= 1e-12, "lockstep differs from the offline simulator by {d:e}");
-    assert_eq!(plant.stats.states_published, ticks + 1);
-    assert_eq!(plant.stats.answered_in_time, ticks + 1);
-    assert_eq!((plant.stats.deadline_misses, plant.stats.seq_gaps, ctrl.stats.seq_gaps), (0, 0, 0));
+    assert_eq!(plant.stats.counters.states_published, ticks + 1);
+    assert_eq!(plant.stats.counters.answered_in_time, ticks + 1);
+    assert_eq!(
+        (plant.stats.counters.deadline_misses, plant.stats.counters.seq_gaps, ctrl.stats.counters.seq_gaps),
+        (0, 0, 0)
+    );
     check_histograms(&lock_dir, &plant, &ctrl);
 
     // Real time at 1 kHz.
@@ -112,24 +115,28 @@ fn lockstep_equals_offline_and_real_time_equals_lockstep_until_the_first_miss() 
     let plant = PlantStatsFile::read(&rt_dir.join(pout::STATS_TOML)).unwrap();
     let ctrl = ControllerStatsFile::read(&rt_dir.join(cout::STATS_TOML)).unwrap();
     let s = &plant.stats;
-    assert_eq!(realtime.len() as u64, s.states_published, "one row per tick run");
-    assert_eq!(s.states_published + s.skipped_ticks, ticks + 1, "every tick run or skipped (an overrun)");
+    assert_eq!(realtime.len() as u64, s.counters.states_published, "one row per tick run");
+    assert_eq!(
+        s.counters.states_published + s.counters.skipped_ticks,
+        ticks + 1,
+        "every tick run or skipped (an overrun)"
+    );
     // Row k records the torque answering state k; a miss at tick m changes
     // row m on, a skip (the plant woke a period late) the rows after it.
     let first_skip = realtime.iter().zip(&lockstep).position(|(a, b)| a.t != b.t).unwrap_or(realtime.len());
-    let equal_rows = s.first_miss_tick.map_or(realtime.len(), |m| m as usize).min(first_skip);
+    let equal_rows = s.counters.first_miss_tick.map_or(realtime.len(), |m| m as usize).min(first_skip);
     let d = max_diff(&realtime, &lockstep, equal_rows);
     println!(
         "real time vs lockstep: max difference {d:e} over the {equal_rows} rows before the first miss or skip \
          ({} misses, {} overruns skipping {} ticks)",
-        s.deadline_misses, s.overruns, s.skipped_ticks
+        s.counters.deadline_misses, s.counters.overruns, s.counters.skipped_ticks
     );
     assert!(d <= 1e-12, "real time differs from lockstep before the first miss by {d:e}");
-    assert_eq!(ctrl.stats.states_received, s.states_published, "the controller saw every state");
-    assert_eq!(ctrl.stats.seq_gaps, 0, "no state lost");
-    assert_eq!(ctrl.stats.skipped_ticks, s.skipped_ticks, "the controller names the skips as skips");
-    assert_eq!(s.seq_gaps, 0, "every state answered, in time or late");
-    assert_eq!(s.answered_in_time + s.deadline_misses, s.states_published);
+    assert_eq!(ctrl.stats.counters.states_received, s.counters.states_published, "the controller saw every state");
+    assert_eq!(ctrl.stats.counters.seq_gaps, 0, "no state lost");
+    assert_eq!(ctrl.stats.counters.skipped_ticks, s.counters.skipped_ticks, "the controller names the skips as skips");
+    assert_eq!(s.counters.seq_gaps, 0, "every state answered, in time or late");
+    assert_eq!(s.counters.answered_in_time + s.counters.deadline_misses, s.counters.states_published);
     check_histograms(&rt_dir, &plant, &ctrl);
 }
 
@@ -156,5 +163,5 @@ fn next_tick_lockstep_equals_the_delayed_offline_run() {
     assert_eq!(got[0].tau1, 0.0, "no command before the first answer");
     let plant = PlantStatsFile::read(&dir.path().join(pout::STATS_TOML)).unwrap();
     assert_eq!(plant.stats.apply, "next-tick");
-    assert_eq!(plant.stats.answered_in_time, plant.stats.states_published);
+    assert_eq!(plant.stats.counters.answered_in_time, plant.stats.counters.states_published);
 }

@@ -47,15 +47,19 @@ fn an_unbounded_run_holds_its_memory_and_stops_on_sigint_with_everything_written
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("tracking summary: balance-body") && report.contains("timing budget"), "{report}");
     let stats = balbot_plant::output::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
-    assert!(stats.stopped_by_signal);
+    assert!(stats.counters.stopped_by_signal);
     let rows = balbot_plant::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     println!(
         "{} states published, {} rows, {} records dropped, {} skipped ticks",
-        stats.states_published,
+        stats.counters.states_published,
         rows.len(),
-        stats.dropped_records,
-        stats.skipped_ticks
+        stats.counters.dropped_records,
+        stats.counters.skipped_ticks
     );
-    assert!(stats.states_published > 45 * 10_000 / 2, "{stats:?}");
-    assert_eq!(rows.len() as u64 + stats.dropped_records, stats.states_published, "every tick written or counted");
+    assert!(stats.counters.states_published > 45 * 10_000 / 2, "{stats:?}");
+    assert_eq!(
+        rows.len() as u64 + stats.counters.dropped_records,
+        stats.counters.states_published,
+        "every tick written or counted"
+    );
 }

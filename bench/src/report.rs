@@ -46,7 +46,7 @@ impl BalbotRun {
 
     /// Misses per tick run.
     pub fn miss_rate(&self) -> f64 {
-        self.plant.stats.deadline_misses as f64 / self.plant.stats.states_published.max(1) as f64
+        self.plant.stats.counters.deadline_misses as f64 / self.plant.stats.counters.states_published.max(1) as f64
     }
 
     pub fn on_time(&self) -> f64 {
@@ -57,8 +57,8 @@ impl BalbotRun {
     pub fn cpu_per_tick_us(&self) -> (f64, f64) {
         let per = |ns: u64, ticks: u64| ns as f64 / ticks.max(1) as f64 / 1e3;
         (
-            per(self.plant.stats.cpu_process.total_ns(), self.plant.stats.states_published),
-            per(self.controller.stats.cpu_process.total_ns(), self.controller.stats.states_received),
+            per(self.plant.stats.cpu_process.total_ns(), self.plant.stats.counters.states_published),
+            per(self.controller.stats.cpu_process.total_ns(), self.controller.stats.counters.states_received),
         )
     }
 }
@@ -273,8 +273,8 @@ fn cells_section(out: &mut String, spec: &SuiteSpec, results: &[CellResult]) -> 
         let _ = writeln!(out, "### {tag}\n");
         let _ = writeln!(out, "{HEADER}");
         let (s, n) = (&r.same_tick, &r.next_tick);
-        row(out, "balbot round trip (same-tick)", &s.rtt(), Some(s.plant.stats.deadline_misses));
-        row(out, "balbot round trip (next-tick)", &n.rtt(), Some(n.plant.stats.deadline_misses));
+        row(out, "balbot round trip (same-tick)", &s.rtt(), Some(s.plant.stats.counters.deadline_misses));
+        row(out, "balbot round trip (next-tick)", &n.rtt(), Some(n.plant.stats.counters.deadline_misses));
         row(out, "balbot controller compute", &s.compute(), None);
         row(out, "balbot period jitter", &s.plant.latency.get("jitter").copied().unwrap_or_default(), None);
         row(out, "transport floor (raw iceoryx2 ping-pong)", &r.transport.latency, Some(r.transport.misses));

@@ -1,5 +1,6 @@
 //! Command-line options of the controller binary (also what `balbot run` passes).
 
+use crate::tick::ControllerRules;
 use balbot_runtime::realtime::RtArgs;
 use balbot_runtime::WaitMode;
 use balbot_wire::services::DEFAULT_INSTANCE;
@@ -28,18 +29,18 @@ pub struct ControllerArgs {
     /// No state for this many periods counts as an outage (plant gone):
     /// reported, and η_r re-initialised from the next state. Longer than the
     /// plant's watchdog, so a stall that the drives ride out is no outage.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.state_timeout_periods)]
     pub state_timeout_periods: u32,
     /// ... and for at least this long [ms]: a host stall of a few
     /// milliseconds is no outage.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.min_outage_ns as f64 / 1e6)]
     pub state_timeout_min_ms: f64,
     /// |α| beyond which the robot is down and gets zero torque [rad].
-    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.fall_limit_rad)]
     pub fall_limit: f64,
     /// Deadman: no motion command for this long [s of plant time] while
     /// a commander drives → stop (shaped) and hold where the robot stops.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.command_timeout_s)]
     pub command_timeout: f64,
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]

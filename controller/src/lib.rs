@@ -5,11 +5,13 @@
 pub mod analytic;
 pub mod cli;
 pub mod controller;
+pub mod counters;
 pub mod law;
 pub mod motion;
 pub mod output;
 pub mod process;
 pub mod screen;
+pub mod tick;
 
 pub use controller::Controller;
 pub use law::{Law, LawOutput, LawStatus};

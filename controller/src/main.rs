@@ -77,10 +77,10 @@ fn run(args: ControllerArgs) -> Result<()> {
     let s = &lp.stats;
     eprintln!(
         "balbot-controller: {} states, {} torques, {} seq gaps, {} rejected ({})",
-        s.states_received,
-        s.torques_published,
-        s.seq_gaps,
-        s.rejected_states,
+        s.counters.states_received,
+        s.counters.torques_published,
+        s.counters.seq_gaps,
+        s.counters.rejected_states,
         rt.describe()
     );
     Ok(())

@@ -26,3 +26,8 @@ pub use params::{DriveLimits, RawImu, RobotParams, SensorModel};
 pub use scenario::{ApplyMode, ControlMode, Push, RowChoice, Scenario};
 pub use state::{Accel, RobotState};
 pub use waveform::{WaveSample, Waveform};
+
+/// |α| beyond which the robot is down, unless told otherwise: the body
+/// horizontal [rad]. One definition for the plant, the controller, the
+/// simulator and the checker.
+pub const DEFAULT_FALL_LIMIT_RAD: f64 = std::f64::consts::FRAC_PI_2;

@@ -428,6 +428,14 @@ impl Scenario {
         self.spec.plant.apply
     }
 
+    /// The drives' peak torque when the scenario models their limits
+    /// (`plant.saturate` or `plant.realistic`): commands beyond it are
+    /// clamped, in every driver alike [N·m]. None: the ideal drive.
+    pub fn command_limit_nm(&self) -> Option<f64> {
+        let limited = self.spec.plant.saturate || self.spec.plant.realistic;
+        self.robot.drive.and_then(|d| d.max_torque_nm).filter(|_| limited)
+    }
+
     /// The same scenario with another duration (validated again).
     pub fn with_duration(mut self, duration_s: f64) -> Result<Self, ConfigError> {
         self.spec.duration_s = duration_s;

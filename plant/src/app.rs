@@ -7,6 +7,7 @@ use crate::backend::Backend;
 use crate::cli::PlantArgs;
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
+use crate::tick::TickConfig;
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
 use balbot_model::{Model, Scenario};
@@ -58,21 +59,23 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
     }
     Ok(PlantConfig {
         names: ServiceNames::new(&args.instance)?,
-        period_ns,
-        ticks: scenario.ticks(),
-        deadline_ns: (period_ns as f64 * args.deadline_frac) as u64,
-        apply: args.apply.unwrap_or(scenario.apply()),
-        apply_margin_ns,
+        tick: TickConfig {
+            period_ns,
+            ticks: scenario.ticks(),
+            deadline_ns: (period_ns as f64 * args.deadline_frac) as u64,
+            apply: args.apply.unwrap_or(scenario.apply()),
+            apply_margin_ns,
+            lockstep: args.lockstep,
+            fall_limit_rad: args.fall_limit,
+            watchdog: watchdog_config(args)?,
+            command_limit_nm: scenario.command_limit_nm(),
+        },
         wait: args.wait,
-        lockstep: args.lockstep,
         spin_margin_ns: match args.spin_margin_us {
             Some(us) => micros("--spin-margin-us", us)?,
             None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
-        fall_limit_rad: args.fall_limit,
-        watchdog: watchdog_config(args)?,
-        command_limit_nm: scenario.robot.drive.and_then(|d| d.max_torque_nm),
     })
 }
 
@@ -105,7 +108,7 @@ pub fn run_with<B: Backend>(
 
     let model = Model::new(scenario.robot);
     let mut sinks =
-        output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.period_ns, !args.no_trajectory)
+        output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.tick.period_ns, !args.no_trajectory)
             .with_context(|| format!("opening the record files in {}", args.out.display()))?;
     sinks.stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::PLANT)
         .context("starting the stats writer")?;
@@ -125,7 +128,7 @@ pub fn run_with<B: Backend>(
     if let Some(e) = record_error {
         bail!("the record files in {} are incomplete: {e}", args.out.display());
     }
-    let s = &plant.stats;
+    let s = &plant.stats.counters;
     eprintln!(
         "{program}: {} states, {} answered in time, {} deadline misses, {} skipped, {} seq gaps, {} records dropped ({})",
         s.states_published,

@@ -27,7 +27,7 @@ pub struct PlantArgs {
     #[arg(long)]
     pub apply: Option<ApplyMode>,
     /// `same-tick`: answer deadline as a share of the period.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = crate::tick::DEFAULT_DEADLINE_FRAC)]
     pub deadline_frac: f64,
     /// `next-tick`: the answer is due this long before the next tick [us].
     /// Default: min(20 us, a twentieth of the period).
@@ -56,7 +56,7 @@ pub struct PlantArgs {
     #[arg(long, default_value_t = 10.0)]
     pub startup_timeout: f64,
     /// |α| beyond which the robot counts as fallen [rad].
-    #[arg(long, default_value_t = std::f64::consts::FRAC_PI_2)]
+    #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD)]
     pub fall_limit: f64,
     /// Watchdog: periods without a valid torque before safe mode.
     #[arg(long, default_value_t = 3)]

@@ -6,6 +6,7 @@ pub mod app;
 pub mod backend;
 pub mod cli;
 pub mod command;
+pub mod counters;
 pub mod drive;
 pub mod estimator;
 pub mod integrator;
@@ -17,6 +18,7 @@ pub mod sensors;
 pub mod sim_backend;
 pub mod simulator;
 pub mod summary;
+pub mod tick;
 pub mod trajectory;
 pub mod watchdog;
 

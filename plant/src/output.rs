@@ -5,7 +5,6 @@
 
 use crate::process::{PlantLatency, PlantSinks, PlantStats, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
 use crate::records::{PlantEvent, TickRecord};
-use crate::trajectory::TrajectoryRow;
 use balbot_model::{Actuation, Model};
 use balbot_runtime::latency::{table, Latency, StatsFile};
 use balbot_runtime::record::{RecordSink, RecordWriter};
@@ -51,9 +50,7 @@ pub struct TrajectoryWriter {
 
 impl RecordWriter<TickRecord> for TrajectoryWriter {
     fn write(&mut self, r: &TickRecord) -> io::Result<()> {
-        let row = TrajectoryRow::new(&self.model, self.form, r.t_s, &r.state, &r.tau_nm, r.trace)
-            .with_alpha_est(r.alpha_measured_rad);
-        self.csv.serialize(row).map_err(io::Error::other)
+        self.csv.serialize(r.row(&self.model, self.form)).map_err(io::Error::other)
     }
 
     fn flush(&mut self) -> io::Result<()> {

@@ -21,6 +21,16 @@ pub struct TickRecord {
     pub alpha_measured_rad: f64,
 }
 
+impl TickRecord {
+    /// Its `trajectory.csv` row, with the contact forces the applied torque
+    /// implies (what every driver writes: the process's writer thread and
+    /// `balbot sim` alike).
+    pub fn row(&self, model: &balbot_model::Model, form: balbot_model::Actuation) -> crate::TrajectoryRow {
+        crate::TrajectoryRow::new(model, form, self.t_s, &self.state, &self.tau_nm, self.trace)
+            .with_alpha_est(self.alpha_measured_rad)
+    }
+}
+
 /// Something that happened at a tick, worth a line in the log.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PlantEvent {

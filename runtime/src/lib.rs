@@ -8,6 +8,7 @@
 pub mod alloc_audit;
 pub mod binaries;
 pub mod child;
+pub mod counters;
 pub mod cpu;
 pub mod latency;
 pub mod probe;
