@@ -160,8 +160,13 @@ enum Command {
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
     },
-    /// List the built-in scenarios.
-    Scenarios,
+    /// List the built-in scenarios, or show one's robot and drive limits.
+    Scenarios {
+        /// A built-in scenario name or a TOML file: print its robot's
+        /// parameters, drive and sensor limits, and the plant settings.
+        #[arg(long)]
+        show: Option<String>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -327,7 +332,12 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Scenarios => {
+        Command::Scenarios { show: Some(name) } => {
+            let s = Scenario::load(&name)?;
+            print!("{}", balbot::show::describe_scenario(&s)?);
+            Ok(())
+        }
+        Command::Scenarios { show: None } => {
             for name in builtin::names() {
                 let s = Scenario::builtin(name).expect("listed").with_context(|| format!("built-in {name}"))?;
                 println!("{name:<20} {}", s.spec.description);

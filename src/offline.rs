@@ -108,12 +108,13 @@ fn sampled(scenario: &Scenario) -> SimRun {
     };
     // An open loop has no law to trace.
     let traced = matches!(answerer, Answerer::Law(_));
+    let push = scenario.spec.push;
     let mut rows = Vec::with_capacity(scenario.ticks().unwrap_or(0) as usize + 1);
     let mut keep = |plant: &mut PlantTick| {
         plant.drain(|o| {
             if let Output::Row(r) = o {
                 let r = TickRecord { trace: r.trace.filter(|_| traced), ..r };
-                rows.push(r.row(&model, form));
+                rows.push(r.row(&model, form, push));
             }
         })
     };
@@ -183,7 +184,7 @@ fn continuous(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
         let (state, eta_r) = split(&y);
         let out = law.evaluate(&state, &eta_r, &reference.sample(t));
         let tau = drive.limit(&state, &out.tau_nm).tau_nm;
-        rows.push(TrajectoryRow::new(&model, form, t, &state, &tau, Some(trace(&out))));
+        rows.push(TrajectoryRow::new(&model, form, t, &state, &tau, 0.0, Some(trace(&out))));
         if k < ticks {
             y = rk4_span(&mut f, t, &y, period, scenario.spec.substeps);
         }

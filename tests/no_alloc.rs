@@ -255,6 +255,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         dir.path(),
         model,
         scenario.actuation(),
+        scenario.spec.push,
         "no-alloc plant",
         cfg.tick.period_ns,
         true,

@@ -317,6 +317,13 @@ impl Scenario {
         }
         if let Some(p) = &s.push {
             p.validate(o)?;
+            if s.mode == ControlMode::Continuous {
+                return Err(ConfigError::new(
+                    o,
+                    "push",
+                    "a push needs mode = \"sampled\" (continuous mode does not model it)",
+                ));
+            }
         }
         let i = &s.initial;
         for (key, value) in [

@@ -107,9 +107,16 @@ pub fn run_with<B: Backend>(
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
 
     let model = Model::new(scenario.robot);
-    let mut sinks =
-        output::sinks_to_dir(&args.out, model, scenario.actuation(), program, cfg.tick.period_ns, !args.no_trajectory)
-            .with_context(|| format!("opening the record files in {}", args.out.display()))?;
+    let mut sinks = output::sinks_to_dir(
+        &args.out,
+        model,
+        scenario.actuation(),
+        scenario.spec.push,
+        program,
+        cfg.tick.period_ns,
+        !args.no_trajectory,
+    )
+    .with_context(|| format!("opening the record files in {}", args.out.display()))?;
     sinks.stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::PLANT)
         .context("starting the stats writer")?;
     // After the loop and its rings exist, so mlockall faults them in now.

@@ -5,7 +5,7 @@
 
 use crate::process::{PlantLatency, PlantSinks, PlantStats, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
 use crate::records::{PlantEvent, TickRecord};
-use balbot_model::{Actuation, Model};
+use balbot_model::{Actuation, Model, Push};
 use balbot_runtime::latency::{table, Latency, StatsFile};
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::fs::File;
@@ -45,12 +45,13 @@ fn csv_writer(path: &Path) -> io::Result<csv::Writer<BufWriter<File>>> {
 pub struct TrajectoryWriter {
     model: Model,
     form: Actuation,
+    push: Option<Push>,
     csv: csv::Writer<BufWriter<File>>,
 }
 
 impl RecordWriter<TickRecord> for TrajectoryWriter {
     fn write(&mut self, r: &TickRecord) -> io::Result<()> {
-        self.csv.serialize(r.row(&self.model, self.form)).map_err(io::Error::other)
+        self.csv.serialize(r.row(&self.model, self.form, self.push)).map_err(io::Error::other)
     }
 
     fn flush(&mut self) -> io::Result<()> {
@@ -101,6 +102,7 @@ pub fn sinks_to_dir(
     dir: &Path,
     model: Model,
     form: Actuation,
+    push: Option<Push>,
     program: &str,
     period_ns: u64,
     trajectory: bool,
@@ -109,7 +111,7 @@ pub fn sinks_to_dir(
     let events =
         EventWriter { program: program.to_string(), period_ns, csv: csv_writer(&dir.join(EVENTS_CSV))?, seen: [0; 2] };
     let ticks = if trajectory {
-        let writer = TrajectoryWriter { model, form, csv: csv_writer(&dir.join(TRAJECTORY_CSV))? };
+        let writer = TrajectoryWriter { model, form, push, csv: csv_writer(&dir.join(TRAJECTORY_CSV))? };
         RecordSink::spawn("balbot-trajectory", TICK_RING_CAPACITY, writer)?
     } else {
         RecordSink::discard(TICK_RING_CAPACITY)?

@@ -25,8 +25,14 @@ impl TickRecord {
     /// Its `trajectory.csv` row, with the contact forces the applied torque
     /// implies (what every driver writes: the process's writer thread and
     /// `balbot sim` alike).
-    pub fn row(&self, model: &balbot_model::Model, form: balbot_model::Actuation) -> crate::TrajectoryRow {
-        crate::TrajectoryRow::new(model, form, self.t_s, &self.state, &self.tau_nm, self.trace)
+    pub fn row(
+        &self,
+        model: &balbot_model::Model,
+        form: balbot_model::Actuation,
+        push: Option<balbot_model::Push>,
+    ) -> crate::TrajectoryRow {
+        let push_n = push.map_or(0.0, |p| p.force_at(self.t_s));
+        crate::TrajectoryRow::new(model, form, self.t_s, &self.state, &self.tau_nm, push_n, self.trace)
             .with_alpha_est(self.alpha_measured_rad)
     }
 }

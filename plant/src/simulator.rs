@@ -147,14 +147,33 @@ impl Simulator {
         self.drive.preview(&self.state, command)
     }
 
-    /// Advance one period with `tau_nm` held exactly (no drive model).
+    /// Advance one period with `tau_nm` held exactly (no drive model). A
+    /// push switches on and off at its own times, not at an integrator
+    /// stage's: the period is split at its edges, the force constant over
+    /// each piece (without an edge inside, one piece: plain RK4).
     pub fn advance(&mut self, tau_nm: &Vector2<f64>) {
-        let (model, form, tau, push) = (&self.model, self.form, *tau_nm, self.push);
-        let mut f = |t: f64, y: &_| {
-            let force = push.map_or(0.0, |p| p.force_at(t));
-            model.state_derivative_pushed(form, &RobotState::from_vector(y), &tau, force)
-        };
-        let y = rk4_span(&mut f, self.t_s(), &self.state.to_vector(), ns_to_s(self.period_ns), self.substeps);
+        let (t0, span) = (self.t_s(), ns_to_s(self.period_ns));
+        let t1 = t0 + span;
+        let mut cuts = [t0, t1, t1, t1];
+        let mut pieces = 1;
+        if let Some(p) = self.push {
+            for edge in [p.at_s, p.at_s + p.duration_s] {
+                if edge > cuts[pieces - 1] && edge < t1 {
+                    cuts[pieces] = edge;
+                    pieces += 1;
+                    cuts[pieces] = t1;
+                }
+            }
+        }
+        let (model, form, tau) = (&self.model, self.form, *tau_nm);
+        let mut y = self.state.to_vector();
+        for i in 0..pieces {
+            let (a, b) = (cuts[i], if i + 1 == pieces { t1 } else { cuts[i + 1] });
+            let force = self.push.map_or(0.0, |p| p.force_at(0.5 * (a + b)));
+            let mut f = |_t: f64, y: &_| model.state_derivative_pushed(form, &RobotState::from_vector(y), &tau, force);
+            let span = if pieces == 1 { span } else { b - a };
+            y = rk4_span(&mut f, a, &y, span, self.substeps);
+        }
         self.state = RobotState::from_vector(&y);
         self.last_tau_nm = tau;
         self.tick += 1;

@@ -102,16 +102,18 @@ pub struct TrajectoryRow {
 }
 
 impl TrajectoryRow {
-    /// The row at time `t_s`, with the contact forces the applied torque implies.
+    /// The row at time `t_s`, with the contact forces the applied torque
+    /// and the push on the body (`push_n`, 0 without one) imply.
     pub fn new(
         model: &Model,
         form: Actuation,
         t_s: f64,
         state: &RobotState,
         tau_nm: &Vector2<f64>,
+        push_n: f64,
         trace: Option<ControlTrace>,
     ) -> Self {
-        let accel = model.accel(form, state, tau_nm);
+        let accel = model.accel_pushed(form, state, tau_nm, push_n);
         let c = contact_forces(model, state, tau_nm, &accel);
         let q = &state.q;
         let m = trace.and_then(|t| t.motion);

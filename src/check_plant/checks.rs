@@ -181,6 +181,11 @@ pub fn applies_chosen(phase: &[Seen], plateaus: &[(u64, u64)]) -> Check {
             continue;
         };
         let Some(sent) = sent_for(phase, end) else { continue };
+        // A drive at its limits (the peak torque, the speed limit) delivers
+        // less, and says so.
+        if state.sample.has(state_flags::SATURATED) {
+            continue;
+        }
         for (wheel, (delivered, sent)) in state.sample.delivered_tau_nm.iter().zip(sent).enumerate() {
             let err = (delivered - sent).abs();
             let tol = TORQUE_RELATIVE_TOLERANCE * sent.abs() + TORQUE_ABSOLUTE_TOLERANCE_NM;
