@@ -13,6 +13,7 @@ pub mod plot;
 pub mod record;
 pub mod replay;
 pub mod report;
+pub mod retime;
 pub mod show;
 pub mod soak;
 pub mod status;

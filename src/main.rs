@@ -32,6 +32,11 @@ enum Command {
         /// Where to write trajectory.csv, e_alpha.png, e_eta1.png, path.png (with [motion]), summary.toml.
         #[arg(long, default_value = "out/sim")]
         out: PathBuf,
+        /// Re-run a recorded run's `plant-timeline.csv` (its times, misses,
+        /// skips) instead of lockstep; compares with the trajectory.csv and
+        /// plant-stats.toml beside it. Exit 1 when they differ.
+        #[arg(long, conflicts_with_all = ["duration", "apply"])]
+        timeline: Option<PathBuf>,
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
@@ -221,6 +226,10 @@ const RT_PRIORITY: u8 = 80;
 fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<balbot::retime::Differs>().is_some() => {
+            eprintln!("balbot: {e:#}");
+            std::process::ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("balbot: error: {e:#}");
             std::process::ExitCode::from(2)
@@ -230,7 +239,8 @@ fn main() -> std::process::ExitCode {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Sim { scenario, duration, apply, out } => sim(&scenario, duration, apply, &out),
+        Command::Sim { scenario, timeline: Some(timeline), out, .. } => retime(&scenario, &timeline, &out),
+        Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
         Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
         Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
@@ -361,6 +371,32 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
     println!("{summary}");
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// `balbot sim --timeline`: replay, write, compare with the run beside it.
+fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
+    let shown = file.display().to_string();
+    let timeline = balbot_plant::timeline::read(file)?;
+    let scenario = balbot::retime::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
+    let run = balbot::retime::replay(&scenario, &timeline, &shown)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let replayed = out.join("trajectory.csv");
+    trajectory::write_csv(&replayed, &run.rows).context("writing trajectory.csv")?;
+    let c = &run.plant;
+    println!(
+        "replayed {} cues: {} states, {} answered in time, {} misses, {} skipped, {} safe-mode entries",
+        timeline.cues.len(),
+        c.states_published,
+        c.answered_in_time,
+        c.deadline_misses,
+        c.skipped_ticks,
+        c.safe_mode_entries
+    );
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let verdict = balbot::retime::compare(dir, &replayed, &run.plant)?;
+    println!("{verdict}");
+    println!("wrote {}", out.display());
+    verdict.into_result()
 }
 
 type RecorderThread = (

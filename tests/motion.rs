@@ -193,10 +193,15 @@ fn figure_eight_in_two_processes_lockstep_equals_balbot_sim() {
     let o = balbot(&["run", "figure-eight", "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
     assert_ok("balbot run figure-eight --lockstep", &o);
     let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
-    let one = simulate(&builtin("figure-eight")).unwrap();
-    let d = max_diff(&two, &one);
-    println!("figure-eight, lockstep vs balbot sim: max difference {d:e} over {} rows", one.len());
-    assert!(d <= 1e-9, "lockstep differs from balbot sim by {d:e}");
+    let one = balbot::offline::simulate_run(&builtin("figure-eight")).unwrap();
+    let d = max_diff(&two, &one.rows);
+    println!("figure-eight, lockstep vs balbot sim: max difference {d:e} over {} rows", one.rows.len());
+    assert_eq!(d, 0.0, "lockstep differs from balbot sim: the same cores must give the same rows");
+    // The same rules counted the same events on both sides.
+    let plant = pout::PlantStatsFile::read(&out.join(pout::STATS_TOML)).unwrap().stats.counters;
+    let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
+    assert_eq!(plant, one.plant, "plant counters");
+    assert_eq!(ctrl.stats.counters, one.controller.unwrap(), "controller counters");
 }
 
 const HOLD_FOR_DRIVE: &str = r#"

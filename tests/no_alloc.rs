@@ -257,7 +257,11 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         scenario.actuation(),
         scenario.spec.push,
         "no-alloc plant",
-        cfg.tick.period_ns,
+        &balbot_plant::timeline::Header {
+            scenario: scenario.spec.name.clone(),
+            period_ns: cfg.tick.period_ns,
+            tick: cfg.tick,
+        },
         true,
     )
     .unwrap();

@@ -8,6 +8,7 @@ use crate::cli::PlantArgs;
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
 use crate::tick::TickConfig;
+use crate::timeline::Header;
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
 use balbot_model::{Model, Scenario};
@@ -113,7 +114,7 @@ pub fn run_with<B: Backend>(
         scenario.actuation(),
         scenario.spec.push,
         program,
-        cfg.tick.period_ns,
+        &Header { scenario: scenario.spec.name.clone(), period_ns: cfg.tick.period_ns, tick: cfg.tick },
         !args.no_trajectory,
     )
     .with_context(|| format!("opening the record files in {}", args.out.display()))?;

@@ -19,6 +19,7 @@ pub mod sim_backend;
 pub mod simulator;
 pub mod summary;
 pub mod tick;
+pub mod timeline;
 pub mod trajectory;
 pub mod watchdog;
 

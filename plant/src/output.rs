@@ -5,12 +5,16 @@
 
 use crate::process::{PlantLatency, PlantSinks, PlantStats, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
 use crate::records::{PlantEvent, TickRecord};
+use crate::timeline::{Header, TimelineWriter, TIMELINE_CSV};
 use balbot_model::{Actuation, Model, Push};
 use balbot_runtime::latency::{table, Latency, StatsFile};
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
+
+/// Timeline cues the ring holds: about five per tick, as many ticks as the tick ring.
+const TIMELINE_RING_CAPACITY: usize = 4 * TICK_RING_CAPACITY;
 
 /// File names, one per histogram, saying which process and which quantity.
 pub const ROUND_TRIP_HGRM: &str = "plant-round-trip.hgrm";
@@ -104,9 +108,10 @@ pub fn sinks_to_dir(
     form: Actuation,
     push: Option<Push>,
     program: &str,
-    period_ns: u64,
+    timeline: &Header,
     trajectory: bool,
 ) -> io::Result<PlantSinks> {
+    let period_ns = timeline.period_ns;
     std::fs::create_dir_all(dir)?;
     let events =
         EventWriter { program: program.to_string(), period_ns, csv: csv_writer(&dir.join(EVENTS_CSV))?, seen: [0; 2] };
@@ -120,6 +125,12 @@ pub fn sinks_to_dir(
         ticks,
         events: RecordSink::spawn("balbot-events", EVENT_RING_CAPACITY, events)?,
         stats: RecordSink::discard(64)?,
+        timeline: if trajectory {
+            let writer = TimelineWriter::create(&dir.join(TIMELINE_CSV), timeline)?;
+            RecordSink::spawn("balbot-timeline", TIMELINE_RING_CAPACITY, writer)?
+        } else {
+            RecordSink::discard(64)?
+        },
     })
 }
 

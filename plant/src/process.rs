@@ -20,7 +20,8 @@
 use crate::backend::{Backend, BackendError};
 use crate::counters::PlantCounters;
 use crate::records::{PlantEvent, TickRecord};
-use crate::tick::{Output, PlantTick, TickConfig, Wait};
+use crate::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
+use crate::timeline::Cue;
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
@@ -135,6 +136,8 @@ pub struct PlantSinks {
     pub events: RecordSink<PlantEvent>,
     /// Per-tick timings to the stats service's writer (discarded by default).
     pub stats: RecordSink<TickTiming>,
+    /// Every input the tick core was given ([`crate::timeline`]).
+    pub timeline: RecordSink<Cue>,
 }
 
 impl PlantSinks {
@@ -144,6 +147,7 @@ impl PlantSinks {
             ticks: RecordSink::discard(1024)?,
             events: RecordSink::discard(64)?,
             stats: RecordSink::discard(64)?,
+            timeline: RecordSink::discard(64)?,
         })
     }
 }
@@ -241,14 +245,21 @@ impl<B: Backend> PlantLoop<B> {
     pub fn finish_records(&mut self) -> Option<String> {
         self.stats.counters.dropped_records = self.sinks.ticks.dropped();
         self.stats.counters.dropped_events = self.sinks.events.dropped();
+        // A timeline that lost cues cannot replay the run: it gets no end row.
+        if self.sinks.timeline.dropped() == 0 {
+            self.sinks.timeline.push_waiting(Cue::End, LOCKSTEP_WRITER_PATIENCE);
+        }
         let ticks = self.sinks.ticks.finish();
         let events = self.sinks.events.finish();
-        ticks.error.or(events.error)
+        let timeline = self.sinks.timeline.finish();
+        ticks.error.or(events.error).or(timeline.error)
     }
 
     fn ticks(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         wait::drain_events(&self.ports.torque_ready);
-        self.stats.clock_start_ns = self.core.start(monotonic_ns());
+        let now = monotonic_ns();
+        self.cue(Cue::Start { now_ns: now });
+        self.stats.clock_start_ns = self.core.start(now);
         self.outputs();
         while !self.core.is_done() {
             self.tick(stop)?;
@@ -258,7 +269,9 @@ impl<B: Backend> PlantLoop<B> {
             self.sleep_until_tick(self.core.next_tick_ns());
         }
         self.await_answer(stop)?;
-        self.core.finish(monotonic_ns());
+        let now = monotonic_ns();
+        self.cue(Cue::Finish { now_ns: now });
+        self.core.finish(now);
         self.outputs();
         self.collect_late_answers();
         self.core.close();
@@ -271,7 +284,7 @@ impl<B: Backend> PlantLoop<B> {
         if !self.cfg.tick.lockstep {
             self.sleep_until_tick(self.core.next_tick_ns());
         }
-        let start = self.core.tick_due(monotonic_ns(), stopping);
+        let start = self.tick_due(stopping);
         self.outputs();
         self.await_answer(stop)?;
         let state = self.backend.read(start.seq)?;
@@ -279,12 +292,14 @@ impl<B: Backend> PlantLoop<B> {
         let header = self.core.state_read(&state, &recorded);
         self.outputs();
         let publish_ns = self.publish(&header, &state)?;
+        self.cue(Cue::Published { now_ns: publish_ns });
         self.core.published(publish_ns);
         self.await_answer(stop)?;
         if self.rearm.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed)) {
+            self.cue(Cue::Rearm);
             self.core.request_rearm();
         }
-        let decision = self.core.decide(monotonic_ns());
+        let decision = self.decide();
         self.outputs();
         // The final tick is applied too (the drives hold it until
         // deactivate), so its row carries what the drives delivered.
@@ -293,6 +308,29 @@ impl<B: Backend> PlantLoop<B> {
         self.outputs();
         self.push_timing();
         Ok(())
+    }
+
+    /// The core's `tick_due`, now, recorded.
+    fn tick_due(&mut self, stop: bool) -> TickStart {
+        let now = monotonic_ns();
+        self.cue(Cue::TickDue { now_ns: now, stop });
+        self.core.tick_due(now, stop)
+    }
+
+    /// The core's `decide`, now, recorded.
+    fn decide(&mut self) -> Decision {
+        let now = monotonic_ns();
+        self.cue(Cue::Decide { now_ns: now });
+        self.core.decide(now)
+    }
+
+    /// One input to the core, to the timeline (lockstep: never dropped).
+    fn cue(&mut self, cue: Cue) {
+        if self.cfg.tick.lockstep {
+            self.sinks.timeline.push_waiting(cue, LOCKSTEP_WRITER_PATIENCE);
+        } else {
+            self.sinks.timeline.push(cue);
+        }
     }
 
     /// Take torque samples until the core is settled on the answer it
@@ -330,7 +368,15 @@ impl<B: Backend> PlantLoop<B> {
     fn take_torques(&mut self) {
         while let Ok(Some(sample)) = self.ports.torque.receive() {
             let command = *sample;
-            self.core.on_torque(monotonic_ns(), &command);
+            let now = monotonic_ns();
+            self.cue(Cue::Torque {
+                now_ns: now,
+                seq: command.seq,
+                publish_time_ns: command.publish_time_ns,
+                receive_time_ns: command.receive_time_ns,
+                flags: command.flags,
+            });
+            self.core.on_torque(now, &command);
         }
     }
 

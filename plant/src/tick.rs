@@ -34,7 +34,7 @@ use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueC
 use nalgebra::Vector2;
 
 /// The rules' settings: the scenario's, passed down once.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TickConfig {
     pub period_ns: u64,
     /// Ticks after tick 0; the run publishes states 0..=ticks (the last one

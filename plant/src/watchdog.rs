@@ -27,7 +27,7 @@ pub enum Resume {
     Latched,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WatchdogConfig {
     /// Consecutive periods without a valid command before safe mode.
     pub timeout_periods: u32,
