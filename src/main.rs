@@ -474,7 +474,11 @@ fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {
 
 fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<()> {
     let o = balbot::replay::replay(file, controller, lenient)?;
-    println!("torques: {} compared, {} differ", o.compared, o.differ);
+    let sessions = match o.sessions {
+        0 => String::new(),
+        n => format!(" ({n} session restart(s) where the recorded controller restarted on its own)"),
+    };
+    println!("torques: {} compared, {} differ{sessions}", o.compared, o.differ);
     if let Some(first) = &o.first {
         println!("first difference: {first}");
     }

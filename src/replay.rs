@@ -4,6 +4,13 @@
 //! its torques compared with the recorded ones, bit for bit. The
 //! controller runs exactly as on the robot (same binary, same screening),
 //! so a difference is a difference in the controller, not in the harness.
+//!
+//! What the controller did on its own clock is not in the states: an
+//! outage it noticed (the plant silent for its outage limit) re-initialised
+//! η_r and its outer loops. The recorded answer says so (REINITIALISED on a
+//! state that is not SAFE_MODE), and the harness re-creates it: it sends
+//! that state from a new publisher, a new session, which resets the
+//! controller alike.
 
 use crate::record::reader::{self, Recording};
 use anyhow::{anyhow, bail, Context, Result};
@@ -11,7 +18,7 @@ use balbot_wire::clock::monotonic_ns;
 use balbot_wire::ports::PlantPorts;
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::{EventWait, Wake};
-use balbot_wire::{state_flags, TorqueCommand};
+use balbot_wire::{state_flags, torque_flags, StateSample, TorqueCommand};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -28,6 +35,8 @@ pub struct Outcome {
     pub differ: usize,
     /// The first difference, described.
     pub first: Option<String>,
+    /// Sessions restarted where the recorded controller restarted on its own.
+    pub sessions: usize,
 }
 
 /// The scenario argument for the controller: a built-in's name, or the
@@ -87,9 +96,9 @@ pub fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<O
     };
     let instance = format!("replay-{}", std::process::id());
     let names = ServiceNames::new(&instance)?;
-    let plant = PlantPorts::open("replay", &names)?;
+    let mut plant = Some(PlantPorts::open("replay", &names)?);
     let mut child = spawn_controller(&binary, &scenario, &instance, &work.join("controller"))?;
-    let outcome = serve(&plant, &rec, &mut child);
+    let outcome = serve(&mut plant, &names, &rec, &mut child);
     let _ = child.kill();
     let _ = child.wait();
     let _ = std::fs::remove_dir_all(&work);
@@ -115,21 +124,38 @@ fn wait_connected(plant: &PlantPorts, child: &mut Child) -> Result<()> {
     Ok(())
 }
 
-fn serve(plant: &PlantPorts, rec: &Recording, child: &mut Child) -> Result<Outcome> {
-    wait_connected(plant, child)?;
+/// The recorded answer to `state` says the controller restarted η_r and its
+/// outer loops for a reason of its own (not the plant's SAFE_MODE).
+fn restarted_on_its_own(state: &StateSample, answer: Option<&TorqueCommand>, first: bool) -> bool {
+    !first && !state.has(state_flags::SAFE_MODE) && answer.is_some_and(|t| t.flags & torque_flags::REINITIALISED != 0)
+}
+
+fn ports(p: &Option<PlantPorts>) -> Result<&PlantPorts> {
+    p.as_ref().ok_or_else(|| anyhow!("no plant ports"))
+}
+
+fn serve(plant: &mut Option<PlantPorts>, names: &ServiceNames, rec: &Recording, child: &mut Child) -> Result<Outcome> {
+    wait_connected(ports(plant)?, child)?;
     let recorded: HashMap<u64, TorqueCommand> = rec.torques.iter().map(|t| (t.seq, *t)).collect();
-    let mut out = Outcome { compared: 0, differ: 0, first: None };
+    let mut out = Outcome { compared: 0, differ: 0, first: None, sessions: 0 };
     let last = rec.states.len() - 1;
     for (i, state) in rec.states.iter().enumerate() {
+        if restarted_on_its_own(state, recorded.get(&state.seq), i == 0) {
+            // One state publisher per service: the old one goes first.
+            *plant = None;
+            *plant = Some(PlantPorts::open("replay", names)?);
+            out.sessions += 1;
+        }
+        let p = ports(plant)?;
         let mut s = *state;
         s.publish_time_ns = monotonic_ns();
         s.flags |= state_flags::LOCKSTEP;
         if i == last {
             s.flags |= state_flags::FINAL;
         }
-        plant.state.send_copy(s).map_err(|e| anyhow!("publishing state {}: {e:?}", s.seq))?;
-        plant.state_ready.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
-        let answer = answer(plant, s.seq)?;
+        p.state.send_copy(s).map_err(|e| anyhow!("publishing state {}: {e:?}", s.seq))?;
+        p.state_ready.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
+        let answer = answer(p, s.seq)?;
         if let Some(original) = recorded.get(&s.seq) {
             out.compared += 1;
             if let Some(d) = same(original, &answer) {

@@ -225,3 +225,41 @@ fn files_that_are_not_balbot_recordings_are_refused_by_name_and_reason() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("other.mcap: no `balbot.run` metadata"), "{}", text(&o));
 }
+
+/// Runs whose plant or controller froze for 50 ms (SIGSTOP) — overruns and
+/// a controller outage, or misses and safe mode — replay to the bit: what
+/// the controller did on its own clock is in the recorded answers.
+#[test]
+fn recordings_of_runs_with_a_frozen_plant_or_controller_replay_to_the_bit() {
+    for victim in ["balbot-plant", "balbot-controller"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (out, file) = (dir.path().join("run"), dir.path().join("run.mcap"));
+        let inst = common::unique_instance("rec-frozen");
+        let run = Command::new(env!("CARGO_BIN_EXE_balbot"))
+            .args(["run", "balance-body", "--duration", "2", "--instance", &inst, "--record"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        assert!(common::Tick::attach(&inst).wait_for(500, Duration::from_secs(30)), "the run never reached tick 500");
+        let pid = common::pid_of(victim, &inst).expect("the victim runs");
+        // SAFETY: signalling a process of this test's run, alive (it serves tick 500).
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        // The injected fault: 50 ms frozen (not a wait for anything).
+        std::thread::sleep(Duration::from_millis(50));
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        let o = run.wait_with_output().unwrap();
+        assert!(o.status.success(), "{victim}: {}", text(&o));
+        let c = pout::PlantStatsFile::read(&out.join(pout::STATS_TOML)).unwrap().stats.counters;
+        match victim {
+            "balbot-plant" => assert!(c.overruns >= 1, "the plant's freeze must show: {c:?}"),
+            _ => assert!(c.safe_mode_entries >= 1, "the controller's freeze must show: {c:?}"),
+        }
+        let o = balbot(&["replay", file.to_str().unwrap()]);
+        println!("{victim} frozen: {}", text(&o).trim());
+        assert!(o.status.success() && text(&o).contains(" 0 differ"), "{victim}: {}", text(&o));
+    }
+}
