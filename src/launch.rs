@@ -27,6 +27,20 @@ pub struct LaunchSpec {
     pub controller_cpu: Option<usize>,
     /// Restarts of dead children the run may spend.
     pub respawn: u32,
+    /// The safety limits both processes launch with (None: their defaults).
+    pub safety: Safety,
+}
+
+/// The safety limits `balbot run` hands down: one value each, to every
+/// process that enforces it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Safety {
+    /// |α| beyond which the robot is down: the plant says FALLEN, the
+    /// controller stands down [rad].
+    pub fall_limit_rad: Option<f64>,
+    /// The plant's watchdog [periods] and resume [good commands].
+    pub watchdog_periods: Option<u32>,
+    pub resume_after: Option<u32>,
 }
 
 /// Which process.
@@ -76,6 +90,9 @@ fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &P
     if let Some(c) = cpu {
         cmd.arg("--cpu").arg(c.to_string());
     }
+    if let Some(f) = spec.safety.fall_limit_rad {
+        cmd.arg("--fall-limit").arg(f.to_string());
+    }
 }
 
 /// The plant of session `n`, running `duration_s` (None: the scenario's).
@@ -94,6 +111,12 @@ pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Resu
     }
     if spec.lockstep {
         cmd.arg("--lockstep");
+    }
+    if let Some(w) = spec.safety.watchdog_periods {
+        cmd.arg("--watchdog-periods").arg(w.to_string());
+    }
+    if let Some(r) = spec.safety.resume_after {
+        cmd.arg("--resume-after").arg(r.to_string());
     }
     Ok(cmd)
 }

@@ -5,7 +5,7 @@ use balbot::launch::LaunchSpec;
 use balbot::{offline, plot, report};
 use balbot_model::{builtin, ApplyMode, Scenario};
 use balbot_plant::{trajectory, Summary};
-use balbot_runtime::WaitMode;
+use balbot_runtime::{arg, WaitMode};
 use balbot_wire::services::{ServiceNames, DEFAULT_INSTANCE};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -96,7 +96,7 @@ enum Command {
         #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
         instance: String,
         /// With --publish: how much faster than recorded.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = arg::positive)]
         speed: f64,
     },
     /// Command a running robot: teleop from the terminal, or --script FILE.
@@ -104,7 +104,7 @@ enum Command {
     /// A long two-process run judged on memory, lost samples and safe-mode entries.
     Soak {
         /// Length of the soak [min].
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, value_parser = arg::positive)]
         minutes: f64,
         /// Tick rate [Hz].
         #[arg(long, default_value_t = 1000.0)]
@@ -130,7 +130,7 @@ enum Command {
         #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
         scenario: String,
         /// How long to serve the plant normally before the other phases [s].
-        #[arg(long, default_value_t = 3.0)]
+        #[arg(long, default_value_t = 3.0, value_parser = arg::seconds)]
         duration: f64,
         /// The plant's watchdog setting [periods].
         #[arg(long, default_value_t = 3)]
@@ -139,10 +139,10 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         resume_after: u64,
         /// The plant's fall limit: FALLEN must be set exactly beyond it [rad].
-        #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD)]
+        #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD, value_parser = arg::angle)]
         fall_limit: f64,
         /// The drive's peak torque [N m] (default: the scenario robot's).
-        #[arg(long)]
+        #[arg(long, value_parser = arg::positive)]
         peak_torque: Option<f64>,
         /// Where to write the plant's log.
         #[arg(long, default_value = "out/check-plant.log")]
@@ -160,7 +160,7 @@ enum Command {
         #[arg(long)]
         full: bool,
         /// Seconds per measurement, overriding --quick/--full.
-        #[arg(long)]
+        #[arg(long, value_parser = arg::seconds)]
         duration: Option<f64>,
         #[arg(long, default_value = "out/bench")]
         out: PathBuf,
@@ -195,7 +195,7 @@ struct RunArgs {
     #[arg(long)]
     apply: Option<ApplyMode>,
     /// Restarts of a dead plant or controller the run may spend (0-100).
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(0..=i64::from(MAX_RESPAWN)))]
     respawn: u32,
     /// How both processes wait for each other: event or spin.
     #[arg(long, default_value = "event")]
@@ -204,8 +204,18 @@ struct RunArgs {
     #[arg(long)]
     lockstep: bool,
     /// same-tick: answer deadline as a share of the period.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = balbot_plant::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
     deadline_frac: f64,
+    /// |α| beyond which the robot is down, for both processes [rad]
+    /// (default: π/2).
+    #[arg(long, value_parser = arg::angle)]
+    fall_limit: Option<f64>,
+    /// The plant's watchdog: periods without a valid torque before safe mode (default 3).
+    #[arg(long, value_parser = arg::at_least_one)]
+    watchdog_periods: Option<u32>,
+    /// Good answers that end safe mode (default 3).
+    #[arg(long, value_parser = arg::at_least_one)]
+    resume_after: Option<u32>,
     /// Where to write trajectory.csv, the .hgrm histograms and report.txt.
     #[arg(long, default_value = "out/run")]
     out: PathBuf,
@@ -264,9 +274,6 @@ fn run(cli: Cli) -> Result<()> {
                 balbot_bench::suite::SuiteSpec::full(out)
             };
             if let Some(d) = duration {
-                if !(d.is_finite() && d > 0.0) {
-                    anyhow::bail!("--duration must be positive, got {d}");
-                }
                 spec.duration_s = d;
             }
             let report = balbot_bench::suite::run(&spec)?;
@@ -284,14 +291,8 @@ fn run(cli: Cli) -> Result<()> {
             log,
             command,
         } => {
-            if !(duration.is_finite() && duration >= 0.5) {
+            if duration < 0.5 {
                 anyhow::bail!("--duration must be at least 0.5 s, got {duration}");
-            }
-            if !(fall_limit.is_finite() && fall_limit > 0.0) {
-                anyhow::bail!("--fall-limit must be a positive angle in rad, got {fall_limit}");
-            }
-            if let Some(p) = peak_torque.filter(|p| !(p.is_finite() && *p > 0.0)) {
-                anyhow::bail!("--peak-torque must be a positive torque in N m, got {p}");
             }
             if let Some(dir) = log.parent() {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -315,9 +316,6 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Soak { minutes, rate, scenario, apply, wait, out } => {
-            if !(minutes.is_finite() && minutes > 0.0) {
-                anyhow::bail!("--minutes must be positive, got {minutes}");
-            }
             let args = RunArgs {
                 record: None,
                 scenario,
@@ -327,7 +325,10 @@ fn run(cli: Cli) -> Result<()> {
                 respawn: 0,
                 wait,
                 lockstep: false,
-                deadline_frac: 0.5,
+                deadline_frac: balbot_plant::tick::DEFAULT_DEADLINE_FRAC,
+                fall_limit: None,
+                watchdog_periods: None,
+                resume_after: None,
                 out: out.clone(),
                 rt: false,
                 priority: None,
@@ -494,12 +495,6 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     if scenario.spec.controller.is_none() {
         anyhow::bail!("{}: open-loop scenario: `balbot run` needs a controller (use `balbot sim`)", scenario.origin);
     }
-    if args.respawn > MAX_RESPAWN {
-        anyhow::bail!("--respawn must be in 0..={MAX_RESPAWN}, got {}", args.respawn);
-    }
-    if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
-        anyhow::bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
-    }
     if let Some(a) = args.apply {
         scenario.spec.plant.apply = a;
     }
@@ -518,6 +513,11 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         plant_cpu: args.rt.then_some(0),
         controller_cpu: args.rt.then_some(1),
         respawn: args.respawn,
+        safety: balbot::launch::Safety {
+            fall_limit_rad: args.fall_limit,
+            watchdog_periods: args.watchdog_periods,
+            resume_after: args.resume_after,
+        },
     };
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;

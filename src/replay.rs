@@ -186,9 +186,6 @@ fn answer(plant: &PlantPorts, seq: u64) -> Result<TorqueCommand> {
 /// with the current clock: a monitor, recorder or bridge can be developed
 /// without a robot. Returns the samples published.
 pub fn publish(file: &Path, instance: &str, speed: f64, lenient: bool) -> Result<usize> {
-    if !(speed.is_finite() && speed > 0.0) {
-        bail!("--speed must be a positive factor, got {speed}");
-    }
     let rec = reader::read(file, lenient)?;
     let names = ServiceNames::new(instance)?;
     let services = balbot_wire::ports::Services::open("replay-publisher", &names)?;

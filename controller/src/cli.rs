@@ -1,6 +1,7 @@
 //! Command-line options of the controller binary (also what `balbot run` passes).
 
 use crate::tick::ControllerRules;
+use balbot_runtime::arg;
 use balbot_runtime::realtime::RtArgs;
 use balbot_runtime::WaitMode;
 use balbot_wire::services::DEFAULT_INSTANCE;
@@ -21,7 +22,7 @@ pub struct ControllerArgs {
     /// Spin mode: after taking a state, sleep through this share of its
     /// period before spinning for the next [0, 1). Default: 0 (spin
     /// throughout), or 0.5 under SCHED_FIFO with the kernel's RT throttling on.
-    #[arg(long)]
+    #[arg(long, value_parser = arg::share_below_one)]
     pub spin_guard: Option<f64>,
     /// Keep serving after the plant's final state (default: exit with it).
     #[arg(long)]
@@ -29,18 +30,18 @@ pub struct ControllerArgs {
     /// No state for this many periods counts as an outage (plant gone):
     /// reported, and η_r re-initialised from the next state. Longer than the
     /// plant's watchdog, so a stall that the drives ride out is no outage.
-    #[arg(long, default_value_t = ControllerRules::DEFAULT.state_timeout_periods)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.state_timeout_periods, value_parser = arg::at_least_one)]
     pub state_timeout_periods: u32,
     /// ... and for at least this long [ms]: a host stall of a few
     /// milliseconds is no outage.
-    #[arg(long, default_value_t = ControllerRules::DEFAULT.min_outage_ns as f64 / 1e6)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.min_outage_ns as f64 / 1e6, value_parser = arg::non_negative)]
     pub state_timeout_min_ms: f64,
     /// |α| beyond which the robot is down and gets zero torque [rad].
-    #[arg(long, default_value_t = ControllerRules::DEFAULT.fall_limit_rad)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.fall_limit_rad, value_parser = arg::angle)]
     pub fall_limit: f64,
     /// Deadman: no motion command for this long [s of plant time] while
     /// a commander drives → stop (shaped) and hold where the robot stops.
-    #[arg(long, default_value_t = ControllerRules::DEFAULT.command_timeout_s)]
+    #[arg(long, default_value_t = ControllerRules::DEFAULT.command_timeout_s, value_parser = arg::seconds)]
     pub command_timeout: f64,
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]

@@ -27,23 +27,6 @@ fn run(args: ControllerArgs) -> Result<()> {
     let Some(controller) = Controller::for_scenario(&scenario) else {
         bail!("{}: open-loop scenario: there is no controller to run", scenario.origin);
     };
-    if let Some(g) = args.spin_guard {
-        if !(0.0..1.0).contains(&g) {
-            bail!("--spin-guard must be in [0, 1), got {g}");
-        }
-    }
-    if args.state_timeout_periods == 0 {
-        bail!("--state-timeout-periods must be at least 1");
-    }
-    if !(args.state_timeout_min_ms.is_finite() && args.state_timeout_min_ms >= 0.0) {
-        bail!("--state-timeout-min-ms must be a number of milliseconds >= 0, got {}", args.state_timeout_min_ms);
-    }
-    if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
-        bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
-    }
-    if !(args.command_timeout.is_finite() && args.command_timeout > 0.0) {
-        bail!("--command-timeout must be a positive number of seconds, got {}", args.command_timeout);
-    }
     let names = ServiceNames::new(&args.instance)?;
     let stop = termination_flag().context("installing signal handlers")?;
     // The message writer first: it must not inherit the loop's real-time set-up.

@@ -4,7 +4,7 @@
 //! recorded. An adapter's `main` is one call to [`main_with`].
 
 use crate::backend::Backend;
-use crate::cli::PlantArgs;
+use crate::cli::{PlantArgs, ResumeArg, SafeActionArg};
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
 use crate::tick::TickConfig;
@@ -31,28 +31,17 @@ pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Resu
     }
 }
 
-/// Microseconds from the command line to nanoseconds, or an error naming the option.
-fn micros(option: &str, us: f64) -> Result<u64> {
-    if !(us.is_finite() && us >= 0.0) {
-        bail!("{option} must be a number of microseconds >= 0, got {us}");
-    }
-    Ok((us * 1e3) as u64)
+/// Microseconds (validated by the parser) to nanoseconds.
+fn micros(us: f64) -> u64 {
+    (us * 1e3) as u64
 }
 
-/// Everything the loop needs, validated, before any shared memory exists.
+/// Everything the loop needs, validated, before any shared memory exists
+/// (the values' own ranges are the parsers' in `cli.rs`).
 pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
-    if !(args.deadline_frac > 0.0 && args.deadline_frac <= 1.0) {
-        bail!("--deadline-frac must be in (0, 1], got {}", args.deadline_frac);
-    }
-    if !(args.fall_limit.is_finite() && args.fall_limit > 0.0) {
-        bail!("--fall-limit must be a positive angle in rad, got {}", args.fall_limit);
-    }
-    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
-        bail!("--startup-timeout must be a positive number of seconds, got {}", args.startup_timeout);
-    }
     let period_ns = scenario.period_ns();
     let apply_margin_ns = match args.apply_margin_us {
-        Some(us) => micros("--apply-margin-us", us)?,
+        Some(us) => micros(us),
         None => DEFAULT_APPLY_MARGIN_NS.min(period_ns / 20),
     };
     if apply_margin_ns >= period_ns {
@@ -68,12 +57,12 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
             apply_margin_ns,
             lockstep: args.lockstep,
             fall_limit_rad: args.fall_limit,
-            watchdog: watchdog_config(args)?,
+            watchdog: watchdog_config(args),
             command_limit_nm: scenario.command_limit_nm(),
         },
         wait: args.wait,
         spin_margin_ns: match args.spin_margin_us {
-            Some(us) => micros("--spin-margin-us", us)?,
+            Some(us) => micros(us),
             None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
@@ -150,23 +139,14 @@ pub fn run_with<B: Backend>(
     Ok(())
 }
 
-fn watchdog_config(args: &PlantArgs) -> Result<WatchdogConfig> {
-    if args.watchdog_periods == 0 {
-        bail!("--watchdog-periods must be at least 1");
-    }
-    let action = match args.safe_action.as_str() {
-        "zero" => SafeAction::Zero,
-        "damping" if args.damping_gain.is_finite() && args.damping_gain >= 0.0 => {
-            SafeAction::Damping { gain_nm_s: args.damping_gain }
-        }
-        "damping" => bail!("--damping-gain must be >= 0, got {}", args.damping_gain),
-        other => bail!("--safe-action must be `zero` or `damping`, got `{other}`"),
+fn watchdog_config(args: &PlantArgs) -> WatchdogConfig {
+    let action = match args.safe_action {
+        SafeActionArg::Zero => SafeAction::Zero,
+        SafeActionArg::Damping => SafeAction::Damping { gain_nm_s: args.damping_gain },
     };
-    let resume = match args.resume.as_str() {
-        "auto" if args.resume_after >= 1 => Resume::Auto { good_commands: args.resume_after },
-        "auto" => bail!("--resume-after must be at least 1"),
-        "latched" => Resume::Latched,
-        other => bail!("--resume must be `auto` or `latched`, got `{other}`"),
+    let resume = match args.resume {
+        ResumeArg::Auto => Resume::Auto { good_commands: args.resume_after },
+        ResumeArg::Latched => Resume::Latched,
     };
-    Ok(WatchdogConfig { timeout_periods: args.watchdog_periods, action, resume })
+    WatchdogConfig { timeout_periods: args.watchdog_periods, action, resume }
 }

@@ -1,6 +1,7 @@
 //! Command-line options of the plant binary (also what `balbot run` passes).
 
 use balbot_model::ApplyMode;
+use balbot_runtime::arg;
 use balbot_runtime::realtime::RtArgs;
 use balbot_runtime::WaitMode;
 use balbot_wire::services::DEFAULT_INSTANCE;
@@ -27,18 +28,18 @@ pub struct PlantArgs {
     #[arg(long)]
     pub apply: Option<ApplyMode>,
     /// `same-tick`: answer deadline as a share of the period.
-    #[arg(long, default_value_t = crate::tick::DEFAULT_DEADLINE_FRAC)]
+    #[arg(long, default_value_t = crate::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
     pub deadline_frac: f64,
     /// `next-tick`: the answer is due this long before the next tick [us].
     /// Default: min(20 us, a twentieth of the period).
-    #[arg(long)]
+    #[arg(long, value_parser = arg::non_negative)]
     pub apply_margin_us: Option<f64>,
     /// How to wait for the torque: event (block) or spin (busy-poll).
     #[arg(long, default_value = "event")]
     pub wait: WaitMode,
     /// Spin mode: sleep to this long before each tick, then spin to it [us].
     /// Default: min(200 us, a quarter period).
-    #[arg(long)]
+    #[arg(long, value_parser = arg::non_negative)]
     pub spin_margin_us: Option<f64>,
     /// Wait for every answer, no clock and no deadline.
     #[arg(long)]
@@ -53,25 +54,39 @@ pub struct PlantArgs {
     #[command(flatten)]
     pub rt: RtArgs,
     /// Wait this long for a controller before giving up [s].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = arg::seconds)]
     pub startup_timeout: f64,
     /// |α| beyond which the robot counts as fallen [rad].
-    #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD)]
+    #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD, value_parser = arg::angle)]
     pub fall_limit: f64,
     /// Watchdog: periods without a valid torque before safe mode.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = crate::watchdog::WatchdogConfig::DEFAULT.timeout_periods, value_parser = arg::at_least_one)]
     pub watchdog_periods: u32,
     /// Safe mode: `zero` torque, or `damping` (brake relative wheel speed).
-    #[arg(long, default_value = "zero")]
-    pub safe_action: String,
+    #[arg(long, value_enum, default_value_t = SafeActionArg::Zero)]
+    pub safe_action: SafeActionArg,
     /// Damping gain for `--safe-action damping` [N m s/rad].
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = arg::non_negative)]
     pub damping_gain: f64,
     /// Leave safe mode `auto`matically after --resume-after good commands,
     /// or only when `latched`: re-arm with SIGUSR1 to the plant.
-    #[arg(long, default_value = "auto")]
-    pub resume: String,
+    #[arg(long, value_enum, default_value_t = ResumeArg::Auto)]
+    pub resume: ResumeArg,
     /// Good commands that end safe mode with `--resume auto`.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = arg::at_least_one)]
     pub resume_after: u32,
+}
+
+/// What the drives do in safe mode (`--safe-action`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SafeActionArg {
+    Zero,
+    Damping,
+}
+
+/// How safe mode ends (`--resume`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ResumeArg {
+    Auto,
+    Latched,
 }

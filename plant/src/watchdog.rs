@@ -35,9 +35,15 @@ pub struct WatchdogConfig {
     pub resume: Resume,
 }
 
+impl WatchdogConfig {
+    /// Three periods, zero torque, resume after three good commands.
+    pub const DEFAULT: Self =
+        Self { timeout_periods: 3, action: SafeAction::Zero, resume: Resume::Auto { good_commands: 3 } };
+}
+
 impl Default for WatchdogConfig {
     fn default() -> Self {
-        Self { timeout_periods: 3, action: SafeAction::Zero, resume: Resume::Auto { good_commands: 3 } }
+        Self::DEFAULT
     }
 }
 

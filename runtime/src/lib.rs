@@ -6,6 +6,7 @@
 //! balbot's.
 
 pub mod alloc_audit;
+pub mod arg;
 pub mod binaries;
 pub mod child;
 pub mod counters;
