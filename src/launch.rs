@@ -73,7 +73,7 @@ pub fn session_dir(out: &Path, role: Role, n: u32) -> PathBuf {
 
 /// A sibling binary of the running `balbot` (cargo puts them side by side).
 pub fn sibling_binary(name: &str) -> Result<PathBuf> {
-    balbot_runtime::binaries::sibling(name).map_err(anyhow::Error::msg)
+    balbot_harness::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &Path) {

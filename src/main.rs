@@ -63,8 +63,6 @@ enum Command {
         #[arg(long, default_value = "out/bench-observers")]
         out: PathBuf,
     },
-    #[command(hide = true)]
-    FoxgloveClient { addr: String },
     /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
     Monitor(balbot::monitor::MonitorArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
@@ -263,10 +261,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Monitor(args) => balbot::monitor::run(&args),
         Command::Plot { file, out } => plot_file(&file, &out),
         Command::BenchObservers { rounds, duration, scenario, rt, out } => {
-            println!("{}", balbot::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
+            println!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
             Ok(())
         }
-        Command::FoxgloveClient { addr } => balbot::observers::foxglove_client_main(&addr),
         Command::Bench { quick, full: _, duration, out } => {
             let mut spec = if quick {
                 balbot_bench::suite::SuiteSpec::quick(out)
@@ -316,27 +313,8 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Soak { minutes, rate, scenario, apply, wait, out } => {
-            let args = RunArgs {
-                record: None,
-                scenario,
-                rate: Some(rate),
-                duration: Some(minutes * 60.0),
-                apply,
-                respawn: 0,
-                wait,
-                lockstep: false,
-                deadline_frac: balbot_plant::tick::DEFAULT_DEADLINE_FRAC,
-                fall_limit: None,
-                watchdog_periods: None,
-                resume_after: None,
-                out: out.clone(),
-                rt: false,
-                priority: None,
-                instance: "soak".to_string(),
-            };
-            run_two_processes(args)?;
-            let v = balbot::soak::verdict(&out, minutes)?;
-            std::fs::write(out.join("soak.txt"), &v.text).context("writing soak.txt")?;
+            let spec = balbot_bench::soak::SoakSpec { minutes, rate_hz: rate, scenario, apply, wait, out };
+            let v = balbot_bench::soak::run(&spec)?;
             println!("{}", v.text);
             if !v.passed {
                 anyhow::bail!("soak failed");

@@ -9,7 +9,7 @@ use crate::launch::{spawn, LaunchSpec, Role};
 use crate::observer::Observer;
 use crate::status::StatusLine;
 use anyhow::Result;
-use balbot_runtime::child::{describe, terminate};
+use balbot_harness::child::{describe, terminate};
 use balbot_wire::clock::monotonic_ns;
 use std::process::{Child, ExitStatus};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -184,7 +184,7 @@ pub fn supervise(
         if stop.load(Ordering::Relaxed) && !stopping {
             // The plant ends the run with a FINAL state; the controller follows it.
             stopping = true;
-            balbot_runtime::child::signal(p, libc::SIGTERM);
+            balbot_harness::child::signal(p, libc::SIGTERM);
         }
         if let Some(status) = p.try_wait()? {
             if status.success() || stopping {
@@ -229,7 +229,7 @@ pub fn supervise(
     // plant failed before sending one, stop it.
     if let Some(mut c) = controller.take() {
         let grace = if sup.failure.is_none() { CONTROLLER_EXIT_GRACE } else { Duration::ZERO };
-        let exited = balbot_runtime::child::wait_for(&mut c, grace)?;
+        let exited = balbot_harness::child::wait_for(&mut c, grace)?;
         if exited.is_none() {
             let _ = terminate(&mut c, TERM_GRACE);
         } else if let Some(status) = exited.filter(|s| !s.success()) {

@@ -7,10 +7,10 @@
 
 use crate::peer::PeerResult;
 use anyhow::{anyhow, bail, Context, Result};
+use balbot_harness::child::{find_process, signal_pid};
+use balbot_harness::probe::Probe;
 use balbot_plant::output::{self as pout, PlantStatsFile};
-use balbot_runtime::child::{find_process, signal_pid};
 use balbot_runtime::latency::Percentiles;
-use balbot_runtime::probe::Probe;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::process::{Command, Stdio};

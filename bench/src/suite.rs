@@ -92,7 +92,7 @@ pub fn mechanism_dir(out: &Path, mechanism: WakeMechanism, rate_hz: f64) -> Path
 }
 
 pub fn sibling(name: &str) -> Result<PathBuf> {
-    balbot_runtime::binaries::sibling(name).map_err(anyhow::Error::msg)
+    balbot_harness::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
 /// One bench peer process.

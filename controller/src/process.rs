@@ -27,7 +27,9 @@ use balbot_wire::services::CommandService;
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::EventWait;
 use balbot_wire::{state_flags, MotionCommand, TorqueCommand};
+use iceoryx2::port::notifier::NotifierNotifyError;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::ipc;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -41,14 +43,16 @@ pub const EVENT_RING_CAPACITY: usize = 256;
 pub enum ControllerError {
     #[error(transparent)]
     Ports(#[from] PortError),
-    #[error("iceoryx2 {what}: {detail}")]
-    Ipc { what: &'static str, detail: String },
+    #[error("iceoryx2: receiving a state: {0}")]
+    Receive(#[source] ReceiveError),
+    #[error("iceoryx2: loaning a torque sample: {0}")]
+    Loan(#[source] LoanError),
+    #[error("iceoryx2: sending a torque: {0}")]
+    Send(#[source] SendError),
+    #[error("iceoryx2: waking the plant: {0}")]
+    Notify(#[source] NotifierNotifyError),
     #[error("starting a record writer: {0}")]
     Writer(#[from] std::io::Error),
-}
-
-fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> ControllerError {
-    move |e| ControllerError::Ipc { what, detail: format!("{e:?}") }
 }
 
 #[derive(Debug, Clone)]
@@ -288,7 +292,7 @@ impl ControllerLoop {
         let (sample, origin) = match self.ports.state.receive() {
             Ok(Some(sample)) => (*sample, sample.origin()),
             Ok(None) => return Ok(None),
-            Err(e) => return Err(ControllerError::Ipc { what: "receive state", detail: format!("{e:?}") }),
+            Err(e) => return Err(ControllerError::Receive(e)),
         };
         let receive_ns = monotonic_ns();
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
@@ -348,10 +352,10 @@ impl ControllerLoop {
     /// time, send it, wake the plant.
     fn publish(&mut self, answer: &TorqueCommand, receive_ns: u64) -> Result<(), ControllerError> {
         let torque_pub = &self.ports.torque;
-        let command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ipc("loan torque"))?;
+        let command = alloc_audit::upstream(|| torque_pub.loan_uninit()).map_err(ControllerError::Loan)?;
         let command = command.write_payload(TorqueCommand { publish_time_ns: monotonic_ns(), ..*answer });
-        command.send().map_err(ipc("send torque"))?;
-        self.ports.torque_ready.notify().map_err(ipc("notify torque"))?;
+        command.send().map_err(ControllerError::Send)?;
+        self.ports.torque_ready.notify().map_err(ControllerError::Notify)?;
         self.latency.receive_to_publish.record_ns(monotonic_ns().saturating_sub(receive_ns));
         Ok(())
     }

@@ -32,6 +32,8 @@ use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{PlantPorts, PortError};
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::{self, EventWait};
+use iceoryx2::port::notifier::NotifierNotifyError;
+use iceoryx2::port::{LoanError, SendError};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -62,18 +64,18 @@ pub const EVENT_RING_CAPACITY: usize = 1_024;
 pub enum PlantError {
     #[error(transparent)]
     Ports(#[from] PortError),
-    #[error("iceoryx2 {what}: {detail}")]
-    Ipc { what: &'static str, detail: String },
+    #[error("iceoryx2: loaning a state sample: {0}")]
+    Loan(#[source] LoanError),
+    #[error("iceoryx2: sending a state: {0}")]
+    Send(#[source] SendError),
+    #[error("iceoryx2: waking the controller: {0}")]
+    Notify(#[source] NotifierNotifyError),
     #[error(transparent)]
     Backend(#[from] BackendError),
     #[error("no controller connected to robot instance `{instance}` within {waited_s:.1} s")]
     NoController { instance: String, waited_s: f64 },
     #[error("lockstep: no answer to state {seq} within {timeout_s:.1} s (controller gone?)")]
     LockstepTimeout { seq: u64, timeout_s: f64 },
-}
-
-fn ipc<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> PlantError {
-    move |e| PlantError::Ipc { what, detail: format!("{e:?}") }
 }
 
 /// Loop settings: the rules' and the driver's own.
@@ -411,11 +413,11 @@ impl<B: Backend> PlantLoop<B> {
         state: &balbot_model::RobotState,
     ) -> Result<u64, PlantError> {
         let state_pub = &self.ports.state;
-        let sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(ipc("loan state"))?;
+        let sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(PlantError::Loan)?;
         let publish_ns = monotonic_ns();
         let sample = sample.write_payload(header.sample(state, publish_ns, self.backend.drive_status()));
-        sample.send().map_err(ipc("send state"))?;
-        self.ports.state_ready.notify().map_err(ipc("notify state"))?;
+        sample.send().map_err(PlantError::Send)?;
+        self.ports.state_ready.notify().map_err(PlantError::Notify)?;
         Ok(publish_ns)
     }
 

@@ -1,18 +1,14 @@
 //! What balbot's real-time processes need alike, on and around the tick:
 //! real-time set-up of the loop thread, how a loop waits (event or spin),
 //! latency histograms, the lock-free record rings and their writer threads,
-//! CPU accounting, child processes for launchers and checkers, a state probe
-//! for harnesses, and the marker that tells iceoryx2's own allocations from
-//! balbot's.
+//! CPU accounting, the counters' definition, command-line range checks, and
+//! the marker that tells iceoryx2's own allocations from balbot's.
 
 pub mod alloc_audit;
 pub mod arg;
-pub mod binaries;
-pub mod child;
 pub mod counters;
 pub mod cpu;
 pub mod latency;
-pub mod probe;
 pub mod realtime;
 pub mod record;
 pub mod stats;

@@ -145,7 +145,7 @@ fn run_phases(
         final_seen && exit.as_ref().is_some_and(|e| e.status.success()),
         format!(
             "FINAL seen {final_seen}, {} (both needed within 5 s)",
-            exit.map_or("still running 5 s after SIGTERM".to_string(), |e| balbot_runtime::child::describe(&e.status))
+            exit.map_or("still running 5 s after SIGTERM".to_string(), |e| balbot_harness::child::describe(&e.status))
         ),
     ));
     Ok(())
@@ -197,7 +197,7 @@ fn second_copy(spec: &CheckSpec, standin: &mut StandIn, plant: &mut PlantProcess
             kept > 0 && one_plant,
             format!(
                 "the second copy exited with {} after {:.2} s (within {} s): \"{}\"; the first published {kept} states since",
-                balbot_runtime::child::describe(&e.status),
+                balbot_harness::child::describe(&e.status),
                 t0.elapsed().as_secs_f64(),
                 REFUSAL_LIMIT.as_secs(),
                 first_line(&e)
@@ -206,7 +206,7 @@ fn second_copy(spec: &CheckSpec, standin: &mut StandIn, plant: &mut PlantProcess
         Some(e) => check(
             "refuses a second copy of itself on the same robot",
             false,
-            format!("the second copy exited with {} (a refusal exits non-zero)", balbot_runtime::child::describe(&e.status)),
+            format!("the second copy exited with {} (a refusal exits non-zero)", balbot_harness::child::describe(&e.status)),
         ),
         None => {
             second.stop();

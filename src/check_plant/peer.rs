@@ -55,7 +55,7 @@ pub struct Exit {
 impl Exit {
     pub fn describe(&self) -> String {
         let tail = if self.log_tail.trim().is_empty() { "(no output)".to_string() } else { self.log_tail.clone() };
-        format!("exited with {}; its output:\n{tail}", balbot_runtime::child::describe(&self.status))
+        format!("exited with {}; its output:\n{tail}", balbot_harness::child::describe(&self.status))
     }
 }
 
@@ -93,18 +93,18 @@ impl PlantProcess {
 
     /// Wait up to `limit` for it to exit by itself.
     pub fn wait_exit(&mut self, limit: Duration) -> Option<Exit> {
-        let status = balbot_runtime::child::wait_for(&mut self.child, limit).ok()??;
+        let status = balbot_harness::child::wait_for(&mut self.child, limit).ok()??;
         Some(Exit { status, log_tail: log_tail(&self.log) })
     }
 
     /// SIGTERM now (the clean stop being checked).
     pub fn sigterm(&self) {
-        balbot_runtime::child::signal(&self.child, libc::SIGTERM);
+        balbot_harness::child::signal(&self.child, libc::SIGTERM);
     }
 
     /// Stop it however it takes: SIGTERM, then SIGKILL.
     pub fn stop(&mut self) {
-        let _ = balbot_runtime::child::terminate(&mut self.child, Duration::from_secs(3));
+        let _ = balbot_harness::child::terminate(&mut self.child, Duration::from_secs(3));
     }
 }
 

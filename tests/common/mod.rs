@@ -35,12 +35,12 @@ pub fn run(name: &str, args: &[&str]) -> Output {
 }
 
 pub fn kill9(child: &mut Child) {
-    balbot_runtime::child::signal(child, libc::SIGKILL);
+    balbot_harness::child::signal(child, libc::SIGKILL);
     let _ = child.wait();
 }
 
 pub fn sigterm(child: &Child) {
-    balbot_runtime::child::signal(child, libc::SIGTERM);
+    balbot_harness::child::signal(child, libc::SIGTERM);
 }
 
 /// Wait for exit (SIGKILL after `limit`); return the output. The pipes are
@@ -158,7 +158,7 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> T {
 
 /// The pid of the running `binary` whose command line names robot `instance`.
 pub fn pid_of(binary: &str, instance: &str) -> Option<i32> {
-    balbot_runtime::child::find_process(binary, instance)
+    balbot_harness::child::find_process(binary, instance)
 }
 
 /// Resident memory of process `pid` [kB].
@@ -168,14 +168,14 @@ pub fn rss_kb(pid: i32) -> Option<u64> {
 }
 
 #[allow(unused_imports)]
-pub use balbot_runtime::child::signal_pid;
+pub use balbot_harness::child::signal_pid;
 
 /// The newest state on a robot, from a subscriber of its own.
-pub struct Tick(balbot_runtime::probe::Probe);
+pub struct Tick(balbot_harness::probe::Probe);
 
 impl Tick {
     pub fn attach(instance: &str) -> Self {
-        Self(balbot_runtime::probe::Probe::attach(instance).unwrap())
+        Self(balbot_harness::probe::Probe::attach(instance).unwrap())
     }
 
     pub fn poll(&mut self) -> Option<StateSample> {

@@ -13,7 +13,6 @@ use anyhow::{bail, Context, Result};
 use balbot_plant::output::{PlantStatsFile, STATS_TOML};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::Duration;
 
 /// One run's figures.
 #[derive(Debug, Clone, Copy)]
@@ -23,7 +22,7 @@ pub struct RunFigures {
 }
 
 fn balbot() -> Result<PathBuf> {
-    crate::launch::sibling_binary("balbot")
+    balbot_harness::binaries::sibling("balbot").map_err(anyhow::Error::msg)
 }
 
 fn spawn(args: &[&str]) -> Result<Child> {
@@ -31,7 +30,7 @@ fn spawn(args: &[&str]) -> Result<Child> {
 }
 
 fn stop(mut child: Child) {
-    balbot_runtime::child::signal(&child, libc::SIGTERM);
+    balbot_harness::child::signal(&child, libc::SIGTERM);
     let _ = child.wait();
 }
 
@@ -47,6 +46,7 @@ fn run_once(
     let d = duration_s.to_string();
     let out_s = out.display().to_string();
     let mut observers = Vec::new();
+    let mut client = None;
     let mut run_args = vec!["run", scenario, "--duration", &d, "--instance", instance, "--out", &out_s];
     let record = out.join("observed.mcap").display().to_string();
     if watched {
@@ -60,7 +60,7 @@ fn run_once(
         let port = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port();
         let addr = format!("127.0.0.1:{port}");
         observers.push(spawn(&["monitor", "--instance", instance, "--foxglove", &addr])?);
-        observers.push(foxglove_client(&addr));
+        client = Some(foxglove_client(&addr)?);
         observers.push(
             Command::new("sh")
                 .arg("-c")
@@ -72,9 +72,11 @@ fn run_once(
         );
     }
     let o = run.wait_with_output()?;
-    for c in observers {
+    let client_ok = client.as_mut().map_or(Ok(()), check_client);
+    for c in observers.into_iter().chain(client) {
         stop(c);
     }
+    client_ok?;
     if !o.status.success() {
         bail!("balbot run failed: {}", String::from_utf8_lossy(&o.stderr));
     }
@@ -87,52 +89,28 @@ fn run_once(
 }
 
 /// A Foxglove client subscribed to every channel, in a process of its own
-/// (this binary's hidden `foxglove-client` helper), as the Foxglove app
-/// would be.
-fn foxglove_client(addr: &str) -> Child {
-    Command::new(std::env::current_exe().unwrap_or_else(|_| PathBuf::from("balbot")))
-        .args(["foxglove-client", addr])
+/// (`balbot-foxglove-client`), as the Foxglove app would be. A client that
+/// cannot start fails the benchmark: B without it would measure nothing.
+fn foxglove_client(addr: &str) -> Result<Child> {
+    let binary = balbot_harness::binaries::sibling("balbot-foxglove-client").map_err(anyhow::Error::msg)?;
+    Command::new(&binary)
+        .arg(addr)
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
-        .unwrap_or_else(|_| Command::new("true").spawn().expect("true runs"))
+        .with_context(|| format!("starting the Foxglove client {}", binary.display()))
 }
 
-/// Subscribe to every advertised channel on a Foxglove server and read
-/// until the connection ends (the helper behind `foxglove_client`).
-pub fn foxglove_client_main(addr: &str) -> Result<()> {
-    use tungstenite::client::IntoClientRequest;
-    use tungstenite::Message;
-    let mut request = format!("ws://{addr}").into_client_request()?;
-    request.headers_mut().insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse()?);
-    let mut socket = None;
-    for _ in 0..200 {
-        if let Ok((s, _)) = tungstenite::connect(request.clone()) {
-            socket = Some(s);
-            break;
+/// The client must still be connected when the run ends: one that gave up
+/// (no server, a refused subscription) fails the benchmark with its reason.
+fn check_client(client: &mut Child) -> Result<()> {
+    if let Some(status) = client.try_wait()? {
+        let mut err = String::new();
+        if let Some(mut e) = client.stderr.take() {
+            use std::io::Read as _;
+            let _ = e.read_to_string(&mut err);
         }
-        std::thread::sleep(Duration::from_millis(25));
-    }
-    let Some(mut socket) = socket else { bail!("no Foxglove server on {addr}") };
-    let mut next_id = 1;
-    while let Ok(m) = socket.read() {
-        if let Message::Text(t) = m {
-            let v: serde_json::Value = serde_json::from_str(&t)?;
-            if v["op"] == "advertise" {
-                let subs: Vec<_> = v["channels"]
-                    .as_array()
-                    .into_iter()
-                    .flatten()
-                    .map(|c| {
-                        next_id += 1;
-                        serde_json::json!({ "id": next_id, "channelId": c["id"] })
-                    })
-                    .collect();
-                socket.send(Message::Text(
-                    serde_json::json!({ "op": "subscribe", "subscriptions": subs }).to_string().into(),
-                ))?;
-            }
-        }
+        bail!("the Foxglove client ended during the run ({status}): {}", err.trim());
     }
     Ok(())
 }

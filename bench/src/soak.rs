@@ -1,5 +1,6 @@
-//! `balbot soak`: a long run of the two processes, judged on what must not
-//! drift or be lost: resident memory, samples, safe-mode entries.
+//! `balbot soak`: a long run of the two processes (`balbot run`, as a user
+//! starts it), judged on what must not drift or be lost: resident memory,
+//! samples, safe-mode entries.
 
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as controller_out, ControllerStatsFile};
@@ -32,6 +33,38 @@ fn rss_line(name: &str, start: Option<u64>, end: Option<u64>) -> (String, bool) 
         }
         _ => (format!("  {name:<11} RSS not available (no /proc)"), true),
     }
+}
+
+/// What a soak runs.
+#[derive(Debug, Clone)]
+pub struct SoakSpec {
+    pub minutes: f64,
+    pub rate_hz: f64,
+    pub scenario: String,
+    pub apply: Option<balbot_model::ApplyMode>,
+    pub wait: balbot_runtime::WaitMode,
+    pub out: std::path::PathBuf,
+}
+
+/// Run `balbot run` for the soak's length, then judge it; `soak.txt` in the out dir.
+pub fn run(spec: &SoakSpec) -> Result<SoakVerdict> {
+    let balbot = balbot_harness::binaries::sibling("balbot").map_err(anyhow::Error::msg)?;
+    let mut cmd = std::process::Command::new(&balbot);
+    cmd.arg("run")
+        .arg(&spec.scenario)
+        .args(["--rate", &spec.rate_hz.to_string(), "--duration", &(spec.minutes * 60.0).to_string()])
+        .args(["--respawn", "0", "--instance", "soak", "--wait", spec.wait.name(), "--out"])
+        .arg(&spec.out);
+    if let Some(a) = spec.apply {
+        cmd.args(["--apply", a.name()]);
+    }
+    let status = cmd.status().with_context(|| format!("starting {}", balbot.display()))?;
+    if !status.success() {
+        anyhow::bail!("balbot run ended with {status}: see {}", spec.out.display());
+    }
+    let v = verdict(&spec.out, spec.minutes)?;
+    std::fs::write(spec.out.join("soak.txt"), &v.text).context("writing soak.txt")?;
+    Ok(v)
 }
 
 /// Judge the run in `dir`.

@@ -1,0 +1,9 @@
+//! What runs and watches balbot's processes from outside them — the
+//! launcher (`balbot run`), the checker, the benchmarks and the tests: child
+//! processes (signal, stop as a service manager does, find by instance),
+//! the sibling binaries, and a probe of a robot's state stream. Nothing
+//! here runs on a real-time path.
+
+pub mod binaries;
+pub mod child;
+pub mod probe;
