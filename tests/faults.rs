@@ -66,9 +66,23 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
         stats.counters.longest_invalid_streak,
         stats.counters.safe_mode_ticks,
     );
-    // Three invalid ticks trip the watchdog; the kill may also cost the
-    // answer to the tick it interrupted.
-    assert!((2..=3).contains(&periods_to_safe), "safe mode {periods_to_safe} periods after the kill");
+    // The plant's own account, whatever the machine's load: safe mode came
+    // after exactly three judged ticks without a valid answer (ticks it
+    // skipped while stalled were never judged).
+    let events = balbot_plant::output::read_events(&dir.path().join("p/plant-events.csv")).unwrap();
+    let entered = events.iter().find(|e| e.event == "safe-mode-entered").expect("a safe-mode entry event");
+    let last_valid = entered.related_tick.expect("a valid answer before the kill");
+    let skipped: u64 = events
+        .iter()
+        .filter(|e| e.event == "overrun" && e.tick > last_valid && e.tick <= entered.tick)
+        .filter_map(|e| e.count)
+        .sum();
+    let judged = entered.tick - last_valid - skipped;
+    println!(
+        "safe mode at tick {} after valid tick {last_valid}: {judged} judged ticks ({skipped} skipped)",
+        entered.tick
+    );
+    assert_eq!(judged, 3, "the watchdog trips on its third judged miss");
     let last = rec.states.last().unwrap();
     assert!(last.has(state_flags::FINAL) && !last.has(state_flags::SAFE_MODE), "ends running: {last:?}");
     let traj = trajectory::read_csv(&dir.path().join("p/trajectory.csv")).unwrap();

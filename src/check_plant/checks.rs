@@ -129,13 +129,16 @@ pub fn answered_in_time(served: &[Seen]) -> Check {
 
 /// The drive feedback names the command in force: each state's
 /// `applied_seq` is the seq of the answer to the previous state (same-tick)
-/// or to the one before (next-tick), the same lag throughout.
+/// or to the one before (next-tick), the same lag throughout. A state
+/// after a miss names the held command, after a skip the one before the
+/// skip, in safe mode none: those are judged by the flags' checks.
 pub fn feedback_follows(served: &[Seen]) -> Check {
     let mut lags = [0usize; 2];
     let mut judged = 0;
+    let excused = state_flags::DEADLINE_MISSED | state_flags::SAFE_MODE | state_flags::SKIPPED;
     for s in &served[served.len().min(10)..] {
         let st = &s.sample;
-        if st.has(state_flags::DEADLINE_MISSED) || st.has(state_flags::SAFE_MODE) {
+        if st.flags & excused != 0 {
             continue;
         }
         judged += 1;
@@ -287,8 +290,12 @@ pub fn flags(seen: &[Seen], watchdog_periods: u64, fall_limit_rad: f64) -> Check
 /// drives name no command.
 pub fn safe_mode_entry(silence: &[Seen], last_answered: u64, entered: bool, watchdog_periods: u64) -> Check {
     let first_safe = silence.iter().find(|s| s.sample.has(state_flags::SAFE_MODE));
-    // State k + 1 carries the mode decided at tick k.
-    let periods = first_safe.map_or(0, |s| s.sample.seq.saturating_sub(last_answered + 1));
+    // State k + 1 carries the mode decided at tick k: count the ticks the
+    // plant ran without an answer before it (ticks it skipped on a busy
+    // host were never judged by its watchdog, and are not counted).
+    let periods = first_safe.map_or(0, |f| {
+        silence.iter().filter(|s| s.sample.seq > last_answered && s.sample.seq < f.sample.seq).count() as u64
+    });
     let no_command =
         silence.iter().filter(|s| s.sample.has(state_flags::SAFE_MODE)).all(|s| s.sample.applied_seq == NO_COMMAND);
     check(
@@ -307,8 +314,9 @@ pub fn safe_mode_entry(silence: &[Seen], last_answered: u64, entered: bool, watc
 }
 
 /// Answers are back: SAFE_MODE clears within the resume count and slack.
-pub fn recovery(recovered: bool, back_from: u64, resumed_at: u64, resume_after: u64) -> Check {
-    let periods = resumed_at.saturating_sub(back_from + 1);
+pub fn recovery(back: &[Seen], recovered: bool, back_from: u64, resumed_at: u64, resume_after: u64) -> Check {
+    // The ticks the plant ran (skipped ones are not judged by its watchdog).
+    let periods = back.iter().filter(|s| s.sample.seq > back_from && s.sample.seq < resumed_at).count() as u64;
     let limit = resume_after + RESUME_SLACK_PERIODS;
     check(
         "recovers when the controller returns",
@@ -351,6 +359,25 @@ mod tests {
         assert!(!sequence(&gap).passed);
         gap[50].sample.flags = state_flags::SKIPPED;
         assert!(sequence(&gap).passed, "a flagged skip is allowed");
+    }
+
+    #[test]
+    fn feedback_after_many_skips_still_follows() {
+        // Every fifth tick skips two: the state after it names the command
+        // before the skip (seq - 3), as the behaviour table says.
+        let mut s = Vec::new();
+        let mut k: u64 = 0;
+        while s.len() < 100 {
+            let skipped = s.len() % 5 == 4;
+            let prev = if skipped { k - 1 } else { k.wrapping_sub(1) };
+            if skipped {
+                k += 2;
+            }
+            s.push(seen(k, if skipped { state_flags::SKIPPED } else { 0 }, prev));
+            k += 1;
+        }
+        let c = feedback_follows(&s);
+        assert!(c.passed, "{}", c.figure);
     }
 
     #[test]

@@ -127,9 +127,10 @@ fn run_phases(
     // E. The controller returns.
     standin.reset_law();
     let back_from = standin.seen.last().map_or(0, |s| s.sample.seq);
+    let from = standin.seen.len();
     let recovered = standin.serve(plant, Duration::from_secs(1), &Answer::Law, |s| !s.has(state_flags::SAFE_MODE))?;
     let resumed_at = standin.seen.last().map_or(0, |s| s.sample.seq);
-    checks.push(checks::recovery(recovered, back_from, resumed_at, spec.resume_after));
+    checks.push(checks::recovery(&standin.seen[from..], recovered, back_from, resumed_at, spec.resume_after));
     standin.serve(plant, Duration::from_millis(300), &Answer::Law, |_| false)?;
 
     // F. A second copy of the same command on the same robot.
