@@ -5,6 +5,7 @@
 
 mod common;
 
+use balbot_plant::timeline::Cue;
 use balbot_wire::{state_flags, StateSample};
 use common::*;
 use std::process::{Command, Stdio};
@@ -104,9 +105,31 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
     );
     assert!(gap_ns >= 45_000_000, "the freeze shows as a pause of {gap_ns} ns");
     assert!(after.has(state_flags::SKIPPED), "the first state after the freeze says ticks were skipped");
-    assert!(skipped * PERIOD_NS + 2 * PERIOD_NS >= gap_ns, "skipped {skipped} ticks for a {gap_ns} ns pause");
-    let drift = sim_advance_ns as i64 - gap_ns as i64;
-    assert!(drift.unsigned_abs() <= 2 * PERIOD_NS, "simulated time {sim_advance_ns} ns vs real {gap_ns} ns");
+    // The plant's own clock, from its timeline: when it woke before and
+    // after the freeze. It skipped exactly the whole periods it woke late,
+    // and its robot moved on by the time that passed, within the period
+    // of lateness each wake-up may have — whatever the machine's load.
+    let timeline = balbot_plant::timeline::read(&out.join("sessions/plant-0/plant-timeline.csv")).unwrap();
+    let start_ns = timeline.cues.iter().find_map(|c| match c {
+        Cue::Start { now_ns } => Some(now_ns + PERIOD_NS),
+        _ => None,
+    });
+    let wakes: Vec<u64> = timeline
+        .cues
+        .iter()
+        .filter_map(|c| if let Cue::TickDue { now_ns, .. } = c { Some(*now_ns) } else { None })
+        .collect();
+    let w = wakes.windows(2).max_by_key(|w| w[1] - w[0]).unwrap();
+    let due_ns = start_ns.unwrap() + (before.seq + 1) * PERIOD_NS;
+    let late_periods = (w[1] - due_ns) / PERIOD_NS;
+    println!(
+        "woke {:.3} ms after tick {} was due: {late_periods} whole periods late",
+        (w[1] - due_ns) as f64 / 1e6,
+        before.seq + 1
+    );
+    assert_eq!(skipped, late_periods, "skipped {skipped} ticks for {late_periods} whole periods late");
+    let drift = sim_advance_ns as i64 - (w[1] - w[0]) as i64;
+    assert!(drift.unsigned_abs() < 2 * PERIOD_NS, "simulated time {sim_advance_ns} ns vs woken {} ns", w[1] - w[0]);
     // No burst: the ticks after the freeze keep (at least) their period.
     let intervals: Vec<u64> =
         states[i + 1..].windows(2).take(50).map(|w| w[1].publish_time_ns - w[0].publish_time_ns).collect();

@@ -99,6 +99,15 @@ impl Script {
         tick.seq
     }
 
+    /// Wake on time for the next tick and publish its state; returns the time.
+    fn publish(&mut self) -> u64 {
+        let now = self.core.next_tick_ns();
+        self.core.tick_due(now, false);
+        self.core.state_read(&self.state, &self.state);
+        self.core.published(now);
+        now
+    }
+
     fn run(&mut self, steps: &[Step]) {
         for s in steps {
             self.step(*s);
@@ -256,10 +265,7 @@ fn row11_an_answer_stamped_from_the_future_is_refused() {
     // A deadline beyond the tolerance, so the stamp is in time but a lie.
     let mut s = Script::new(TickConfig { deadline_ns: 2 * FUTURE_TOLERANCE_NS, ..config(ApplyMode::SameTick, 5) });
     s.step(on_time(0.1));
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     let lie = TorqueCommand { publish_time_ns: now + FUTURE_TOLERANCE_NS + 2, ..answer(1, 0.5, now) };
     s.core.on_torque(now + 1, &lie);
     assert_eq!(s.core.decide(now + 1).seq, 0, "held");
@@ -281,10 +287,7 @@ fn row12_a_torque_beyond_the_peak_is_clamped_and_the_next_state_says_saturated()
 #[test]
 fn row13_a_command_the_controller_flagged_is_applied_and_counted() {
     let mut s = Script::new(config(ApplyMode::SameTick, 5));
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     s.core.on_torque(now + 10, &TorqueCommand { flags: torque_flags::STOOD_DOWN, ..answer(0, 0.0, now + 10) });
     assert_eq!(s.core.decide(now + 10).seq, 0);
     assert_eq!(s.core.counters().flagged_commands, 1);
@@ -296,10 +299,7 @@ fn row13_a_command_the_controller_flagged_is_applied_and_counted() {
 fn row14_answers_to_older_states_are_late_to_unpublished_ones_foreign_repeats_duplicates() {
     let mut s = Script::new(config(ApplyMode::SameTick, 5));
     s.run(&[on_time(0.1), on_time(0.2)]);
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     s.core.on_torque(now + 1, &answer(0, 9.0, now + 1));
     s.core.on_torque(now + 2, &answer(7, 9.0, now + 2));
     s.core.on_torque(now + 3, &answer(2, 0.3, now + 3));
@@ -425,10 +425,7 @@ fn row23_next_tick_the_final_answer_is_counted_and_recorded_never_applied() {
 #[test]
 fn row24_next_tick_a_missing_answer_waits_only_at_the_start_of_the_next_tick() {
     let mut s = Script::new(config(ApplyMode::NextTick, 5));
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     assert_eq!(s.core.wait(now, false), Wait::Settled, "no wait after the publish: the answer is for the next tick");
 }
 
@@ -437,10 +434,7 @@ fn row24_next_tick_a_missing_answer_waits_only_at_the_start_of_the_next_tick() {
 #[test]
 fn row25_same_tick_the_plant_waits_for_the_answer_until_the_deadline() {
     let mut s = Script::new(config(ApplyMode::SameTick, 5));
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     assert_eq!(s.core.wait(now, false), Wait::Until(now + DEADLINE));
     assert_eq!(s.core.wait(now + DEADLINE, false), Wait::Settled);
     s.core.on_torque(now + 5, &answer(0, 0.1, now + 5));
@@ -466,10 +460,7 @@ fn row26_lockstep_waits_for_every_answer_and_never_skips() {
 #[test]
 fn row27_a_stop_ends_a_lockstep_wait_as_a_miss_and_makes_the_next_tick_final() {
     let mut s = Script::new(TickConfig { lockstep: true, ticks: None, ..config(ApplyMode::SameTick, 0) });
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&RobotState::default(), &RobotState::default());
-    s.core.published(now);
+    let now = s.publish();
     assert_eq!(s.core.wait(now, true), Wait::Settled);
     s.core.decide(now);
     s.core.applied(&Applied::default());
@@ -497,10 +488,7 @@ fn row28_fallen_is_said_and_counted_when_alpha_is_beyond_the_fall_limit() {
 #[test]
 fn row29_a_drive_that_limited_the_torque_makes_the_next_state_say_saturated() {
     let mut s = Script::new(config(ApplyMode::SameTick, 5));
-    let now = s.core.next_tick_ns();
-    s.core.tick_due(now, false);
-    s.core.state_read(&s.state, &s.state);
-    s.core.published(now);
+    let now = s.publish();
     s.core.decide(now + DEADLINE);
     s.core.applied(&Applied { tau_nm: Vector2::zeros(), saturated: true });
     s.core.tick_due(now + PERIOD, false);
@@ -526,10 +514,7 @@ fn row31_the_round_trip_is_publish_to_taken_same_tick_and_publish_to_published_n
     s.step(Step { wake_late_ns: 0, answer: Some((0.1, 123_000)) });
     assert!(s.outputs.contains(&Output::RoundTrip(123_000)));
     let mut n = Script::new(config(ApplyMode::NextTick, 3));
-    let now = n.core.next_tick_ns();
-    n.core.tick_due(now, false);
-    n.core.state_read(&RobotState::default(), &RobotState::default());
-    n.core.published(now);
+    let now = n.publish();
     n.core.on_torque(now + 700_000, &answer(0, 0.1, now + 70_000));
     n.core.decide(now);
     n.core.applied(&Applied::default());
