@@ -7,6 +7,7 @@ pub mod cli;
 pub mod controller;
 pub mod counters;
 pub mod law;
+pub mod lqr;
 pub mod motion;
 pub mod output;
 pub mod process;
