@@ -155,7 +155,7 @@ fn continuous(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
     let spec = scenario.spec.controller.as_ref().expect("validated: continuous scenarios have a controller");
     let model = Model::new(scenario.robot);
     let form = scenario.actuation();
-    let law = Law::new(model, form, scenario.row_form(), spec.gains);
+    let law = Law::new(Model::new(scenario.controller_robot), form, scenario.row_form(), spec.gains);
     let reference = spec.reference.expect("validated: continuous scenarios have a reference");
     let drive = Drive::for_scenario(scenario);
     let period = scenario.spec.control_period_s;

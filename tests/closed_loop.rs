@@ -148,3 +148,44 @@ fn next_tick_delay_costs_tracking_but_stays_first_order() {
         }
     }
 }
+
+/// `[controller.model]`: the controller's own model of the robot. Factors
+/// of 1 change nothing, to the bit; a body 20 % heavier than the
+/// controller believes breaks the exact cancellation, and the tilt error
+/// leaves its closed form — measurably, while the robot still stands.
+#[test]
+fn a_controller_model_other_than_the_plant_breaks_the_exact_tracking() {
+    let text = |model: &str| {
+        balbot_model::builtin::scenario_text("paper-fig2-body")
+            .unwrap()
+            .replace("[controller]", &format!("{model}\n[controller]"))
+    };
+    let with = |table: &str| {
+        let t = text("");
+        let t = format!("{t}\n[controller.model]\n{table}\n");
+        Scenario::from_toml_str(&t, "mismatch", None).unwrap()
+    };
+    let exact = builtin("paper-fig2-body");
+    let worst = |s: &Scenario| {
+        let rows = simulate(s).unwrap();
+        rows.iter().map(|r| (r.e_alpha.unwrap() - analytic(s, r.t)).abs()).fold(0.0, f64::max)
+    };
+    let ones = with("scale = { m_b_kg = 1.0, l_m = 1.0, i_by_kg_m2 = 1.0 }");
+    assert_eq!(ones.controller_robot, exact.robot);
+    assert_eq!(simulate(&ones).unwrap(), simulate(&exact).unwrap(), "factors of 1 change nothing");
+    let heavy = with("scale = { m_b_kg = 1.2 }");
+    assert_eq!(heavy.controller_robot.m_b_kg, exact.robot.m_b_kg * 1.2);
+    assert_eq!(heavy.robot, exact.robot, "the plant keeps its own robot");
+    let (e_exact, e_heavy) = (worst(&exact), worst(&heavy));
+    println!("max |e_alpha - closed form|: matched model {e_exact:.3e} rad, body mass +20 % in the controller {e_heavy:.3e} rad");
+    assert!(e_exact < 1e-6 && e_heavy > 100.0 * e_exact.max(1e-9), "{e_exact:e} vs {e_heavy:e}");
+    let rows = simulate(&heavy).unwrap();
+    assert!(rows.iter().all(|r| r.alpha.abs() < 1.5), "the robot still stands");
+    let bad = Scenario::from_toml_str(
+        &format!("{}\n[controller.model]\nscale = {{ l_m = 0.0 }}\n", text("")),
+        "bad.toml",
+        None,
+    );
+    let e = bad.unwrap_err().to_string();
+    assert!(e.contains("controller.model.scale.l_m") && e.contains("bad.toml"), "{e}");
+}

@@ -50,7 +50,9 @@ impl Controller {
     /// The scenario's controller, or None for an open-loop scenario.
     pub fn for_scenario(scenario: &Scenario) -> Option<Self> {
         let spec = scenario.spec.controller.as_ref()?;
-        let law = Law::new(Model::new(scenario.robot), scenario.actuation(), scenario.row_form(), spec.gains);
+        // The controller's model: the plant's robot unless `[controller.model]` says otherwise.
+        let law =
+            Law::new(Model::new(scenario.controller_robot), scenario.actuation(), scenario.row_form(), spec.gains);
         let source = match (spec.reference, Motion::for_scenario(scenario)) {
             (_, Some(motion)) => Source::Motion(Box::new(motion)),
             (Some(waveform), None) => Source::Waveform(waveform),

@@ -9,6 +9,7 @@ pub mod builtin;
 pub mod config;
 pub mod contact;
 pub mod gains;
+pub mod mismatch;
 pub mod model;
 pub mod motion;
 pub mod params;

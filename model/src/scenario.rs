@@ -138,6 +138,9 @@ pub struct ControllerSpec {
     /// α_d(t) [rad]; absent when a `[motion]` table sets α_d instead.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<Waveform>,
+    /// The controller's model of the robot, when it is not the plant's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<crate::mismatch::ControllerModelSpec>,
 }
 
 /// A push: a horizontal force along the robot's heading at the body's centre
@@ -233,7 +236,11 @@ fn default_substeps() -> u32 {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub spec: ScenarioSpec,
+    /// The plant's robot.
     pub robot: RobotParams,
+    /// The robot as the controller models it: the plant's, unless
+    /// `[controller.model]` says otherwise.
+    pub controller_robot: RobotParams,
     /// File path or `built-in <name>`, for messages.
     pub origin: String,
 }
@@ -247,7 +254,20 @@ impl Scenario {
 
     pub fn from_spec(spec: ScenarioSpec, origin: &str, base_dir: Option<&Path>) -> Result<Self, ConfigError> {
         let robot = resolve_robot(&spec.robot, origin, base_dir)?;
-        let scenario = Self { spec, robot, origin: origin.to_string() };
+        let controller_robot = match spec.controller.as_ref().and_then(|c| c.model.as_ref()) {
+            None => robot,
+            Some(m) => {
+                let base = match &m.robot {
+                    Some(source) => resolve_robot(source, origin, base_dir)
+                        .map_err(|e| ConfigError { key: format!("controller.model.{}", e.key), ..e })?,
+                    None => robot,
+                };
+                let own = m.scale.apply(&base, origin)?;
+                own.validate(origin).map_err(|e| ConfigError { key: format!("controller.model.{}", e.key), ..e })?;
+                own
+            }
+        };
+        let scenario = Self { spec, robot, controller_robot, origin: origin.to_string() };
         scenario.validate()?;
         Ok(scenario)
     }

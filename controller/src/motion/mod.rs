@@ -89,16 +89,16 @@ impl Motion {
     /// The scenario's outer loops, or None when it has no `[motion]` table.
     pub fn for_scenario(scenario: &Scenario) -> Option<Self> {
         let spec = scenario.spec.motion.as_ref()?;
-        let model = Model::new(scenario.robot);
+        let model = Model::new(scenario.controller_robot);
         let map = LeanMap::new(model, scenario.row_form());
-        let envelope = envelope(spec, &scenario.robot, scenario.friction_mu(), &map);
+        let envelope = envelope(spec, &scenario.controller_robot, scenario.friction_mu(), &map);
         let mut motion = Self {
             gains: spec.gains,
             limits: spec.limits,
             envelope,
             map,
-            r_m: scenario.robot.r_m,
-            b_m: scenario.robot.b_m,
+            r_m: scenario.controller_robot.r_m,
+            b_m: scenario.controller_robot.b_m,
             reference: Reference::new(envelope, spec.gains.lean_filter_rad_s, map.nmp_time_s()),
             filter: Smoother::new(spec.gains.lean_filter_rad_s),
             integral_m_s: 0.0,
