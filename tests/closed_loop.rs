@@ -189,3 +189,37 @@ fn a_controller_model_other_than_the_plant_breaks_the_exact_tracking() {
     let e = bad.unwrap_err().to_string();
     assert!(e.contains("controller.model.scale.l_m") && e.contains("bad.toml"), "{e}");
 }
+
+/// The LQR baseline's law on the full nonlinear simulator: the NXTway-GS
+/// (body form, ideal drive, 1 kHz) tipped 0.1 rad comes back upright and to
+/// where it started, in either model — its own, and one whose body is 20 %
+/// heavier than the real one.
+#[test]
+fn the_lqr_baseline_balances_the_full_model_from_a_tilt() {
+    use balbot_controller::lqr::{design, LqrLaw, LqrReference, LqrWeights};
+    use balbot_model::{Actuation, Model, RobotParams, RobotState};
+    use balbot_plant::{Drive, Simulator};
+    let weights = LqrWeights { q_forward: [1.0, 1e4, 1.0, 1.0], r_forward: 1e3, q_yaw: [1.0, 1.0], r_yaw: 1e3 };
+    let plant = RobotParams::nxtway_gs();
+    for (tag, believed) in [("exact", plant), ("body +20 %", RobotParams { m_b_kg: plant.m_b_kg * 1.2, ..plant })] {
+        let model = Model::new(believed);
+        let law = LqrLaw::new(&design(&model, Actuation::Body, 1e-3, &weights).unwrap(), &model);
+        let mut initial = RobotState::default();
+        initial.q[5] = 0.1;
+        let mut sim = Simulator::new(Model::new(plant), Actuation::Body, Drive::ideal(), initial, 1_000_000, 4);
+        let mut max_alpha: f64 = 0.0;
+        for _ in 0..10_000 {
+            let s = *sim.state();
+            max_alpha = max_alpha.max(s.alpha().abs());
+            sim.step(&law.torque(&s, &LqrReference::default()));
+        }
+        let s = sim.state();
+        let phi = 0.5 * (s.q[3] + s.q[4]);
+        println!(
+            "LQR, {tag}: after 10 s alpha {:.2e} rad, mean wheel angle {phi:.2e} rad; max |alpha| {max_alpha:.3}",
+            s.alpha()
+        );
+        assert!(s.alpha().abs() < 1e-3 && phi.abs() < 0.05, "{tag}: {s:?}");
+        assert!(max_alpha < 0.2, "{tag}: it never fell (max |alpha| {max_alpha})");
+    }
+}

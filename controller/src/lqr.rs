@@ -215,6 +215,57 @@ fn channel<const N: usize>(
     Ok(Channel { a, b, phi, gamma, k, poles_z, poles_s })
 }
 
+/// Where the baseline holds the robot: a mean wheel angle and speed, a
+/// lean, a heading and a yaw rate (all zero: stand still where it started).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LqrReference {
+    pub phi_rad: f64,
+    pub phi_dot_rad_s: f64,
+    pub alpha_rad: f64,
+    pub theta_rad: f64,
+    pub theta_dot_rad_s: f64,
+}
+
+/// The baseline's control law: u = −K (x − x_ref) per channel,
+/// τ1 = u_f + u_y, τ2 = u_f − u_y. Pure and total: a non-finite state
+/// gets zero torque.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LqrLaw {
+    k_forward: Vector4<f64>,
+    k_yaw: Vector2<f64>,
+    /// The controller's wheel radius and half track [m], for the yaw rate.
+    r_m: f64,
+    b_m: f64,
+}
+
+impl LqrLaw {
+    /// The law of `design`, made for `model` (the controller's).
+    pub fn new(design: &LqrDesign, model: &Model) -> Self {
+        Self { k_forward: design.forward.k, k_yaw: design.yaw.k, r_m: model.params.r_m, b_m: model.params.b_m }
+    }
+
+    /// Wheel torques (τ1, τ2) for `s` against `reference` [N·m].
+    pub fn torque(&self, s: &RobotState, reference: &LqrReference) -> Vector2<f64> {
+        let phi = 0.5 * (s.q[3] + s.q[4]);
+        let phi_dot = 0.5 * (s.eta[0] + s.eta[1]);
+        let theta_dot = self.r_m * (s.eta[0] - s.eta[1]) / (2.0 * self.b_m);
+        let x_f = Vector4::new(
+            phi - reference.phi_rad,
+            s.q[5] - reference.alpha_rad,
+            phi_dot - reference.phi_dot_rad_s,
+            s.alpha_dot,
+        );
+        let x_y = Vector2::new(s.q[2] - reference.theta_rad, theta_dot - reference.theta_dot_rad_s);
+        let (u_f, u_y) = (-self.k_forward.dot(&x_f), -self.k_yaw.dot(&x_y));
+        let tau = Vector2::new(u_f + u_y, u_f - u_y);
+        if tau.iter().all(|t| t.is_finite()) {
+            tau
+        } else {
+            Vector2::zeros()
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,6 +344,19 @@ mod tests {
                 assert!(d.forward.k[1] < 0.0, "{form:?}: K = {}", d.forward.k);
             }
         }
+    }
+
+    #[test]
+    fn the_law_is_total_and_pushes_a_forward_lean_forward() {
+        let model = Model::new(RobotParams::nxtway_gs());
+        let law = LqrLaw::new(&design(&model, Actuation::Body, 1e-3, &weights()).unwrap(), &model);
+        let mut s = RobotState::default();
+        s.q[5] = 0.05;
+        let tau = law.torque(&s, &LqrReference::default());
+        assert!(tau[0] > 0.0 && tau[0] == tau[1], "{tau}");
+        assert_eq!(law.torque(&s, &LqrReference { alpha_rad: 0.05, ..Default::default() }), Vector2::zeros());
+        s.alpha_dot = f64::NAN;
+        assert_eq!(law.torque(&s, &LqrReference::default()), Vector2::zeros());
     }
 
     #[test]
