@@ -118,18 +118,21 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
 /// outage the recorded answer's REINITIALISED reports, and the replay
 /// would not have had, is given to it first.
 fn answer(ctl: &mut ControllerTick, state: &StateSample, receive_ns: u64, recorded_flags: u32) -> TorqueCommand {
-    let before = ctl.clone();
-    let Some(a) = ctl.on_state(receive_ns, 0, state, || None) else { return TorqueCommand::default() };
     let reinitialised = |flags: u32| flags & torque_flags::REINITIALISED != 0;
-    if reinitialised(recorded_flags) && !reinitialised(a.command.flags) {
-        *ctl = before;
-        ctl.on_silence(u64::MAX);
-        if let Some(again) = ctl.on_state(receive_ns, 0, state, || None) {
-            return again.command;
+    // Only an answer the record says restarted may need the outage: keep
+    // the controller as it was for those alone.
+    let before = reinitialised(recorded_flags).then(|| ctl.clone());
+    let Some(a) = ctl.on_state(receive_ns, 0, state, || None) else { return TorqueCommand::default() };
+    let command = match before {
+        Some(before) if !reinitialised(a.command.flags) => {
+            *ctl = before;
+            ctl.on_silence(u64::MAX);
+            ctl.on_state(receive_ns, 0, state, || None).map_or(a.command, |again| again.command)
         }
-    }
+        _ => a.command,
+    };
     ctl.drain(|_| {});
-    a.command
+    command
 }
 
 /// How a replay compares with the run it came from.

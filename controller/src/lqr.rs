@@ -233,22 +233,21 @@ pub struct LqrReference {
 pub struct LqrLaw {
     k_forward: Vector4<f64>,
     k_yaw: Vector2<f64>,
-    /// The controller's wheel radius and half track [m], for the yaw rate.
-    r_m: f64,
-    b_m: f64,
+    /// The controller's model, for the yaw rate of the wheel speeds.
+    model: Model,
 }
 
 impl LqrLaw {
     /// The law of `design`, made for `model` (the controller's).
     pub fn new(design: &LqrDesign, model: &Model) -> Self {
-        Self { k_forward: design.forward.k, k_yaw: design.yaw.k, r_m: model.params.r_m, b_m: model.params.b_m }
+        Self { k_forward: design.forward.k, k_yaw: design.yaw.k, model: *model }
     }
 
     /// Wheel torques (τ1, τ2) for `s` against `reference` [N·m].
     pub fn torque(&self, s: &RobotState, reference: &LqrReference) -> Vector2<f64> {
         let phi = 0.5 * (s.q[3] + s.q[4]);
         let phi_dot = 0.5 * (s.eta[0] + s.eta[1]);
-        let theta_dot = self.r_m * (s.eta[0] - s.eta[1]) / (2.0 * self.b_m);
+        let theta_dot = self.model.yaw_rate(&s.eta);
         let x_f = Vector4::new(
             phi - reference.phi_rad,
             s.q[5] - reference.alpha_rad,

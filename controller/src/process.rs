@@ -236,9 +236,7 @@ impl ControllerLoop {
         if self.cpu_start.is_none() {
             self.cpu_start = Some((CpuTime::thread(), CpuTime::process()));
         }
-        let served = self.serve_next();
-        self.stats.counters = self.core.counters().clone();
-        if let Some(served) = served? {
+        if let Some(served) = self.serve_next()? {
             return Ok(Step::Served(served));
         }
         self.core.on_silence(monotonic_ns());
@@ -247,8 +245,9 @@ impl ControllerLoop {
         Ok(Step::Waited)
     }
 
-    /// CPU used since the first step, into the stats.
+    /// CPU used since the first step, and the core's counters, into the stats.
     pub fn account_cpu(&mut self) {
+        self.stats.counters = self.core.counters().clone();
         if let Some((thread, process)) = self.cpu_start {
             self.stats.cpu_loop = CpuTime::thread().since(&thread);
             self.stats.cpu_process = CpuTime::process().since(&process);

@@ -18,6 +18,7 @@ use crate::law::{LawOutput, LawStatus};
 use crate::motion::{Intake, Rejection};
 use crate::screen::{gap, screen, Screening};
 use balbot_model::RobotState;
+use balbot_runtime::outbox::Outbox;
 use balbot_wire::{state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand};
 
 /// The rules' settings.
@@ -121,8 +122,7 @@ pub struct ControllerTick {
     /// The last trusted state was a lockstep one: no clock, so no outage.
     lockstep: bool,
     in_outage: bool,
-    outbox: [ControllerEvent; OUTBOX],
-    out_len: usize,
+    outbox: Outbox<ControllerEvent, OUTBOX>,
 }
 
 impl ControllerTick {
@@ -139,8 +139,7 @@ impl ControllerTick {
             last_period_ns: 0,
             lockstep: false,
             in_outage: false,
-            outbox: [ControllerEvent::Nothing; OUTBOX],
-            out_len: 0,
+            outbox: Outbox::default(),
         }
     }
 
@@ -212,19 +211,12 @@ impl ControllerTick {
     }
 
     /// Hand every event since the last drain to `f`, oldest first.
-    pub fn drain(&mut self, mut f: impl FnMut(ControllerEvent)) {
-        for e in &self.outbox[..self.out_len] {
-            f(*e);
-        }
-        self.out_len = 0;
+    pub fn drain(&mut self, f: impl FnMut(ControllerEvent)) {
+        self.outbox.drain(f);
     }
 
     fn emit(&mut self, event: ControllerEvent) {
-        // Bounded by construction (at most four per call, drained after each).
-        if self.out_len < OUTBOX {
-            self.outbox[self.out_len] = event;
-            self.out_len += 1;
-        }
+        self.outbox.push(event);
     }
 
     /// A new plant (restarted, or a hardware adapter taking over) starts a
@@ -338,28 +330,24 @@ impl ControllerTick {
     ) {
         let (Some(intake), Some(motion)) = (&mut self.intake, self.controller.motion_mut()) else { return };
         let t_s = sample.plant_time_s();
-        let mut events = [ControllerEvent::Nothing; MAX_EVENTS_PER_INTAKE];
-        let mut n = 0;
+        let mut told = 0;
         for _ in 0..MAX_COMMANDS_PER_STATE {
             let Some(cmd) = commands() else { break };
             if let Err(why) = intake.take(&cmd, receive_ns, t_s, motion) {
                 // The first few of a burst are worth a line; the count says the rest.
-                if n < MAX_EVENTS_PER_INTAKE - 1 {
-                    events[n] = ControllerEvent::CommandRejected { seq: cmd.seq, why, count: intake.rejected };
-                    n += 1;
+                if told < MAX_REJECTIONS_TOLD {
+                    self.outbox.push(ControllerEvent::CommandRejected { seq: cmd.seq, why, count: intake.rejected });
+                    told += 1;
                 }
             }
         }
         if intake.watch(t_s, motion) {
-            events[n] = ControllerEvent::Deadman { plant_time_ns: sample.plant_time_ns, count: intake.deadman_stops };
-            n += 1;
+            self.outbox
+                .push(ControllerEvent::Deadman { plant_time_ns: sample.plant_time_ns, count: intake.deadman_stops });
         }
         self.counters.commands_taken = intake.taken;
         self.counters.commands_rejected = intake.rejected;
         self.counters.deadman_stops = intake.deadman_stops;
-        for e in &events[..n] {
-            self.emit(*e);
-        }
     }
 
     /// The torque command answering `sample`. Whatever happened before,
@@ -394,5 +382,5 @@ impl ControllerTick {
     }
 }
 
-/// Events one intake emits at most (rejections, then the deadman).
-const MAX_EVENTS_PER_INTAKE: usize = 4;
+/// Rejections one intake tells of (then the deadman, if it trips).
+const MAX_REJECTIONS_TOLD: usize = 3;

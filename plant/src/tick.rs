@@ -30,6 +30,7 @@ use crate::records::{PlantEvent, TickRecord};
 use crate::trajectory::ControlTrace;
 use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
 use balbot_model::{ApplyMode, RobotState};
+use balbot_runtime::outbox::Outbox;
 use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, NO_COMMAND};
 use nalgebra::Vector2;
 
@@ -226,8 +227,7 @@ pub struct PlantTick {
     recorded: RobotState,
     /// next-tick: the previous tick's row, waiting for its answer's trace.
     pending_row: Option<TickRecord>,
-    outbox: [Output; OUTBOX],
-    out_len: usize,
+    outbox: Outbox<Output, OUTBOX>,
 }
 
 impl PlantTick {
@@ -254,8 +254,7 @@ impl PlantTick {
             measured: RobotState::default(),
             recorded: RobotState::default(),
             pending_row: None,
-            outbox: [Output::Jitter(0); OUTBOX],
-            out_len: 0,
+            outbox: Outbox::new(Output::Jitter(0)),
         }
     }
 
@@ -265,11 +264,6 @@ impl PlantTick {
 
     pub fn counters(&self) -> &PlantCounters {
         &self.counters
-    }
-
-    /// For the driver's own counters (the record rings' drops).
-    pub fn counters_mut(&mut self) -> &mut PlantCounters {
-        &mut self.counters
     }
 
     /// Whether the watchdog holds the drives in safe mode.
@@ -483,19 +477,12 @@ impl PlantTick {
     }
 
     /// Hand every output since the last drain to `f`, oldest first.
-    pub fn drain(&mut self, mut f: impl FnMut(Output)) {
-        for o in &self.outbox[..self.out_len] {
-            f(*o);
-        }
-        self.out_len = 0;
+    pub fn drain(&mut self, f: impl FnMut(Output)) {
+        self.outbox.drain(f);
     }
 
     fn emit(&mut self, output: Output) {
-        // Bounded by construction (at most four per call, drained after each).
-        if self.out_len < OUTBOX {
-            self.outbox[self.out_len] = output;
-            self.out_len += 1;
-        }
+        self.outbox.push(output);
     }
 
     fn is_final(&self, seq: u64) -> bool {

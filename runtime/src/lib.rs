@@ -9,6 +9,7 @@ pub mod arg;
 pub mod counters;
 pub mod cpu;
 pub mod latency;
+pub mod outbox;
 pub mod realtime;
 pub mod record;
 pub mod stats;
