@@ -11,12 +11,12 @@
 //!   when its state publisher is refused, it hangs on.
 
 use anyhow::{bail, Result};
-use balbot_plant::backend::{Backend, BackendError};
-use balbot_plant::cli::PlantArgs;
-use balbot_plant::nalgebra::Vector2;
-use balbot_plant::process::PlantError;
-use balbot_plant::wire::ports::PortError;
-use balbot_plant::{app, Applied, RobotState};
+use balbot_hardware::backend::{Backend, BackendError};
+use balbot_hardware::cli::PlantArgs;
+use balbot_hardware::nalgebra::Vector2;
+use balbot_hardware::process::PlantError;
+use balbot_hardware::wire::ports::PortError;
+use balbot_hardware::{app, Applied, RobotState};
 use clap::Parser;
 
 #[derive(Clone, Copy, PartialEq)]
@@ -74,7 +74,8 @@ fn run() -> Result<()> {
         // The loop would clamp and flag it; this plant leaves it to a drive that says nothing.
         cfg.tick.command_limit_nm = None;
     }
-    match app::run_with("faulty_plant", &args, &scenario, cfg, Faulty { fault, limit_nm }) {
+    match app::run_with("faulty_plant", &args, &scenario, cfg, &balbot_records::CsvRecorder, Faulty { fault, limit_nm })
+    {
         Err(e) if fault == Fault::StaysWhenRefused && is_refusal(&e) => loop {
             // Refused, and it does not say so by exiting.
             std::thread::sleep(std::time::Duration::from_secs(1));

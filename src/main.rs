@@ -4,7 +4,8 @@ use anyhow::{Context, Result};
 use balbot::launch::LaunchSpec;
 use balbot::{offline, plot, report};
 use balbot_model::{builtin, ApplyMode, Scenario};
-use balbot_plant::{trajectory, Summary};
+use balbot_plant::Summary;
+use balbot_records::trajectory;
 use balbot_runtime::{arg, WaitMode};
 use balbot_wire::services::{ServiceNames, DEFAULT_INSTANCE};
 use clap::{Parser, Subcommand};
@@ -202,7 +203,7 @@ struct RunArgs {
     #[arg(long)]
     lockstep: bool,
     /// same-tick: answer deadline as a share of the period.
-    #[arg(long, default_value_t = balbot_plant::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
+    #[arg(long, default_value_t = balbot_hardware::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
     deadline_frac: f64,
     /// |α| beyond which the robot is down, for both processes [rad]
     /// (default: π/2).
@@ -355,7 +356,7 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
 /// `balbot sim --timeline`: replay, write, compare with the run beside it.
 fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
     let shown = file.display().to_string();
-    let timeline = balbot_plant::timeline::read(file)?;
+    let timeline = balbot_records::timeline::read(file)?;
     let scenario = balbot::retime::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
     let run = balbot::retime::replay(&scenario, &timeline, &shown)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

@@ -12,9 +12,9 @@
 use crate::launch::{session_dir, Role};
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_plant::output::{self as pout, PlantStatsFile};
-use balbot_plant::records::EventRow;
-use balbot_plant::TrajectoryRow;
+use balbot_hardware::records::EventRow;
+use balbot_records::files::{self as pout, PlantStatsFile};
+use balbot_records::TrajectoryRow;
 use balbot_runtime::latency::{Latency, StatsFile};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -60,7 +60,7 @@ pub fn merge(out: &Path, plant_sessions: u32, controller_sessions: u32) -> Resul
         w.serialize(e)?;
     }
     w.flush()?;
-    merge_stats::<balbot_plant::process::PlantStats>(
+    merge_stats::<balbot_hardware::process::PlantStats>(
         out,
         Role::Plant,
         plant_sessions,

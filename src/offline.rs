@@ -12,14 +12,17 @@
 use balbot_controller::counters::ControllerCounters;
 use balbot_controller::tick::{ControllerRules, ControllerTick};
 use balbot_controller::{Controller, Law, LawOutput};
+use balbot_hardware::counters::PlantCounters;
+use balbot_hardware::records::TickRecord;
+use balbot_hardware::tick::{Output, PlantTick, TickConfig};
+use balbot_hardware::trace::ControlTrace;
+use balbot_hardware::Backend;
 use balbot_model::scenario::OpenLoopSpec;
 use balbot_model::state::STATE_DIM;
 use balbot_model::{ControlMode, Model, RobotState, Scenario};
-use balbot_plant::counters::PlantCounters;
 use balbot_plant::integrator::rk4_span;
-use balbot_plant::records::TickRecord;
-use balbot_plant::tick::{Output, PlantTick, TickConfig};
-use balbot_plant::{Backend, ControlTrace, Drive, SimBackend, Simulator, TrajectoryRow};
+use balbot_plant::{Drive, SimBackend, Simulator};
+use balbot_records::TrajectoryRow;
 use balbot_wire::{StateSample, TorqueCommand};
 use nalgebra::{SVector, Vector2};
 
@@ -114,7 +117,7 @@ fn sampled(scenario: &Scenario) -> SimRun {
         plant.drain(|o| {
             if let Output::Row(r) = o {
                 let r = TickRecord { trace: r.trace.filter(|_| traced), ..r };
-                rows.push(r.row(&model, form, push));
+                rows.push(balbot_records::trajectory::row(&r, &model, form, push));
             }
         })
     };

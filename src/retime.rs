@@ -16,11 +16,12 @@
 use crate::offline::SimRun;
 use balbot_controller::tick::{ControllerRules, ControllerTick};
 use balbot_controller::Controller;
+use balbot_hardware::tick::{Output, PlantTick};
+use balbot_hardware::timeline::Cue;
+use balbot_hardware::Backend;
 use balbot_model::{Model, Scenario};
-use balbot_plant::records::TickRecord;
-use balbot_plant::tick::{Output, PlantTick};
-use balbot_plant::timeline::{Cue, Timeline};
-use balbot_plant::{Backend, SimBackend, Simulator};
+use balbot_plant::{SimBackend, Simulator};
+use balbot_records::timeline::Timeline;
 use balbot_wire::{torque_flags, StateSample, TorqueCommand};
 use std::collections::HashMap;
 
@@ -106,7 +107,7 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
         }
         plant.drain(|o| {
             if let Output::Row(r) = o {
-                rows.push(TickRecord::row(&r, &model, form, push));
+                rows.push(balbot_records::trajectory::row(&r, &model, form, push));
             }
         });
     }
@@ -187,11 +188,11 @@ impl Comparison {
 pub fn compare(
     dir: &std::path::Path,
     replayed: &std::path::Path,
-    counters: &balbot_plant::counters::PlantCounters,
+    counters: &balbot_hardware::counters::PlantCounters,
 ) -> anyhow::Result<Comparison> {
     use anyhow::Context as _;
-    let recorded_csv = dir.join(balbot_plant::output::TRAJECTORY_CSV);
-    let stats = dir.join(balbot_plant::output::STATS_TOML);
+    let recorded_csv = dir.join(balbot_records::files::TRAJECTORY_CSV);
+    let stats = dir.join(balbot_records::files::STATS_TOML);
     if !recorded_csv.exists() && !stats.exists() {
         return Ok(Comparison { rows: 0, rows_differ: 0, first_row: None, counters_differ: vec![], nothing: true });
     }
@@ -212,11 +213,11 @@ pub fn compare(
             cmp.first_row.get_or_insert_with(|| format!("row {i}: recorded `{x}`, replayed `{y}`"));
         }
     }
-    let recorded = balbot_plant::output::PlantStatsFile::read(&stats)
+    let recorded = balbot_records::files::PlantStatsFile::read(&stats)
         .with_context(|| format!("reading {}", stats.display()))?
         .stats
         .counters;
-    let own = balbot_plant::counters::PlantCounters {
+    let own = balbot_hardware::counters::PlantCounters {
         dropped_records: recorded.dropped_records,
         dropped_events: recorded.dropped_events,
         ..counters.clone()

@@ -4,7 +4,7 @@
 use balbot::offline::simulate;
 use balbot_controller::analytic::tilt_error;
 use balbot_model::{ControlMode, Scenario};
-use balbot_plant::TrajectoryRow;
+use balbot_records::TrajectoryRow;
 
 fn builtin(name: &str) -> Scenario {
     Scenario::builtin(name).unwrap().unwrap()

@@ -17,10 +17,13 @@
 use balbot_controller::output::event_sink;
 use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
 use balbot_controller::Controller;
+use balbot_hardware::process::{PlantConfig, PlantLoop};
+use balbot_hardware::recorder::{Recorder, RunInfo};
+use balbot_hardware::tick::TickConfig;
+use balbot_hardware::{Applied, Backend, BackendError};
 use balbot_model::{ApplyMode, RobotState, Scenario};
-use balbot_plant::process::{PlantConfig, PlantLoop};
-use balbot_plant::tick::TickConfig;
-use balbot_plant::{Applied, Backend, BackendError, SimBackend, Simulator};
+use balbot_plant::{SimBackend, Simulator};
+use balbot_records::CsvRecorder;
 use balbot_runtime::WaitMode;
 use balbot_wire::services::ServiceNames;
 use nalgebra::Vector2;
@@ -145,7 +148,7 @@ struct Audit {
     controller_own: u64,
     controller_upstream: u64,
     controller_answers: u64,
-    plant: balbot_plant::process::PlantStats,
+    plant: balbot_hardware::process::PlantStats,
     controller: balbot_controller::process::ControllerStats,
 }
 
@@ -250,21 +253,17 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         reads_audited: 0,
     };
     let dir = tempfile::tempdir().unwrap();
-    let model = balbot_model::Model::new(scenario.robot);
-    let sinks = balbot_plant::output::sinks_to_dir(
-        dir.path(),
-        model,
-        scenario.actuation(),
-        scenario.spec.push,
-        "no-alloc plant",
-        &balbot_plant::timeline::Header {
+    let run_info = RunInfo {
+        program: "no-alloc plant",
+        scenario: &scenario,
+        timeline: balbot_hardware::timeline::Header {
             scenario: scenario.spec.name.clone(),
             period_ns: cfg.tick.period_ns,
             tick: cfg.tick,
         },
-        true,
-    )
-    .unwrap();
+        per_tick: true,
+    };
+    let sinks = CsvRecorder.sinks(&run_info, dir.path()).unwrap();
     let mut plant = PlantLoop::new(cfg, backend, sinks).unwrap();
     let stop = AtomicBool::new(false);
     let before = audit(false);

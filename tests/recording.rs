@@ -6,8 +6,8 @@
 mod common;
 
 use balbot::record::reader;
-use balbot_plant::output as pout;
-use balbot_plant::trajectory;
+use balbot_records::files as pout;
+use balbot_records::trajectory;
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -87,7 +87,7 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     // answer the plant applied (the next state's applied_seq says which).
     let rec = reader::read(&file, false).unwrap();
     let period = 1e-3;
-    let by_tick: HashMap<u64, &balbot_plant::TrajectoryRow> =
+    let by_tick: HashMap<u64, &balbot_records::TrajectoryRow> =
         rows.iter().map(|r| ((r.t / period).round() as u64, r)).collect();
     let mut compared = (0, 0);
     for s in &rec.states {

@@ -6,7 +6,7 @@
 
 mod common;
 
-use balbot_plant::output::PlantStatsFile;
+use balbot_records::files::PlantStatsFile;
 use common::*;
 use std::time::Duration;
 

@@ -6,8 +6,8 @@
 use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
 use balbot_model::{ControlMode, Scenario};
-use balbot_plant::output::{self as pout, PlantStatsFile};
-use balbot_plant::{trajectory, TrajectoryRow};
+use balbot_records::files::{self as pout, PlantStatsFile};
+use balbot_records::{trajectory, TrajectoryRow};
 use balbot_runtime::latency::Hgrm;
 use std::path::Path;
 use std::process::Command;

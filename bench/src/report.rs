@@ -13,7 +13,7 @@ use crate::timer_floor::Cyclictest;
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
 use balbot_model::ApplyMode;
-use balbot_plant::output::{self as pout, PlantStatsFile};
+use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_runtime::latency::{Hgrm, Percentiles};
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -593,7 +593,7 @@ fn misses_section(out: &mut String, results: &[CellResult]) {
              under RT throttling); the timer floor in that cell wakes {} µs late at p90 and {} µs at p99 against a \
              {:.0} µs same-tick deadline, so late wake-ups, not the loop, cost those ticks. A larger spin margin or \
              `kernel.sched_rt_runtime_us = -1` trades CPU for them.",
-            (r.cell.period_ns() / 4).min(balbot_plant::process::DEFAULT_SPIN_MARGIN_NS) as f64 / 1e3,
+            (r.cell.period_ns() / 4).min(balbot_hardware::process::DEFAULT_SPIN_MARGIN_NS) as f64 / 1e3,
             us(t.p90_ns),
             us(t.p99_ns),
             r.cell.period_ns() as f64 / 2e3

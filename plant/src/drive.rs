@@ -3,17 +3,10 @@
 //! a transport delay of whole periods and a first-order torque response
 //! (the current loop's bandwidth). Preallocated: no heap on the hot path.
 
+use balbot_hardware::Applied;
 use balbot_model::params::MAX_DELAY_PERIODS;
 use balbot_model::{DriveLimits, RobotState, Scenario};
 use nalgebra::Vector2;
-
-/// Torque a drive actually delivers.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Applied {
-    pub tau_nm: Vector2<f64>,
-    /// A limit changed the command.
-    pub saturated: bool,
-}
 
 /// The drive model in force.
 #[derive(Debug, Clone, Copy, PartialEq)]

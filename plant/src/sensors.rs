@@ -6,7 +6,7 @@
 //! scenario gives the same readings. Fixed-size buffers: no heap after
 //! construction.
 
-use crate::estimator::{specific_force_m_s2, EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_hardware::estimator::{specific_force_m_s2, EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_model::params::MAX_DELAY_PERIODS;
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, SensorModel};

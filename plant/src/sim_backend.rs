@@ -1,9 +1,8 @@
 //! The simulator as a plant backend: `write` holds the torque over one period
 //! and integrates the model, so simulated time advances one tick per write.
 
-use crate::backend::{Backend, BackendError};
-use crate::drive::Applied;
 use crate::simulator::Simulator;
+use balbot_hardware::{Applied, Backend, BackendError};
 use balbot_model::RobotState;
 use nalgebra::Vector2;
 

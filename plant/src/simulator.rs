@@ -2,10 +2,11 @@
 //! period at a time with the torque held constant (zero-order hold), as a
 //! real drive applies a setpoint until the next one arrives.
 
-use crate::drive::{Applied, Drive};
-use crate::estimator::{specific_force_m_s2, ImuReading};
+use crate::drive::Drive;
 use crate::integrator::rk4_span;
 use crate::sensors::{BodyAccel, Sensors};
+use balbot_hardware::estimator::{specific_force_m_s2, ImuReading};
+use balbot_hardware::Applied;
 use balbot_model::{Actuation, Model, Push, RobotState, Scenario};
 use balbot_wire::{ns_to_s, plant_time_ns};
 use nalgebra::Vector2;

@@ -27,11 +27,13 @@
 //! `balbot check-plant -- target/release/balbot-adapter-template balance-body --duration 30`
 
 use anyhow::Result;
+use balbot_hardware::backend::{Backend, BackendError};
+use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_hardware::{app, Applied};
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, Scenario};
-use balbot_plant::backend::{Backend, BackendError};
-use balbot_plant::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
-use balbot_plant::{app, Applied, Simulator};
+use balbot_plant::Simulator;
+use balbot_records::CsvRecorder;
 use nalgebra::Vector2;
 use std::f64::consts::PI;
 
@@ -199,7 +201,7 @@ impl Backend for AdapterBackend {
 }
 
 fn main() -> std::process::ExitCode {
-    app::main_with("balbot-adapter-template", |scenario: &Scenario| {
+    app::main_with("balbot-adapter-template", &CsvRecorder, |scenario: &Scenario| {
         Ok(AdapterBackend {
             device: None,
             sim: Some(Simulator::for_scenario(scenario)),

@@ -4,9 +4,16 @@
 //! clock, IPC, histograms — is the same for the simulator and for a real
 //! drive.
 
-use crate::drive::Applied;
 use balbot_model::nalgebra::Vector2;
 use balbot_model::RobotState;
+
+/// Torque a drive actually delivers.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Applied {
+    pub tau_nm: Vector2<f64>,
+    /// A limit changed the command.
+    pub saturated: bool,
+}
 
 /// A backend failure, named by the backend.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

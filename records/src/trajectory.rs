@@ -1,51 +1,12 @@
 //! One row per control period of what the robot did, and its CSV form
 //! (`trajectory.csv`, SI units), shared by `balbot sim` and `balbot run`.
 
-use balbot_model::{contact_forces, Actuation, Model, RobotState};
-use balbot_wire::{torque_flags, TorqueCommand};
+use balbot_hardware::records::TickRecord;
+use balbot_hardware::trace::ControlTrace;
+use balbot_model::{contact_forces, Actuation, Model, Push, RobotState};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-/// What the controller reported with a torque (absent in open loop).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ControlTrace {
-    pub alpha_d_rad: f64,
-    pub e_alpha_rad: f64,
-    pub e_eta_rad_s: [f64; 2],
-    /// The outer loops' reference, when they run.
-    pub motion: Option<MotionTrace>,
-}
-
-/// The outer loops' reference pose and speeds, and the goals they capped.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct MotionTrace {
-    pub x_ref_m: f64,
-    pub y_ref_m: f64,
-    pub theta_ref_rad: f64,
-    pub v_ref_m_s: f64,
-    pub omega_ref_rad_s: f64,
-    pub capped_commands: u32,
-}
-
-impl ControlTrace {
-    /// What a torque command on the wire reports.
-    pub fn of_command(c: &TorqueCommand) -> Self {
-        Self {
-            alpha_d_rad: c.alpha_d_rad,
-            e_alpha_rad: c.e_alpha_rad,
-            e_eta_rad_s: c.e_eta_rad_s,
-            motion: c.has(torque_flags::MOTION).then_some(MotionTrace {
-                x_ref_m: c.x_ref_m,
-                y_ref_m: c.y_ref_m,
-                theta_ref_rad: c.theta_ref_rad,
-                v_ref_m_s: c.v_ref_m_s,
-                omega_ref_rad_s: c.omega_ref_rad_s,
-                capped_commands: c.capped_commands,
-            }),
-        }
-    }
-}
 
 /// A trajectory row. Column names are the CSV header.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -158,6 +119,14 @@ impl TrajectoryRow {
         self.alpha_est = alpha_rad;
         self
     }
+}
+
+/// A tick record's row, with the contact forces the applied torque implies
+/// (what every driver writes: the process's writer thread and `balbot sim`
+/// alike).
+pub fn row(r: &TickRecord, model: &Model, form: Actuation, push: Option<Push>) -> TrajectoryRow {
+    let push_n = push.map_or(0.0, |p| p.force_at(r.t_s));
+    TrajectoryRow::new(model, form, r.t_s, &r.state, &r.tau_nm, push_n, r.trace).with_alpha_est(r.alpha_measured_rad)
 }
 
 pub fn write_csv(path: &Path, rows: &[TrajectoryRow]) -> Result<(), csv::Error> {

@@ -1,13 +1,8 @@
-//! A run's timeline: every input the plant's driver handed its tick core,
-//! with the time it handed it — the clock start, each wake-up, each torque
-//! sample taken (its seq and time stamps), each publish, each decision, a
-//! re-arm, the end. The core is a pure function of these, so the timeline
-//! re-runs a real-time run exactly (`balbot sim --timeline`): misses,
-//! skips and safe mode included. It is written beside `trajectory.csv` as
-//! `plant-timeline.csv`: `#` header lines (format, scenario, the rules as
-//! JSON), then one row per cue, closed by an `end` row.
+//! `plant-timeline.csv`, a run's timeline on disk (the cues of
+//! [`balbot_hardware::timeline`]): `#` header lines (format, scenario, the
+//! rules as JSON), then one row per cue, closed by an `end` row.
 
-use crate::tick::TickConfig;
+use balbot_hardware::timeline::{Cue, Header};
 use balbot_runtime::record::RecordWriter;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
@@ -17,40 +12,6 @@ use std::path::Path;
 pub const TIMELINE_CSV: &str = "plant-timeline.csv";
 /// The first header line: the format and its version.
 const FORMAT: &str = "# balbot plant timeline v1";
-
-/// One input to the tick core.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Cue {
-    #[default]
-    Nothing,
-    Start {
-        now_ns: u64,
-    },
-    TickDue {
-        now_ns: u64,
-        stop: bool,
-    },
-    /// A torque sample taken: what the core judges of it.
-    Torque {
-        now_ns: u64,
-        seq: u64,
-        publish_time_ns: u64,
-        receive_time_ns: u64,
-        flags: u32,
-    },
-    Published {
-        now_ns: u64,
-    },
-    Decide {
-        now_ns: u64,
-    },
-    Rearm,
-    Finish {
-        now_ns: u64,
-    },
-    /// The run ended and every cue before it was written.
-    End,
-}
 
 /// A cue as a CSV row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -63,53 +24,44 @@ struct Row<'a> {
     flags: u32,
 }
 
-impl Cue {
-    fn row(&self) -> Option<Row<'static>> {
-        let r = |cue, now_ns| Row { cue, now_ns, ..Row::default() };
-        Some(match *self {
-            Cue::Nothing => return None,
-            Cue::Start { now_ns } => r("start", now_ns),
-            Cue::TickDue { now_ns, stop } => Row { flags: u32::from(stop), ..r("tick", now_ns) },
-            Cue::Torque { now_ns, seq, publish_time_ns, receive_time_ns, flags } => {
-                Row { cue: "torque", now_ns, seq, publish_time_ns, receive_time_ns, flags }
-            }
-            Cue::Published { now_ns } => r("published", now_ns),
-            Cue::Decide { now_ns } => r("decide", now_ns),
-            Cue::Rearm => r("rearm", 0),
-            Cue::Finish { now_ns } => r("finish", now_ns),
-            Cue::End => r("end", 0),
-        })
-    }
-
-    fn from_row(row: &Row) -> Option<Self> {
-        let now_ns = row.now_ns;
-        Some(match row.cue {
-            "start" => Cue::Start { now_ns },
-            "tick" => Cue::TickDue { now_ns, stop: row.flags != 0 },
-            "torque" => Cue::Torque {
-                now_ns,
-                seq: row.seq,
-                publish_time_ns: row.publish_time_ns,
-                receive_time_ns: row.receive_time_ns,
-                flags: row.flags,
-            },
-            "published" => Cue::Published { now_ns },
-            "decide" => Cue::Decide { now_ns },
-            "rearm" => Cue::Rearm,
-            "finish" => Cue::Finish { now_ns },
-            "end" => Cue::End,
-            _ => return None,
-        })
-    }
+/// A cue's row (none for `Nothing`).
+fn row_of(cue: &Cue) -> Option<Row<'static>> {
+    let r = |cue, now_ns| Row { cue, now_ns, ..Row::default() };
+    Some(match *cue {
+        Cue::Nothing => return None,
+        Cue::Start { now_ns } => r("start", now_ns),
+        Cue::TickDue { now_ns, stop } => Row { flags: u32::from(stop), ..r("tick", now_ns) },
+        Cue::Torque { now_ns, seq, publish_time_ns, receive_time_ns, flags } => {
+            Row { cue: "torque", now_ns, seq, publish_time_ns, receive_time_ns, flags }
+        }
+        Cue::Published { now_ns } => r("published", now_ns),
+        Cue::Decide { now_ns } => r("decide", now_ns),
+        Cue::Rearm => r("rearm", 0),
+        Cue::Finish { now_ns } => r("finish", now_ns),
+        Cue::End => r("end", 0),
+    })
 }
 
-/// What a timeline says about the run it came from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Header {
-    /// The scenario's name and control period [ns].
-    pub scenario: String,
-    pub period_ns: u64,
-    pub tick: TickConfig,
+/// The cue a row names (none for an unknown one).
+fn cue_of(row: &Row) -> Option<Cue> {
+    let now_ns = row.now_ns;
+    Some(match row.cue {
+        "start" => Cue::Start { now_ns },
+        "tick" => Cue::TickDue { now_ns, stop: row.flags != 0 },
+        "torque" => Cue::Torque {
+            now_ns,
+            seq: row.seq,
+            publish_time_ns: row.publish_time_ns,
+            receive_time_ns: row.receive_time_ns,
+            flags: row.flags,
+        },
+        "published" => Cue::Published { now_ns },
+        "decide" => Cue::Decide { now_ns },
+        "rearm" => Cue::Rearm,
+        "finish" => Cue::Finish { now_ns },
+        "end" => Cue::End,
+        _ => return None,
+    })
 }
 
 /// Writes cues to `plant-timeline.csv` (the record writer thread).
@@ -130,7 +82,7 @@ impl TimelineWriter {
 
 impl RecordWriter<Cue> for TimelineWriter {
     fn write(&mut self, cue: &Cue) -> io::Result<()> {
-        match cue.row() {
+        match row_of(cue) {
             Some(row) => self.csv.serialize(row).map_err(io::Error::other),
             None => Ok(()),
         }
@@ -188,7 +140,7 @@ pub fn read(path: &Path) -> Result<Timeline, TimelineError> {
         let line = i as u64 + 4;
         let parsed = record.map_err(|e| e.to_string()).and_then(|r| {
             let row: Row = r.deserialize(None).map_err(|e| e.to_string())?;
-            Cue::from_row(&row).ok_or_else(|| format!("unknown cue `{}`", row.cue))
+            cue_of(&row).ok_or_else(|| format!("unknown cue `{}`", row.cue))
         });
         match parsed {
             Ok(cue) => cues.push(cue),
@@ -207,6 +159,7 @@ pub fn read(path: &Path) -> Result<Timeline, TimelineError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use balbot_hardware::tick::TickConfig;
     use balbot_model::ApplyMode;
 
     fn header() -> Header {

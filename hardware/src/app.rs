@@ -1,17 +1,19 @@
 //! The plant process's shell, shared by the simulator binary and every
 //! hardware adapter: parse the command line, validate, set up real time, run
 //! the loop of [`crate::process`] over the given backend, write what it
-//! recorded. An adapter's `main` is one call to [`main_with`].
+//! recorded (through the given [`Recorder`]). An adapter's `main` is one
+//! call to [`main_with`].
 
 use crate::backend::Backend;
 use crate::cli::{PlantArgs, ResumeArg, SafeActionArg};
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
+use crate::recorder::{Recorder, RunInfo};
 use crate::tick::TickConfig;
 use crate::timeline::Header;
 use crate::watchdog::{Resume, SafeAction, WatchdogConfig};
 use anyhow::{bail, Context, Result};
-use balbot_model::{Model, Scenario};
+use balbot_model::Scenario;
 use balbot_runtime::realtime::{rss_kb, termination_flag};
 use balbot_runtime::WaitMode;
 use balbot_wire::services::ServiceNames;
@@ -19,10 +21,15 @@ use clap::Parser;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-/// Run a plant process with the backend `make` builds from the scenario.
-/// Exit code 0 on success, 2 with a message naming what was wrong otherwise.
-pub fn main_with<B: Backend>(program: &str, make: impl FnOnce(&Scenario) -> Result<B>) -> std::process::ExitCode {
-    match run(program, PlantArgs::parse(), make) {
+/// Run a plant process with the backend `make` builds from the scenario,
+/// its records kept by `recorder`. Exit code 0 on success, 2 with a message
+/// naming what was wrong otherwise.
+pub fn main_with<B: Backend>(
+    program: &str,
+    recorder: &dyn Recorder,
+    make: impl FnOnce(&Scenario) -> Result<B>,
+) -> std::process::ExitCode {
+    match run(program, PlantArgs::parse(), recorder, make) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("{program}: error: {e:#}");
@@ -70,10 +77,15 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
 }
 
 /// The whole plant process for already parsed arguments.
-pub fn run<B: Backend>(program: &str, args: PlantArgs, make: impl FnOnce(&Scenario) -> Result<B>) -> Result<()> {
+pub fn run<B: Backend>(
+    program: &str,
+    args: PlantArgs,
+    recorder: &dyn Recorder,
+    make: impl FnOnce(&Scenario) -> Result<B>,
+) -> Result<()> {
     let (scenario, cfg) = setup(&args)?;
     let backend = make(&scenario)?;
-    run_with(program, &args, &scenario, cfg, backend)
+    run_with(program, &args, &scenario, cfg, recorder, backend)
 }
 
 /// The scenario and the loop settings of `args`, validated before any shared
@@ -90,23 +102,22 @@ pub fn run_with<B: Backend>(
     args: &PlantArgs,
     scenario: &Scenario,
     cfg: PlantConfig,
+    recorder: &dyn Recorder,
     backend: B,
 ) -> Result<()> {
     let stop = termination_flag().context("installing signal handlers")?;
     let rearm = Arc::new(AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&rearm)).context("installing SIGUSR1")?;
 
-    let model = Model::new(scenario.robot);
-    let mut sinks = output::sinks_to_dir(
-        &args.out,
-        model,
-        scenario.actuation(),
-        scenario.spec.push,
+    let run = RunInfo {
         program,
-        &Header { scenario: scenario.spec.name.clone(), period_ns: cfg.tick.period_ns, tick: cfg.tick },
-        !args.no_trajectory,
-    )
-    .with_context(|| format!("opening the record files in {}", args.out.display()))?;
+        scenario,
+        timeline: Header { scenario: scenario.spec.name.clone(), period_ns: cfg.tick.period_ns, tick: cfg.tick },
+        per_tick: !args.no_trajectory,
+    };
+    let mut sinks = recorder
+        .sinks(&run, &args.out)
+        .with_context(|| format!("opening the record files in {}", args.out.display()))?;
     sinks.stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::PLANT)
         .context("starting the stats writer")?;
     // After the loop and its rings exist, so mlockall faults them in now.

@@ -1,8 +1,9 @@
 //! What the plant loop hands to its record writers, per tick and per event.
 //! Plain `Copy` data: it travels through a lock-free ring, and the writer
 //! thread turns it into files (contact forces included) off the tick.
+//! A tick's `trajectory.csv` row is balbot-records'.
 
-use crate::trajectory::ControlTrace;
+use crate::trace::ControlTrace;
 use balbot_model::RobotState;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -19,22 +20,6 @@ pub struct TickRecord {
     pub trace: Option<ControlTrace>,
     /// α as the wire carried it (sensors, or the estimator) [rad].
     pub alpha_measured_rad: f64,
-}
-
-impl TickRecord {
-    /// Its `trajectory.csv` row, with the contact forces the applied torque
-    /// implies (what every driver writes: the process's writer thread and
-    /// `balbot sim` alike).
-    pub fn row(
-        &self,
-        model: &balbot_model::Model,
-        form: balbot_model::Actuation,
-        push: Option<balbot_model::Push>,
-    ) -> crate::TrajectoryRow {
-        let push_n = push.map_or(0.0, |p| p.force_at(self.t_s));
-        crate::TrajectoryRow::new(model, form, self.t_s, &self.state, &self.tau_nm, push_n, self.trace)
-            .with_alpha_est(self.alpha_measured_rad)
-    }
 }
 
 /// Something that happened at a tick, worth a line in the log.

@@ -23,11 +23,11 @@
 //! the counts. What the driver should record or measure comes out of
 //! [`PlantTick::drain`] after each call.
 
+use crate::backend::Applied;
 use crate::command::{judge, Verdict};
 use crate::counters::PlantCounters;
-use crate::drive::Applied;
 use crate::records::{PlantEvent, TickRecord};
-use crate::trajectory::ControlTrace;
+use crate::trace::ControlTrace;
 use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
 use balbot_model::{ApplyMode, RobotState};
 use balbot_runtime::outbox::Outbox;
