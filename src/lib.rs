@@ -3,6 +3,7 @@
 
 pub mod check_plant;
 pub mod drive;
+pub mod evaluate;
 pub mod launch;
 pub mod merge;
 pub mod monitor;

@@ -41,6 +41,20 @@ enum Command {
     },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
+    /// Is the nonlinear law worth it? The paper's law and the LQR baseline
+    /// through a matrix of references, robots and model mismatch, offline;
+    /// writes report.md, cells.csv and PNG plots.
+    Evaluate {
+        /// A smaller matrix (fewer tilts, mismatches and random draws).
+        #[arg(long)]
+        quick: bool,
+        /// Where to write the report.
+        #[arg(long, default_value = "out/evaluate")]
+        out: PathBuf,
+        /// Worker threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
     /// Draw the PNG panels (e_α, e_η1, the path) from a trajectory.csv or an MCAP recording.
     Plot {
         /// `trajectory.csv` or a `.mcap` recording.
@@ -232,6 +246,20 @@ struct RunArgs {
 /// `--rt`: SCHED_FIFO priority for both loops.
 const RT_PRIORITY: u8 = 80;
 
+fn evaluate(quick: bool, out: &Path, jobs: usize) -> Result<()> {
+    let ev = balbot::evaluate::evaluate(quick, jobs)?;
+    let files = balbot::evaluate::report::write(out, &ev)?;
+    eprintln!(
+        "balbot evaluate: {} cells in {:.1} s on {} threads; wrote {} in {}",
+        ev.outcomes.len(),
+        ev.elapsed_s,
+        ev.threads,
+        files.join(", "),
+        out.display()
+    );
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -251,6 +279,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim { scenario, timeline: Some(timeline), out, .. } => retime(&scenario, &timeline, &out),
         Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Evaluate { quick, out, jobs } => evaluate(quick, &out, jobs),
         Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
         Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
             let n = balbot::replay::publish(&file, &instance, speed, lenient)?;

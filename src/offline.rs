@@ -42,6 +42,8 @@ pub fn trace(out: &LawOutput) -> ControlTrace {
 pub enum OfflineError {
     #[error("{0}: duration 0 runs until stopped, which only the two processes can (`balbot run`); give a duration")]
     Unbounded(String),
+    #[error("{0}: {1}")]
+    Design(String, balbot_controller::lqr::LqrError),
 }
 
 /// A whole offline run: its rows and both sides' counters.
@@ -62,7 +64,7 @@ pub fn simulate(scenario: &Scenario) -> Result<Vec<TrajectoryRow>, OfflineError>
 pub fn simulate_run(scenario: &Scenario) -> Result<SimRun, OfflineError> {
     let ticks = scenario.ticks().ok_or_else(|| OfflineError::Unbounded(scenario.origin.clone()))?;
     Ok(match scenario.spec.mode {
-        ControlMode::Sampled => sampled(scenario),
+        ControlMode::Sampled => sampled(scenario)?,
         ControlMode::Continuous => {
             SimRun { rows: continuous(scenario, ticks), plant: PlantCounters::default(), controller: None }
         }
@@ -94,13 +96,15 @@ impl Answerer {
 /// (each tick at its scheduled time, every answer at once), over the
 /// simulator backend the plant process runs: the same rules, the same
 /// drives, the same rows.
-fn sampled(scenario: &Scenario) -> SimRun {
+fn sampled(scenario: &Scenario) -> Result<SimRun, OfflineError> {
+    let controller =
+        Controller::for_scenario(scenario).map_err(|e| OfflineError::Design(scenario.origin.clone(), e))?;
     let mut backend = SimBackend::new(Simulator::for_scenario(scenario));
     let _ = backend.activate();
     let model = Model::new(scenario.robot);
     let form = scenario.actuation();
     let mut plant = PlantTick::new(TickConfig::for_scenario(scenario, true));
-    let mut answerer = match (Controller::for_scenario(scenario), &scenario.spec.open_loop) {
+    let mut answerer = match (controller, &scenario.spec.open_loop) {
         (Some(c), _) => Answerer::Law(Box::new(ControllerTick::new(ControllerRules::DEFAULT, c))),
         (None, Some(ol)) => Answerer::OpenLoop(ol.clone()),
         // Validation gives every scenario a controller or an open loop.
@@ -146,7 +150,7 @@ fn sampled(scenario: &Scenario) -> SimRun {
         Answerer::Law(c) => Some(c.counters().clone()),
         Answerer::OpenLoop(_) => None,
     };
-    SimRun { rows, plant: plant.counters().clone(), controller }
+    Ok(SimRun { rows, plant: plant.counters().clone(), controller })
 }
 
 fn split(y: &SVector<f64, AUGMENTED_DIM>) -> (RobotState, Vector2<f64>) {
@@ -158,7 +162,7 @@ fn continuous(scenario: &Scenario, ticks: u64) -> Vec<TrajectoryRow> {
     let spec = scenario.spec.controller.as_ref().expect("validated: continuous scenarios have a controller");
     let model = Model::new(scenario.robot);
     let form = scenario.actuation();
-    let law = Law::new(Model::new(scenario.controller_robot), form, scenario.row_form(), spec.gains);
+    let law = Law::new(Model::new(scenario.controller_robot), form, scenario.row_form(), spec.paper_gains());
     let reference = spec.reference.expect("validated: continuous scenarios have a reference");
     let drive = Drive::for_scenario(scenario);
     let period = scenario.spec.control_period_s;

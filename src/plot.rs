@@ -111,3 +111,58 @@ pub fn panels(out: &Path, name: &str, rows: &[TrajectoryRow]) -> Result<Vec<&'st
     }
     Ok(drawn)
 }
+
+/// One panel of [`line_panels`]: a title and named lines.
+pub struct Panel<'a> {
+    pub title: String,
+    pub lines: Vec<(&'a str, &'a [(f64, f64)])>,
+    /// The y axis's range; None: the data's.
+    pub y_range: Option<(f64, f64)>,
+}
+
+/// Line colours in order: the first two are the paper law's and the LQR's
+/// wherever both are drawn.
+const PALETTE: [RGBColor; 6] = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(200, 120, 0), MAGENTA, RGBColor(90, 90, 90)];
+
+/// Panels in a two-column grid, each with its lines and a legend, to one PNG.
+pub fn line_panels(path: &Path, title: &str, x_desc: &str, y_desc: &str, panels: &[Panel]) -> Result<()> {
+    let rows = panels.len().div_ceil(2).max(1);
+    let root = BitMapBackend::new(path, (1200, 420 * rows as u32 + 40)).into_drawing_area();
+    let draw = || -> DrawResult {
+        root.fill(&WHITE)?;
+        let body = root.titled(title, ("sans-serif", 26))?;
+        let areas = body.split_evenly((rows, 2));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let points =
+                || panel.lines.iter().flat_map(|(_, p)| p.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
+            let (x0, x1, y0, y1) = points()
+                .fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |b, p| {
+                    (b.0.min(p.0), b.1.max(p.0), b.2.min(p.1), b.3.max(p.1))
+                });
+            if !(x0.is_finite() && y0.is_finite()) {
+                area.titled(&format!("{}: no data", panel.title), ("sans-serif", 18))?;
+                continue;
+            }
+            let pad = ((y1 - y0) * 0.05).max(1e-12);
+            let (lo, hi) = panel.y_range.unwrap_or((y0 - pad, y1 + pad));
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(80)
+                .build_cartesian_2d(x0..x1.max(x0 + 1e-12), lo..hi)?;
+            chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).draw()?;
+            for (i, (name, line)) in panel.lines.iter().enumerate() {
+                let colour = PALETTE[i % PALETTE.len()];
+                chart
+                    .draw_series(LineSeries::new(line.iter().copied(), colour.stroke_width(2)))?
+                    .label(*name)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour));
+            }
+            chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("drawing {}", path.display()))
+}

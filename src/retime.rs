@@ -33,6 +33,8 @@ pub enum RetimeError {
     Scenario(balbot_model::ConfigError, String),
     #[error("{file}: an open-loop scenario has no controller to replay", file = .0)]
     OpenLoop(String),
+    #[error("{file}: {0}", file = .1)]
+    Design(balbot_controller::lqr::LqrError, String),
     #[error("{file}: cue {index} ({cue:?}) out of order: {why}")]
     Order { file: String, index: usize, cue: Cue, why: &'static str },
 }
@@ -57,7 +59,9 @@ pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<S
 
 /// Re-run `timeline` on `scenario` (see [`scenario_of`]).
 pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<SimRun, RetimeError> {
-    let controller = Controller::for_scenario(scenario).ok_or_else(|| RetimeError::OpenLoop(file.into()))?;
+    let controller = Controller::for_scenario(scenario)
+        .map_err(|e| RetimeError::Design(e, file.into()))?
+        .ok_or_else(|| RetimeError::OpenLoop(file.into()))?;
     let mut ctl = ControllerTick::new(ControllerRules::DEFAULT, controller);
     let mut backend = SimBackend::new(Simulator::for_scenario(scenario));
     let _ = backend.activate();

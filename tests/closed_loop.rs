@@ -14,7 +14,7 @@ fn analytic(scenario: &Scenario, t: f64) -> f64 {
     let c = scenario.spec.controller.as_ref().unwrap();
     let r0 = c.reference.unwrap().sample(0.0);
     let s0 = scenario.initial_state();
-    tilt_error(c.gains.k_p, c.gains.k_d, s0.alpha() - r0.value, s0.alpha_dot - r0.d1, t)
+    tilt_error(c.paper_gains().k_p, c.paper_gains().k_d, s0.alpha() - r0.value, s0.alpha_dot - r0.d1, t)
 }
 
 fn row_at(rows: &[TrajectoryRow], t: f64) -> &TrajectoryRow {
@@ -196,10 +196,16 @@ fn a_controller_model_other_than_the_plant_breaks_the_exact_tracking() {
 /// heavier than the real one.
 #[test]
 fn the_lqr_baseline_balances_the_full_model_from_a_tilt() {
-    use balbot_controller::lqr::{design, LqrLaw, LqrReference, LqrWeights};
-    use balbot_model::{Actuation, Model, RobotParams, RobotState};
+    use balbot_controller::lqr::{design, LqrLaw, LqrReference};
+    use balbot_model::lqr_weights::Weight;
+    use balbot_model::{Actuation, LqrWeights, Model, RobotParams, RobotState};
     use balbot_plant::{Drive, Simulator};
-    let weights = LqrWeights { q_forward: [1.0, 1e4, 1.0, 1.0], r_forward: 1e3, q_yaw: [1.0, 1.0], r_yaw: 1e3 };
+    let weights = LqrWeights {
+        q_forward: Weight::Diagonal(vec![1.0, 1e4, 1.0, 1.0]),
+        r_forward: 1e3,
+        q_yaw: Weight::Diagonal(vec![1.0, 1.0]),
+        r_yaw: 1e3,
+    };
     let plant = RobotParams::nxtway_gs();
     for (tag, believed) in [("exact", plant), ("body +20 %", RobotParams { m_b_kg: plant.m_b_kg * 1.2, ..plant })] {
         let model = Model::new(believed);

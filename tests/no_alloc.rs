@@ -191,7 +191,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
             fall_limit_rad: std::f64::consts::FRAC_PI_2,
             command_timeout_s: 0.5,
         };
-        let law = Controller::for_scenario(&controller_scenario).unwrap();
+        let law = Controller::for_scenario(&controller_scenario).unwrap().unwrap();
         let mut lp = ControllerLoop::new(cfg, law, event_sink("no-alloc controller").unwrap()).unwrap();
         ready_tx.send(()).unwrap();
         let (mut answered, mut paused) = (0u64, false);

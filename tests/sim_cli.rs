@@ -118,3 +118,37 @@ fn bad_scenario_and_robot_files_name_file_and_key() {
 
     expect_error(&dir.path().join("absent.toml"), &["absent.toml", "not a built-in"]);
 }
+
+/// The controller's kind, its LQR weights and its model's factors are
+/// checked like every other key.
+#[test]
+fn a_bad_controller_kind_weight_or_model_factor_names_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = balbot_model::builtin::scenario_text("balance-body").unwrap();
+    let write = |name: &str, extra: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, good.replace("[controller]\n", &format!("[controller]\n{extra}\n"))).unwrap();
+        p
+    };
+    let p = write("kind.toml", "kind = \"pid\"");
+    expect_error(&p, &["kind.toml", "controller.kind", "unknown variant `pid`", "paper", "lqr"]);
+    let lqr = "kind = \"lqr\"\nlqr = { q_forward = [1.0, 1.0, 1.0, 1.0], r_forward = 1.0, q_yaw = [[1.0, 2.0], [2.0, 1.0]], r_yaw = 1.0 }";
+    let p = write("indefinite.toml", lqr);
+    expect_error(&p, &["indefinite.toml", "controller.lqr.q_yaw", "positive semidefinite"]);
+    let p = write(
+        "negative-r.toml",
+        &lqr.replace("[[1.0, 2.0], [2.0, 1.0]]", "[1.0, 1.0]").replace("r_yaw = 1.0", "r_yaw = -1.0"),
+    );
+    expect_error(&p, &["negative-r.toml", "controller.lqr.r_yaw", "> 0"]);
+    let p = write("shape.toml", &lqr.replace("[1.0, 1.0, 1.0, 1.0]", "[1.0, 1.0, 1.0]"));
+    expect_error(&p, &["shape.toml", "controller.lqr.q_forward", "4 numbers"]);
+    for (file, factor) in [("zero-scale.toml", "0.0"), ("nan-scale.toml", "nan"), ("inf-scale.toml", "inf")] {
+        let p = write(file, &format!("model = {{ scale = {{ m_b_kg = {factor} }} }}"));
+        expect_error(&p, &[file, "controller.model.scale.m_b_kg"]);
+    }
+    // The LQR runs sampled only.
+    let p = dir.path().join("continuous.toml");
+    let fig2 = balbot_model::builtin::scenario_text("paper-fig2").unwrap();
+    std::fs::write(&p, fig2.replace("[controller]\n", "[controller]\nkind = \"lqr\"\n")).unwrap();
+    expect_error(&p, &["continuous.toml", "controller.kind", "sampled"]);
+}

@@ -14,7 +14,7 @@ fn scenario() -> Scenario {
 
 fn controller_step(c: &mut Criterion) {
     let scenario = scenario();
-    let mut controller = Controller::for_scenario(&scenario).expect("closed loop");
+    let mut controller = Controller::for_scenario(&scenario).expect("a design").expect("closed loop");
     let mut state = scenario.initial_state();
     state.q[5] = 0.02;
     state.alpha_dot = -0.1;

@@ -15,7 +15,7 @@ pub struct ComputeFloor {
 
 /// Time `iterations` controller steps and plant steps of `scenario`.
 pub fn measure(scenario: &Scenario, iterations: u64) -> ComputeFloor {
-    let mut controller = Controller::for_scenario(scenario).expect("a closed-loop scenario");
+    let mut controller = Controller::for_scenario(scenario).expect("a design").expect("a closed-loop scenario");
     let mut sim = Simulator::for_scenario(scenario);
     let (mut c, mut p) = (Latency::new(), Latency::new());
     let period_s = scenario.spec.control_period_s;

@@ -150,7 +150,8 @@ fn send_state(sock: &UnixDatagram, sample: &StateSample, last: bool) -> bool {
 /// The controller side: the real law, one answer per state.
 pub fn controller(args: &PeerArgs) -> Result<()> {
     let scenario = Scenario::load(SCENARIO)?;
-    let mut controller = Controller::for_scenario(&scenario).context("scenario has a controller")?;
+    let mut controller =
+        Controller::for_scenario(&scenario).context("the controller's design")?.context("scenario has a controller")?;
     let sock = bind(&args.instance, "controller")?;
     let rt = args.realtime();
     sock.set_nonblocking(args.wait == WaitMode::Spin)?;

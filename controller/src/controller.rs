@@ -1,10 +1,13 @@
-//! The sampled controller: the law once per control period, with η_r held as
-//! controller state and advanced by forward Euler over the measured interval
-//! (consistent with the plant's zero-order hold of the torque).
+//! The sampled controller: the scenario's law once per control period —
+//! the paper's, with η_r held as controller state and advanced by forward
+//! Euler over the measured interval (consistent with the plant's
+//! zero-order hold of the torque), or the LQR baseline with its reference.
 
+use crate::baseline::LqrController;
 use crate::law::{Law, LawOutput, LawStatus};
+use crate::lqr::{design, LqrError};
 use crate::motion::{Motion, MotionOutput};
-use balbot_model::{Model, RobotState, Scenario, Waveform};
+use balbot_model::{ControllerKind, Model, RobotState, Scenario, WaveSample, Waveform};
 use nalgebra::Vector2;
 
 /// Where α_d comes from.
@@ -16,11 +19,18 @@ pub enum Source {
     Motion(Box<Motion>),
 }
 
+/// The law that turns a state into torque.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Kind {
+    Paper(Law),
+    Lqr(LqrController),
+}
+
 /// Controller state between samples. `step` is allocation-free and pure in
 /// (self, state, t): no clock, no I/O.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controller {
-    law: Law,
+    kind: Kind,
     source: Source,
     eta_r: Vector2<f64>,
     eta_r_dot: Vector2<f64>,
@@ -32,12 +42,12 @@ pub struct Controller {
 
 impl Controller {
     pub fn new(law: Law, reference: Waveform) -> Self {
-        Self::with_source(law, Source::Waveform(reference))
+        Self::with_source(Kind::Paper(law), Source::Waveform(reference))
     }
 
-    pub fn with_source(law: Law, source: Source) -> Self {
+    pub fn with_source(kind: Kind, source: Source) -> Self {
         Self {
-            law,
+            kind,
             source,
             eta_r: Vector2::zeros(),
             eta_r_dot: Vector2::zeros(),
@@ -47,19 +57,29 @@ impl Controller {
         }
     }
 
-    /// The scenario's controller, or None for an open-loop scenario.
-    pub fn for_scenario(scenario: &Scenario) -> Option<Self> {
-        let spec = scenario.spec.controller.as_ref()?;
+    /// The scenario's controller, or None for an open-loop scenario; an
+    /// LQR design that does not converge is an error.
+    pub fn for_scenario(scenario: &Scenario) -> Result<Option<Self>, LqrError> {
+        let Some(spec) = scenario.spec.controller.as_ref() else { return Ok(None) };
         // The controller's model: the plant's robot unless `[controller.model]` says otherwise.
-        let law =
-            Law::new(Model::new(scenario.controller_robot), scenario.actuation(), scenario.row_form(), spec.gains);
+        let model = Model::new(scenario.controller_robot);
+        let kind = match spec.kind {
+            ControllerKind::Paper => {
+                Kind::Paper(Law::new(model, scenario.actuation(), scenario.row_form(), spec.paper_gains()))
+            }
+            ControllerKind::Lqr => {
+                let weights = spec.lqr_weights(&scenario.controller_robot);
+                let design = design(&model, scenario.actuation(), scenario.spec.control_period_s, &weights)?;
+                Kind::Lqr(LqrController::new(&design, &model))
+            }
+        };
         let source = match (spec.reference, Motion::for_scenario(scenario)) {
             (_, Some(motion)) => Source::Motion(Box::new(motion)),
             (Some(waveform), None) => Source::Waveform(waveform),
             // Validation gives every closed-loop scenario one of the two.
             (None, None) => Source::Waveform(Waveform::Constant { value: 0.0 }),
         };
-        Some(Self::with_source(law, source))
+        Ok(Some(Self::with_source(kind, source)))
     }
 
     pub fn source(&self) -> &Source {
@@ -87,13 +107,16 @@ impl Controller {
         self.motion_out
     }
 
-    pub fn law(&self) -> &Law {
-        &self.law
+    pub fn kind(&self) -> &Kind {
+        &self.kind
     }
 
-    /// η_r is set (a valid state was seen since the last reset).
+    /// η_r (the LQR's reference) is set: a valid state was seen since the last reset.
     pub fn is_initialised(&self) -> bool {
-        self.initialised
+        match &self.kind {
+            Kind::Paper(_) => self.initialised,
+            Kind::Lqr(c) => c.is_initialised(),
+        }
     }
 
     /// η_r [rad/s] after the last step.
@@ -116,10 +139,31 @@ impl Controller {
     pub fn reset_law(&mut self) {
         self.initialised = false;
         self.eta_r_dot = Vector2::zeros();
+        if let Kind::Lqr(c) = &mut self.kind {
+            c.reset();
+        }
     }
 
     /// One control period: the state measured at plant time `t_s`.
     pub fn step(&mut self, state: &RobotState, t_s: f64) -> LawOutput {
+        if let Kind::Lqr(c) = &mut self.kind {
+            return match &mut self.source {
+                Source::Waveform(w) => c.step_lean(state, t_s, &w.sample(t_s)),
+                Source::Motion(m) => {
+                    if !(state.is_finite() && t_s.is_finite()) {
+                        return LawOutput { status: LawStatus::NonFiniteInput, ..LawOutput::default() };
+                    }
+                    let track = m.track(state, t_s);
+                    self.motion_out = Some(MotionOutput {
+                        alpha_d: WaveSample::default(),
+                        yaw: 0.0,
+                        reference: track.reference,
+                        capped_commands: m.capped_commands(),
+                    });
+                    c.step_path(state, t_s, &track, m.gains().cross_track)
+                }
+            };
+        }
         if !(state.is_finite() && t_s.is_finite()) {
             return LawOutput { status: LawStatus::NonFiniteInput, ..LawOutput::default() };
         }
@@ -142,7 +186,8 @@ impl Controller {
                 (out.alpha_d, out.yaw)
             }
         };
-        let out = self.law.evaluate_steered(state, &self.eta_r, &reference, yaw);
+        let Kind::Paper(law) = &self.kind else { return LawOutput::default() };
+        let out = law.evaluate_steered(state, &self.eta_r, &reference, yaw);
         self.eta_r_dot = out.eta_r_dot;
         out
     }
@@ -174,7 +219,7 @@ mod tests {
     #[test]
     fn a_law_reset_keeps_the_outer_loops_goal() {
         let scenario = Scenario::builtin("hold-position-real").unwrap().unwrap();
-        let mut c = Controller::for_scenario(&scenario).unwrap();
+        let mut c = Controller::for_scenario(&scenario).unwrap().unwrap();
         let mut s = RobotState::default();
         for k in 0..100 {
             c.step(&s, k as f64 * 1e-3);

@@ -1,8 +1,10 @@
-//! balbot's controller: the Mazur–Kędzierski balancing law, the sampled
-//! controller that runs it once per control period, and the process loop
-//! that serves it over iceoryx2.
+//! balbot's controller: the Mazur–Kędzierski balancing law, the LQR
+//! baseline it is measured against, the sampled controller that runs
+//! either once per control period, and the process loop that serves it
+//! over iceoryx2.
 
 pub mod analytic;
+pub mod baseline;
 pub mod cli;
 pub mod controller;
 pub mod counters;

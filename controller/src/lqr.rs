@@ -16,7 +16,7 @@
 //! model, which need not be the plant's. Design time only: nothing here
 //! runs on the tick.
 
-use balbot_model::{Actuation, Model, RobotState};
+use balbot_model::{Actuation, LqrWeights, Model, RobotState};
 use nalgebra::{Complex, Matrix2, Matrix4, SMatrix, SVector, Vector2, Vector4};
 
 /// Step of the central differences: small against every state's scale,
@@ -29,23 +29,12 @@ const RICCATI_TOLERANCE: f64 = 1e-13;
 /// needs ~10⁵; none of balbot's robots comes near).
 const RICCATI_MAX_STEPS: usize = 2_000_000;
 
-/// The weights of one design [SI units of the state and input squared].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LqrWeights {
-    /// Diagonal of Q for (φ̄, α, φ̄̇, α̇).
-    pub q_forward: [f64; 4],
-    /// R of the forward torque.
-    pub r_forward: f64,
-    /// Diagonal of Q for (θ, θ̇).
-    pub q_yaw: [f64; 2],
-    /// R of the yaw torque.
-    pub r_yaw: f64,
-}
-
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LqrError {
-    #[error("LQR weights: {0}")]
-    Weights(&'static str),
+    #[error("{0}")]
+    Weights(#[from] balbot_model::ConfigError),
+    #[error("the control period must be > 0, not {0} s")]
+    Period(f64),
     #[error("the Riccati equation of the {channel} channel did not converge in {steps} steps (not stabilisable?)")]
     NoConvergence { channel: &'static str, steps: usize },
 }
@@ -78,30 +67,16 @@ pub struct LqrDesign {
 
 /// Design the baseline for `model` in actuation `form` at `period_s`.
 pub fn design(model: &Model, form: Actuation, period_s: f64, w: &LqrWeights) -> Result<LqrDesign, LqrError> {
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    let non_negative = |v: f64| v.is_finite() && v >= 0.0;
-    if !(w.q_forward.iter().all(|&q| non_negative(q)) && w.q_yaw.iter().all(|&q| non_negative(q))) {
-        return Err(LqrError::Weights("every Q entry must be a finite number >= 0"));
-    }
-    if !(positive(w.r_forward) && positive(w.r_yaw)) {
-        return Err(LqrError::Weights("R must be a finite number > 0"));
-    }
-    if !positive(period_s) {
-        return Err(LqrError::Weights("the period must be > 0"));
+    w.validate("the LQR design", "lqr")?;
+    if !(period_s.is_finite() && period_s > 0.0) {
+        return Err(LqrError::Period(period_s));
     }
     let (a_f, b_f) = forward_model(model, form);
     let (a_y, b_y) = yaw_model(model, form);
     Ok(LqrDesign {
         period_s,
-        forward: channel(
-            "forward",
-            a_f,
-            b_f,
-            Matrix4::from_diagonal(&Vector4::from(w.q_forward)),
-            w.r_forward,
-            period_s,
-        )?,
-        yaw: channel("yaw", a_y, b_y, Matrix2::from_diagonal(&Vector2::from(w.q_yaw)), w.r_yaw, period_s)?,
+        forward: channel("forward", a_f, b_f, w.q_forward_matrix(), w.r_forward, period_s)?,
+        yaw: channel("yaw", a_y, b_y, w.q_yaw_matrix(), w.r_yaw, period_s)?,
     })
 }
 
@@ -216,46 +191,51 @@ fn channel<const N: usize>(
 }
 
 /// Where the baseline holds the robot: a mean wheel angle and speed, a
-/// lean, a heading and a yaw rate (all zero: stand still where it started).
+/// lean and its rate, a heading and a yaw rate, and the forward torque the
+/// linear model needs on that path (all zero: stand still upright).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LqrReference {
     pub phi_rad: f64,
     pub phi_dot_rad_s: f64,
     pub alpha_rad: f64,
+    pub alpha_dot_rad_s: f64,
     pub theta_rad: f64,
     pub theta_dot_rad_s: f64,
+    /// Feed-forward u_f [N·m].
+    pub u_ff_nm: f64,
 }
 
-/// The baseline's control law: u = −K (x − x_ref) per channel,
-/// τ1 = u_f + u_y, τ2 = u_f − u_y. Pure and total: a non-finite state
-/// gets zero torque.
+/// The baseline's control law: u_f = u_ff − K_f (x_f − x_f,ref),
+/// u_y = −K_y (x_y − x_y,ref), τ1 = u_f + u_y, τ2 = u_f − u_y. Pure and
+/// total: a non-finite state or reference gets zero torque.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LqrLaw {
     k_forward: Vector4<f64>,
     k_yaw: Vector2<f64>,
-    /// The controller's model, for the yaw rate of the wheel speeds.
-    model: Model,
+    /// r / (2b) of the controller's model: θ̇ = r (η1 − η2) / (2b) [m/m].
+    yaw_per_wheel_speed: f64,
 }
 
 impl LqrLaw {
     /// The law of `design`, made for `model` (the controller's).
     pub fn new(design: &LqrDesign, model: &Model) -> Self {
-        Self { k_forward: design.forward.k, k_yaw: design.yaw.k, model: *model }
+        let yaw_per_wheel_speed = model.params.r_m / (2.0 * model.params.b_m);
+        Self { k_forward: design.forward.k, k_yaw: design.yaw.k, yaw_per_wheel_speed }
     }
 
     /// Wheel torques (τ1, τ2) for `s` against `reference` [N·m].
     pub fn torque(&self, s: &RobotState, reference: &LqrReference) -> Vector2<f64> {
         let phi = 0.5 * (s.q[3] + s.q[4]);
         let phi_dot = 0.5 * (s.eta[0] + s.eta[1]);
-        let theta_dot = self.model.yaw_rate(&s.eta);
+        let theta_dot = self.yaw_per_wheel_speed * (s.eta[0] - s.eta[1]);
         let x_f = Vector4::new(
             phi - reference.phi_rad,
             s.q[5] - reference.alpha_rad,
             phi_dot - reference.phi_dot_rad_s,
-            s.alpha_dot,
+            s.alpha_dot - reference.alpha_dot_rad_s,
         );
         let x_y = Vector2::new(s.q[2] - reference.theta_rad, theta_dot - reference.theta_dot_rad_s);
-        let (u_f, u_y) = (-self.k_forward.dot(&x_f), -self.k_yaw.dot(&x_y));
+        let (u_f, u_y) = (reference.u_ff_nm - self.k_forward.dot(&x_f), -self.k_yaw.dot(&x_y));
         let tau = Vector2::new(u_f + u_y, u_f - u_y);
         if tau.iter().all(|t| t.is_finite()) {
             tau
@@ -271,7 +251,7 @@ mod tests {
     use balbot_model::RobotParams;
 
     fn weights() -> LqrWeights {
-        LqrWeights { q_forward: [1.0, 1e4, 1.0, 1.0], r_forward: 1e3, q_yaw: [1.0, 1.0], r_yaw: 1e3 }
+        LqrWeights::bryson(&RobotParams::nxtway_gs())
     }
 
     /// A scalar system: the Riccati equation is a quadratic,
@@ -363,9 +343,9 @@ mod tests {
         let model = Model::new(RobotParams::nxtway_gs());
         let mut w = weights();
         w.r_forward = 0.0;
-        assert!(matches!(design(&model, Actuation::Body, 1e-3, &w), Err(LqrError::Weights(_))));
-        let mut w = weights();
-        w.q_yaw[0] = f64::NAN;
-        assert!(matches!(design(&model, Actuation::Body, 1e-3, &w), Err(LqrError::Weights(_))));
+        assert!(
+            matches!(design(&model, Actuation::Body, 1e-3, &w), Err(LqrError::Weights(e)) if e.key == "lqr.r_forward")
+        );
+        assert!(matches!(design(&model, Actuation::Body, 0.0, &weights()), Err(LqrError::Period(_))));
     }
 }

@@ -24,7 +24,9 @@ fn main() -> std::process::ExitCode {
 
 fn run(args: ControllerArgs) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
-    let Some(controller) = Controller::for_scenario(&scenario) else {
+    let designed =
+        Controller::for_scenario(&scenario).with_context(|| format!("{}: the controller", scenario.origin))?;
+    let Some(controller) = designed else {
         bail!("{}: open-loop scenario: there is no controller to run", scenario.origin);
     };
     let names = ServiceNames::new(&args.instance)?;

@@ -14,7 +14,7 @@ const PLANT: u128 = 1;
 
 fn core(scenario: &str) -> ControllerTick {
     let scenario = Scenario::load(scenario).unwrap();
-    ControllerTick::new(ControllerRules::DEFAULT, Controller::for_scenario(&scenario).unwrap())
+    ControllerTick::new(ControllerRules::DEFAULT, Controller::for_scenario(&scenario).unwrap().unwrap())
 }
 
 /// State `seq` of an upright robot at rest, published at its plant time.

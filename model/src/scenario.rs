@@ -4,6 +4,7 @@
 use crate::builtin;
 use crate::config::{finite, parse_toml, positive, ConfigError};
 use crate::gains::Gains;
+use crate::lqr_weights::LqrWeights;
 use crate::model::Actuation;
 use crate::motion::MotionSpec;
 use crate::params::{RobotParams, PRESET_NAMES};
@@ -132,7 +133,16 @@ impl InitialState {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
-    pub gains: Gains,
+    /// Which law runs: the paper's (the default) or the LQR baseline.
+    #[serde(default)]
+    pub kind: ControllerKind,
+    /// The paper law's K_m, K_p, K_d (required with `kind = "paper"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gains: Option<Gains>,
+    /// The LQR baseline's weights; absent, Bryson's rule for the
+    /// controller's robot ([`LqrWeights::bryson`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lqr: Option<LqrWeights>,
     #[serde(default)]
     pub row: RowChoice,
     /// α_d(t) [rad]; absent when a `[motion]` table sets α_d instead.
@@ -141,6 +151,42 @@ pub struct ControllerSpec {
     /// The controller's model of the robot, when it is not the plant's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<crate::mismatch::ControllerModelSpec>,
+}
+
+/// The law a scenario's controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Mazur & Kędzierski's law (docs/model.md).
+    #[default]
+    Paper,
+    /// LQR on the model linearised about upright, with the linear model's
+    /// feed-forward of α_d(t) (docs/evaluate.md).
+    Lqr,
+}
+
+impl ControllerKind {
+    pub const ALL: [ControllerKind; 2] = [ControllerKind::Paper, ControllerKind::Lqr];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Paper => "paper",
+            ControllerKind::Lqr => "lqr",
+        }
+    }
+}
+
+impl ControllerSpec {
+    /// The paper law's gains (validated present with `kind = "paper"`;
+    /// the paper's §5 gains otherwise).
+    pub fn paper_gains(&self) -> Gains {
+        self.gains.unwrap_or(Gains::PAPER)
+    }
+
+    /// The LQR weights in force for a controller that believes `robot`.
+    pub fn lqr_weights(&self, robot: &crate::RobotParams) -> LqrWeights {
+        self.lqr.clone().unwrap_or_else(|| LqrWeights::bryson(robot))
+    }
 }
 
 /// A push: a horizontal force along the robot's heading at the body's centre
@@ -361,7 +407,27 @@ impl Scenario {
         }
         match (&s.controller, &s.open_loop) {
             (Some(c), None) => {
-                c.gains.validate(o, "controller.gains")?;
+                match (c.kind, &c.gains) {
+                    (_, Some(g)) => g.validate(o, "controller.gains")?,
+                    (ControllerKind::Paper, None) => {
+                        return Err(ConfigError::new(
+                            o,
+                            "controller.gains",
+                            "missing: the paper law needs { k_m = [.., ..], k_p = .., k_d = .. }",
+                        ))
+                    }
+                    (ControllerKind::Lqr, None) => {}
+                }
+                if let Some(w) = &c.lqr {
+                    w.validate(o, "controller.lqr")?;
+                }
+                if c.kind == ControllerKind::Lqr && s.mode == ControlMode::Continuous {
+                    return Err(ConfigError::new(
+                        o,
+                        "controller.kind",
+                        "the LQR baseline runs sampled: mode = \"sampled\"",
+                    ));
+                }
                 match (&c.reference, &s.motion) {
                     (Some(r), None) => r.validate(o, "controller.reference")?,
                     (None, Some(m)) => {

@@ -61,7 +61,9 @@ fn died(name: &'static str, e: anyhow::Error) -> Check {
 pub fn check_plant(spec: &CheckSpec) -> Result<Vec<Check>> {
     let names = ServiceNames::new(&spec.instance)?;
     let scenario = Scenario::load(&spec.scenario)?;
-    let law = Controller::for_scenario(&scenario).context("the checker's scenario needs a controller")?;
+    let law = Controller::for_scenario(&scenario)
+        .with_context(|| format!("{}: the controller's design", scenario.origin))?
+        .context("the checker's scenario needs a controller")?;
     let peak = match spec.peak_torque_nm.or(scenario.robot.drive.and_then(|d| d.max_torque_nm)) {
         Some(p) => p,
         None => anyhow::bail!("{}: its robot has no peak torque: give --peak-torque", scenario.origin),

@@ -54,6 +54,21 @@ pub struct MotionOutput {
     pub capped_commands: u32,
 }
 
+/// The reference of a period and the robot's errors from it, in the
+/// robot's frame (x ahead, y to the left).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Tracking {
+    pub reference: RefPoint,
+    /// Along-track error [m]: the reference is ahead when positive.
+    pub e_x_m: f64,
+    /// Cross-track error [m].
+    pub e_y_m: f64,
+    /// Heading error, wrapped to (−π, π] [rad].
+    pub e_theta_rad: f64,
+    /// Time since the last period [s].
+    pub dt_s: f64,
+}
+
 /// A goal from plant time `start_s` on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Pending {
@@ -213,9 +228,10 @@ impl Motion {
         }
     }
 
-    /// One control period at plant time `t_s`: `state` as measured, and
-    /// `delta_r` = (η_1r − η_2r)/2, the law's differential reference [rad/s].
-    pub fn step(&mut self, state: &RobotState, t_s: f64, delta_r: f64) -> MotionOutput {
+    /// The reference at plant time `t_s` and the robot's errors from it in
+    /// its own frame: the part of a period every controller shares (the
+    /// paper law's outer loops below, and the LQR baseline).
+    pub fn track(&mut self, state: &RobotState, t_s: f64) -> Tracking {
         if !self.initialised {
             let q = &state.q;
             self.reference.reset(q[0], q[1], q[2]);
@@ -225,24 +241,36 @@ impl Motion {
             self.initialised = true;
             self.reference.set_goal(self.goal);
         }
-        let dt = (t_s - self.t_prev_s).max(0.0);
+        let dt_s = (t_s - self.t_prev_s).max(0.0);
         self.t_prev_s = t_s;
         while self.queue.front().is_some_and(|p| p.start_s <= t_s + START_TOLERANCE_S) {
             if let Some(next) = self.queue.pop_front() {
                 self.activate(next.goal, t_s);
             }
         }
-        self.reference.step(dt);
+        self.reference.step(dt_s);
         let r = self.reference.point();
-        let g = self.gains;
-
-        // Errors in the robot's frame.
         let (x, y, theta) = (state.q[0], state.q[1], state.q[2]);
         let (s, c) = theta.sin_cos();
         let (dx, dy) = (r.x_m - x, r.y_m - y);
-        let e_x = c * dx + s * dy;
-        let e_y = -s * dx + c * dy;
-        let e_theta = wrap(r.theta_rad - theta);
+        Tracking {
+            reference: r,
+            e_x_m: c * dx + s * dy,
+            e_y_m: -s * dx + c * dy,
+            e_theta_rad: wrap(r.theta_rad - theta),
+            dt_s,
+        }
+    }
+
+    pub fn gains(&self) -> &MotionGains {
+        &self.gains
+    }
+
+    /// One control period at plant time `t_s`: `state` as measured, and
+    /// `delta_r` = (η_1r − η_2r)/2, the law's differential reference [rad/s].
+    pub fn step(&mut self, state: &RobotState, t_s: f64, delta_r: f64) -> MotionOutput {
+        let Tracking { reference: r, e_x_m: e_x, e_y_m: e_y, e_theta_rad: e_theta, dt_s: dt } = self.track(state, t_s);
+        let g = self.gains;
 
         // Kanayama: speed and yaw rate that bring the errors to zero.
         let v_c = r.v_m_s * e_theta.cos() + g.position * e_x;
