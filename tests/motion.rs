@@ -78,7 +78,11 @@ fn check_turn(prefix: &str) {
 }
 
 fn check_figure(prefix: &str) {
-    let (s, rows, summary) = sim(&format!("{prefix}figure-eight"));
+    check_figure_named(&format!("{prefix}figure-eight"));
+}
+
+fn check_figure_named(name: &str) {
+    let (s, rows, summary) = sim(name);
     assert_limits_held(&summary);
     let e = summary.max_position_error_m.unwrap();
     assert!(e < 0.05 * motion_scale(&s), "{}: max_position_error_m {e}", s.name());
@@ -186,23 +190,37 @@ fn max_diff(a: &[TrajectoryRow], b: &[TrajectoryRow]) -> f64 {
     })
 }
 
-#[test]
-fn figure_eight_in_two_processes_lockstep_equals_balbot_sim() {
+/// `balbot run NAME --lockstep` equals `balbot sim NAME`: rows and both
+/// sides' counters, whichever law the scenario's controller runs.
+fn two_processes_in_lockstep_equal_balbot_sim(name: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let inst = common::unique_instance("fig8");
+    let inst = common::unique_instance(name);
     let out = dir.path().join("run");
-    let o = balbot(&["run", "figure-eight", "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
-    assert_ok("balbot run figure-eight --lockstep", &o);
+    let o = balbot(&["run", name, "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
+    assert_ok(&format!("balbot run {name} --lockstep"), &o);
     let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
-    let one = balbot::offline::simulate_run(&builtin("figure-eight")).unwrap();
+    let one = balbot::offline::simulate_run(&builtin(name)).unwrap();
     let d = max_diff(&two, &one.rows);
-    println!("figure-eight, lockstep vs balbot sim: max difference {d:e} over {} rows", one.rows.len());
+    println!("{name}, lockstep vs balbot sim: max difference {d:e} over {} rows", one.rows.len());
     assert_eq!(d, 0.0, "lockstep differs from balbot sim: the same cores must give the same rows");
     // The same rules counted the same events on both sides.
     let plant = pout::PlantStatsFile::read(&out.join(pout::STATS_TOML)).unwrap().stats.counters;
     let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
     assert_eq!(plant, one.plant, "plant counters");
     assert_eq!(ctrl.stats.counters, one.controller.unwrap(), "controller counters");
+}
+
+#[test]
+fn figure_eight_in_two_processes_lockstep_equals_balbot_sim() {
+    two_processes_in_lockstep_equal_balbot_sim("figure-eight");
+}
+
+/// The LQR baseline is a controller like the paper's law: the same
+/// process, wire and tick core, the same outer loops' goals.
+#[test]
+fn the_lqr_baseline_in_two_processes_lockstep_equals_balbot_sim() {
+    two_processes_in_lockstep_equal_balbot_sim("figure-eight-lqr");
+    check_figure_named("figure-eight-lqr");
 }
 
 const HOLD_FOR_DRIVE: &str = r#"

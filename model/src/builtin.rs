@@ -3,6 +3,7 @@
 
 const BUILTINS: &[(&str, &str)] = &[
     ("balance-body", include_str!("../scenarios/balance-body.toml")),
+    ("balance-body-lqr", include_str!("../scenarios/balance-body-lqr.toml")),
     ("paper-fig2", include_str!("../scenarios/paper-fig2.toml")),
     ("paper-fig3", include_str!("../scenarios/paper-fig3.toml")),
     ("paper-fig2-body", include_str!("../scenarios/paper-fig2-body.toml")),
@@ -17,6 +18,7 @@ const BUILTINS: &[(&str, &str)] = &[
     ("velocity-steps", include_str!("../scenarios/velocity-steps.toml")),
     ("turn-in-place", include_str!("../scenarios/turn-in-place.toml")),
     ("figure-eight", include_str!("../scenarios/figure-eight.toml")),
+    ("figure-eight-lqr", include_str!("../scenarios/figure-eight-lqr.toml")),
     ("cyberpod-hold-position-real", include_str!("../scenarios/cyberpod-hold-position-real.toml")),
     ("cyberpod-velocity-steps", include_str!("../scenarios/cyberpod-velocity-steps.toml")),
     ("cyberpod-turn-in-place", include_str!("../scenarios/cyberpod-turn-in-place.toml")),
