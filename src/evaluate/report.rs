@@ -423,6 +423,29 @@ fn verdict(s: &mut String, ev: &Evaluation) {
          the paper law's, geometric mean: {}.",
         fmt(motion.iter().map(String::as_str).collect())
     );
+    let energy: Vec<String> = Robot::ALL
+        .iter()
+        .filter_map(|&r| {
+            let ratios: Vec<f64> = ev
+                .references()
+                .into_iter()
+                .filter_map(|x| {
+                    let (a, b) = (ev.exact(p, x, r)?, ev.exact(l, x, r)?);
+                    (a.metrics.success && b.metrics.success && a.metrics.drive_energy_j > 0.0)
+                        .then(|| b.metrics.drive_energy_j / a.metrics.drive_energy_j)
+                })
+                .collect();
+            (!ratios.is_empty()).then(|| {
+                let mean = (ratios.iter().map(|x| x.ln()).sum::<f64>() / ratios.len() as f64).exp();
+                format!("{} {mean:.2}× over {} references", r.name(), ratios.len())
+            })
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "- **Drive energy** (exact model, both succeeded): LQR's over the paper law's, geometric mean: {}.",
+        fmt(energy.iter().map(String::as_str).collect())
+    );
     let wrong = |m: &Mismatch| *m != EXACT;
     let (pk, pn) = ev.successes(p, None, wrong);
     let (lk, ln) = ev.successes(l, None, wrong);
