@@ -43,6 +43,10 @@ NO_COMMAND = (1 << 64) - 1
 #: A time stamp this far past the receiver's clock is from the future [ns].
 FUTURE_TOLERANCE_NS = 1_000_000
 
+#: The attribute every balbot sample service carries (wire/src/services.rs):
+#: a service without it was created by another program and is refused.
+WIRE_ATTRIBUTE_KEY = "balbot.wire"
+WIRE_ATTRIBUTE_VALUE = "1"
 #: Quality of service of both sample services (a peer must ask for the same
 #: or less; iceoryx2 refuses larger than the stored settings).
 MAX_PUBLISHERS = 1
@@ -218,18 +222,42 @@ def create_node(role: str, names: ServiceNames):
     )
 
 
+class ForeignService(RuntimeError):
+    """A service that exists, but not as balbot creates it (see docs/security.md)."""
+
+
 def _sample_service(node, name: str, payload, history: int = HISTORY_SIZE, buffer: int = SUBSCRIBER_BUFFER):
-    return (
-        node.service_builder(iox2.ServiceName.new(name))
-        .publish_subscribe(payload)
-        .max_publishers(MAX_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .history_size(history)
-        .subscriber_max_buffer_size(buffer)
-        .enable_safe_overflow(True)
-        .max_nodes(MAX_NODES)
-        .open_or_create()
+    """Open or create a sample service with balbot's QoS and attribute; refuse
+    one someone else created (no attribute) or with a second publisher slot."""
+    verifier = iox2.AttributeVerifier.new().require(
+        iox2.AttributeKey.new(WIRE_ATTRIBUTE_KEY), iox2.AttributeValue.new(WIRE_ATTRIBUTE_VALUE)
     )
+    try:
+        service = (
+            node.service_builder(iox2.ServiceName.new(name))
+            .publish_subscribe(payload)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .history_size(history)
+            .subscriber_max_buffer_size(buffer)
+            .enable_safe_overflow(True)
+            .max_nodes(MAX_NODES)
+            .open_or_create_with_attributes(verifier)
+        )
+    except Exception as e:  # iceoryx2 raises its own error types
+        if "IncompatibleAttributes" in repr(e):
+            raise ForeignService(
+                f"service `{name}` exists without balbot's attribute {WIRE_ATTRIBUTE_KEY} = {WIRE_ATTRIBUTE_VALUE}: "
+                "another process created it"
+            ) from e
+        raise
+    found = service.static_config.max_publishers
+    if found != MAX_PUBLISHERS:
+        raise ForeignService(
+            f"service `{name}` exists with max_publishers = {found}, not balbot's {MAX_PUBLISHERS}: "
+            "another process created it"
+        )
+    return service
 
 
 def _event_service(node, name: str):

@@ -39,6 +39,14 @@ pub const MAX_NOTIFIERS: usize = 2;
 /// Listeners per wake-up event.
 pub const MAX_LISTENERS: usize = 8;
 
+/// The attribute every balbot sample service is created with, and required
+/// on open: a service someone else created (another program, or a process
+/// that pre-created it with its own settings) lacks it and is refused.
+pub const WIRE_ATTRIBUTE_KEY: &str = "balbot.wire";
+/// The attribute's value: the contract's version (the sample type names
+/// carry their own).
+pub const WIRE_ATTRIBUTE_VALUE: &str = "1";
+
 /// Commands a subscriber (the controller) may queue between two of its
 /// ticks, and what a controller that starts late still gets: a script's
 /// whole look-ahead (the controller's goal queue holds as many).
@@ -86,6 +94,24 @@ pub enum ServiceError {
         ours: &'static str,
         /// The existing service's type name and size.
         theirs: String,
+    },
+    /// The service exists, but not as balbot creates it: it was made by
+    /// another program (no balbot attribute) or with another setting (a
+    /// second publisher slot would let a foreign process publish beside
+    /// balbot's own).
+    #[error(
+        "service `{service}` exists with {setting} = {found}, not balbot's {expected}: another process created it; \
+         stop that process (iceoryx2 removes a service when its last user goes) and start again"
+    )]
+    Foreign {
+        /// The service's name.
+        service: String,
+        /// The setting that differs.
+        setting: &'static str,
+        /// What the existing service has.
+        found: String,
+        /// What balbot creates.
+        expected: String,
     },
     /// iceoryx2 refused the service or the node.
     #[error("service `{service}`: {detail}")]
@@ -155,6 +181,14 @@ fn existing_payload_type(service: &str) -> Option<String> {
 
 fn pubsub_error(service: &str, ours: &'static str, e: PublishSubscribeOpenOrCreateError) -> ServiceError {
     match e {
+        PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            PublishSubscribeOpenError::IncompatibleAttributes,
+        ) => ServiceError::Foreign {
+            service: service.to_string(),
+            setting: "attributes",
+            found: "no balbot attribute".to_string(),
+            expected: format!("{WIRE_ATTRIBUTE_KEY} = {WIRE_ATTRIBUTE_VALUE}"),
+        },
         PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes) => {
             ServiceError::WireMismatch {
                 service: service.to_string(),
@@ -166,7 +200,18 @@ fn pubsub_error(service: &str, ours: &'static str, e: PublishSubscribeOpenOrCrea
     }
 }
 
-/// Open (or create) a sample service with balbot's QoS — the one place it is set.
+/// balbot's attribute, required on open and set on create.
+fn wire_attribute(service: &str) -> Result<AttributeVerifier, ServiceError> {
+    let setup = |detail: String| ServiceError::Setup { service: service.to_string(), detail };
+    let key = WIRE_ATTRIBUTE_KEY.try_into().map_err(|e| setup(format!("attribute key: {e:?}")))?;
+    let value = WIRE_ATTRIBUTE_VALUE.try_into().map_err(|e| setup(format!("attribute value: {e:?}")))?;
+    AttributeVerifier::new().require(&key, &value).map_err(|e| setup(format!("attribute: {e:?}")))
+}
+
+/// Open (or create) a sample service with balbot's QoS — the one place it
+/// is set — and refuse one that is not balbot's: without its attribute, or
+/// with room for more than one publisher (iceoryx2 opens a service whose
+/// limits are larger than asked; for the publisher slot that is a hole).
 fn sample_service<S: iceoryx2::service::Service, T: core::fmt::Debug + ZeroCopySend>(
     node: &Node<S>,
     name: &str,
@@ -174,7 +219,8 @@ fn sample_service<S: iceoryx2::service::Service, T: core::fmt::Debug + ZeroCopyS
     history: usize,
     buffer: usize,
 ) -> Result<publish_subscribe::PortFactory<S, T, ()>, ServiceError> {
-    node.service_builder(&service_name(name)?)
+    let service = node
+        .service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
@@ -182,8 +228,18 @@ fn sample_service<S: iceoryx2::service::Service, T: core::fmt::Debug + ZeroCopyS
         .subscriber_max_buffer_size(buffer)
         .enable_safe_overflow(true)
         .max_nodes(MAX_NODES)
-        .open_or_create()
-        .map_err(|e| pubsub_error(name, type_name, e))
+        .open_or_create_with_attributes(&wire_attribute(name)?)
+        .map_err(|e| pubsub_error(name, type_name, e))?;
+    let publishers = service.static_config().max_publishers();
+    if publishers != MAX_PUBLISHERS {
+        return Err(ServiceError::Foreign {
+            service: name.to_string(),
+            setting: "max_publishers",
+            found: publishers.to_string(),
+            expected: MAX_PUBLISHERS.to_string(),
+        });
+    }
+    Ok(service)
 }
 
 /// Open (or create) the state service.
