@@ -112,6 +112,8 @@ pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Resu
     if spec.lockstep {
         cmd.arg("--lockstep");
     }
+    // The launcher starts (and restarts) the controller: only its children pair.
+    cmd.arg("--pair").arg("siblings");
     if let Some(w) = spec.safety.watchdog_periods {
         cmd.arg("--watchdog-periods").arg(w.to_string());
     }

@@ -249,7 +249,7 @@ const RT_PRIORITY: u8 = 80;
 fn evaluate(quick: bool, out: &Path, jobs: usize) -> Result<()> {
     let ev = balbot::evaluate::evaluate(quick, jobs)?;
     let files = balbot::evaluate::report::write(out, &ev)?;
-    eprintln!(
+    balbot_runtime::tell!(
         "balbot evaluate: {} cells in {:.1} s on {} threads; wrote {} in {}",
         ev.outcomes.len(),
         ev.elapsed_s,
@@ -264,11 +264,11 @@ fn main() -> std::process::ExitCode {
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<balbot::retime::Differs>().is_some() => {
-            eprintln!("balbot: {e:#}");
+            balbot_runtime::tell!("balbot: {e:#}");
             std::process::ExitCode::from(1)
         }
         Err(e) => {
-            eprintln!("balbot: error: {e:#}");
+            balbot_runtime::tell!("balbot: error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }
@@ -283,7 +283,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
         Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
             let n = balbot::replay::publish(&file, &instance, speed, lenient)?;
-            eprintln!("balbot replay: {n} samples published on robot `{instance}`");
+            balbot_runtime::tell!("balbot replay: {n} samples published on robot `{instance}`");
             Ok(())
         }
         Command::Replay { file, controller, lenient, .. } => replay(&file, controller.as_deref(), lenient),
@@ -291,7 +291,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Monitor(args) => balbot::monitor::run(&args),
         Command::Plot { file, out } => plot_file(&file, &out),
         Command::BenchObservers { rounds, duration, scenario, rt, out } => {
-            println!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
+            balbot_runtime::say!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
             Ok(())
         }
         Command::Bench { quick, full: _, duration, out } => {
@@ -304,7 +304,7 @@ fn run(cli: Cli) -> Result<()> {
                 spec.duration_s = d;
             }
             let report = balbot_bench::suite::run(&spec)?;
-            println!("wrote {}", report.display());
+            balbot_runtime::say!("wrote {}", report.display());
             Ok(())
         }
         Command::CheckPlant {
@@ -336,7 +336,7 @@ fn run(cli: Cli) -> Result<()> {
                 command,
             };
             let checks = balbot::check_plant::check_plant(&spec)?;
-            print!("{}", balbot::check_plant::render(&checks));
+            balbot_runtime::say_raw!("{}", balbot::check_plant::render(&checks));
             if checks.iter().any(|c| !c.passed) {
                 anyhow::bail!("the plant does not conform (its log: {})", spec.log.display());
             }
@@ -345,7 +345,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Soak { minutes, rate, scenario, apply, wait, out } => {
             let spec = balbot_bench::soak::SoakSpec { minutes, rate_hz: rate, scenario, apply, wait, out };
             let v = balbot_bench::soak::run(&spec)?;
-            println!("{}", v.text);
+            balbot_runtime::say!("{}", v.text);
             if !v.passed {
                 anyhow::bail!("soak failed");
             }
@@ -353,13 +353,13 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Scenarios { show: Some(name) } => {
             let s = Scenario::load(&name)?;
-            print!("{}", balbot::show::describe_scenario(&s)?);
+            balbot_runtime::say_raw!("{}", balbot::show::describe_scenario(&s)?);
             Ok(())
         }
         Command::Scenarios { show: None } => {
             for name in builtin::names() {
                 let s = Scenario::builtin(name).expect("listed").with_context(|| format!("built-in {name}"))?;
-                println!("{name:<20} {}", s.spec.description);
+                balbot_runtime::say!("{name:<20} {}", s.spec.description);
             }
             Ok(())
         }
@@ -377,8 +377,8 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
     let summary = Summary::of(&scenario, &rows);
     std::fs::write(out.join("summary.toml"), toml::to_string(&summary)?).context("writing summary.toml")?;
     plot::panels(out, scenario.name(), &rows)?;
-    println!("{summary}");
-    println!("wrote {}", out.display());
+    balbot_runtime::say!("{summary}");
+    balbot_runtime::say!("wrote {}", out.display());
     Ok(())
 }
 
@@ -392,7 +392,7 @@ fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
     let replayed = out.join("trajectory.csv");
     trajectory::write_csv(&replayed, &run.rows).context("writing trajectory.csv")?;
     let c = &run.plant;
-    println!(
+    balbot_runtime::say!(
         "replayed {} cues: {} states, {} answered in time, {} misses, {} skipped, {} safe-mode entries",
         timeline.cues.len(),
         c.states_published,
@@ -403,8 +403,8 @@ fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
     );
     let dir = file.parent().unwrap_or(Path::new("."));
     let verdict = balbot::retime::compare(dir, &replayed, &run.plant)?;
-    println!("{verdict}");
-    println!("wrote {}", out.display());
+    balbot_runtime::say!("{verdict}");
+    balbot_runtime::say!("wrote {}", out.display());
     verdict.into_result()
 }
 
@@ -453,7 +453,7 @@ fn plot_file(file: &Path, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let name = file.file_stem().map_or("run".to_string(), |s| s.to_string_lossy().to_string());
     let drawn = plot::panels(out, &name, &rows)?;
-    println!("wrote {} to {}", drawn.join(", "), out.display());
+    balbot_runtime::say!("wrote {} to {}", drawn.join(", "), out.display());
     Ok(())
 }
 
@@ -462,14 +462,14 @@ fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
     let meta = balbot::record::recorder::run_metadata(loaded.as_ref(), scenario, instance);
     let s = balbot::record::recorder::record(file, instance, meta, &stop, || {
-        eprintln!("balbot record: recording robot `{instance}` to {} (Ctrl-C ends it)", file.display())
+        balbot_runtime::tell!("balbot record: recording robot `{instance}` to {} (Ctrl-C ends it)", file.display())
     })?;
     report_recording(file, &s);
     Ok(())
 }
 
 fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {
-    eprintln!(
+    balbot_runtime::tell!(
         "balbot record: {} states, {} torques, {} commands, {} stats to {}; {} state(s) lost{}",
         s.states,
         s.torques,
@@ -487,9 +487,9 @@ fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<()> {
         0 => String::new(),
         n => format!(" ({n} session restart(s) where the recorded controller restarted on its own)"),
     };
-    println!("torques: {} compared, {} differ{sessions}", o.compared, o.differ);
+    balbot_runtime::say!("torques: {} compared, {} differ{sessions}", o.compared, o.differ);
     if let Some(first) = &o.first {
-        println!("first difference: {first}");
+        balbot_runtime::say!("first difference: {first}");
     }
     if o.differ > 0 || o.compared == 0 {
         std::process::exit(1);
@@ -541,11 +541,20 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;
     let text = report::build(&scenario, &args.out, &outcome, &merged)?;
     std::fs::write(args.out.join(report::REPORT_TXT), &text).context("writing report.txt")?;
-    println!("{text}");
-    println!("wrote {}", args.out.display());
+    balbot_runtime::say!("{text}");
+    balbot_runtime::say!("wrote {}", args.out.display());
     if let Some(why) = outcome.failure {
-        eprintln!("balbot: error: {why}");
+        balbot_runtime::tell!("balbot: error: {why}");
         std::process::exit(i32::from(outcome.exit_code));
+    }
+    let plant = balbot_records::files::PlantStatsFile::read(&args.out.join(balbot_records::files::STATS_TOML));
+    if let Some(n) = plant.ok().map(|p| p.stats.counters.intruder_torques).filter(|&n| n > 0) {
+        balbot_runtime::tell!("balbot: error: {n} torque samples came from a foreign publisher (never applied; see report.txt)");
+        std::process::exit(EXIT_INTRUDER);
     }
     Ok(())
 }
+
+/// `balbot run`'s exit status when a process it did not start published
+/// torques to the robot (README: exit statuses).
+const EXIT_INTRUDER: i32 = 3;

@@ -105,6 +105,14 @@ fn latency_and_budget(
             s.counters.safe_mode_entries, s.counters.safe_mode_exits, s.counters.safe_mode_ticks
         );
     }
+    if s.counters.intruder_torques > 0 {
+        let _ = writeln!(
+            out,
+            "INTRUSION: {} torque samples from a publisher the plant is not paired with, none applied \
+             (plant-events.csv names its process)",
+            s.counters.intruder_torques
+        );
+    }
 
     let _ = writeln!(
         out,

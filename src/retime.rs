@@ -107,6 +107,7 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
                 plant.applied(&applied);
             }
             Cue::Rearm => plant.request_rearm(),
+            Cue::Intruder { pid } => plant.on_intruder(pid),
             Cue::Finish { now_ns } => plant.finish(now_ns),
         }
         plant.drain(|o| {

@@ -31,7 +31,7 @@ impl StatusLine {
 
     /// A message that stays (on stderr), above the refreshed line.
     pub fn println(&self, text: &str) {
-        self.bar.suspend(|| eprintln!("{text}"));
+        self.bar.suspend(|| balbot_runtime::tell!("{text}"));
     }
 
     pub fn finish(&self) {

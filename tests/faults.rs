@@ -29,7 +29,20 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
     let mut first = spawn("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c1")]);
     let plant = spawn(
         "balbot-plant",
-        &["balance-body", "--instance", &inst, "--duration", "6", "--watchdog-periods", "3", "--out", &out("p")],
+        // This test is the launcher of both: its restarted controller is the plant's sibling.
+        &[
+            "balance-body",
+            "--instance",
+            &inst,
+            "--duration",
+            "6",
+            "--watchdog-periods",
+            "3",
+            "--pair",
+            "siblings",
+            "--out",
+            &out("p"),
+        ],
     );
     assert!(Tick::attach(&inst).wait_for(2000, Duration::from_secs(30)), "the run never reached tick 2000");
     let kill_ns = balbot_wire::clock::monotonic_ns();

@@ -90,3 +90,95 @@ fn a_standalone_controller_refuses_a_state_service_it_did_not_make() {
     publisher.send_copy(StateSample::default()).unwrap();
     refused("balbot-controller", &["balance-body", "--instance", &inst], "balbot attribute", &names.state);
 }
+
+/// A foreign process takes the torque slot right after the controller's
+/// death (the launcher held still meanwhile, so nothing races it) and
+/// answers every state with 0.3 N·m: the plant applies none of it, stays
+/// safe, pairs with the controller the launcher restarts, resumes; the
+/// report names the intrusion and `balbot run` exits 3.
+#[test]
+fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
+    let inst = common::unique_instance("intruder");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let run = common::spawn(
+        "balbot",
+        &["run", "balance-body", "--duration", "8", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    assert!(common::Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
+    let launcher = run.id() as i32;
+    let controller = common::pid_of("balbot-controller", &inst).expect("the controller runs");
+    balbot_harness::child::signal_pid(launcher, libc::SIGSTOP);
+    balbot_harness::child::signal_pid(controller, libc::SIGKILL);
+
+    // The intruder: the freed torque slot, 300 answers of 0.3 N·m.
+    let names = ServiceNames::new(&inst).unwrap();
+    let start = std::time::Instant::now();
+    let ports = loop {
+        match balbot_wire::ports::ControllerPorts::open("intruder", &names) {
+            Ok(p) => break p,
+            Err(_) if start.elapsed() < Duration::from_secs(10) => std::thread::sleep(Duration::from_millis(1)),
+            Err(e) => panic!("the dead controller's slot never came free: {e}"),
+        }
+    };
+    let mut sent = 0;
+    while sent < 300 && start.elapsed() < Duration::from_secs(20) {
+        while let Ok(Some(s)) = ports.state.receive() {
+            let now = balbot_wire::clock::monotonic_ns();
+            let t = TorqueCommand { seq: s.seq, tau_nm: [0.3, 0.3], publish_time_ns: now, ..Default::default() };
+            ports.torque.send_copy(t).unwrap();
+            ports.torque_ready.notify().unwrap();
+            sent += 1;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    drop(ports);
+    balbot_harness::child::signal_pid(launcher, libc::SIGCONT);
+    let o = common::finish(run, Duration::from_secs(60));
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    println!("{report}\n{}", common::stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "balbot run exits 3 after an intrusion");
+    assert!(report.contains("INTRUSION") && report.contains("foreign publisher"), "the report names it");
+
+    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
+    let c = &plant.stats.counters;
+    println!(
+        "intruder samples {}, sent {sent}; safe-mode entries {}, exits {}",
+        c.intruder_torques, c.safe_mode_entries, c.safe_mode_exits
+    );
+    assert!(c.intruder_torques > 0 && c.intruder_torques <= sent, "{c:?}");
+    assert!(
+        c.safe_mode_entries >= 1 && c.safe_mode_exits >= 1,
+        "safe, then resumed with the restarted controller: {c:?}"
+    );
+    assert_eq!(plant.stats.repairs, 1, "the plant paired once more: with the restarted controller");
+    // Not one tick delivered the intruder's torque: from the safe-mode entry
+    // to the restarted controller's resume the drives held zero.
+    let events = balbot_records::files::read_events(&out.join(balbot_records::files::EVENTS_CSV)).unwrap();
+    let intruder = events.iter().find(|e| e.event == "intruder").expect("an intruder event");
+    let entered = events.iter().find(|e| e.event == "safe-mode-entered").unwrap().tick;
+    let left = events.iter().find(|e| e.event == "safe-mode-left").unwrap().tick;
+    assert!(entered <= intruder.tick && intruder.tick < left, "the intrusion fell in safe mode: {events:?}");
+    let rows = balbot_records::trajectory::read_csv(&out.join(balbot_records::files::TRAJECTORY_CSV)).unwrap();
+    let period_s = 1e-3;
+    let during: Vec<_> =
+        rows.iter().filter(|r| r.t >= entered as f64 * period_s && r.t < (left as f64 - 0.5) * period_s).collect();
+    assert!(during.len() > 100, "{} rows in safe mode", during.len());
+    assert!(during.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "a torque was applied in safe mode");
+    assert_eq!(intruder.count, Some(std::process::id() as u64), "it names the intruder's process");
+    // The timeline carries the intrusion: the run replays to the bit.
+    let timeline = out.join("sessions/plant-0/plant-timeline.csv");
+    let replay = common::run(
+        "balbot",
+        &[
+            "sim",
+            "balance-body",
+            "--timeline",
+            timeline.to_str().unwrap(),
+            "--out",
+            dir.path().join("replayed").to_str().unwrap(),
+        ],
+    );
+    println!("{}", String::from_utf8_lossy(&replay.stdout));
+    assert!(replay.status.success(), "the replay differs: {}", common::stderr(&replay));
+}

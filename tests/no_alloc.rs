@@ -246,6 +246,8 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         wait: run.wait,
         spin_margin_ns: 0,
         startup_timeout_ns: 5_000_000_000,
+        // The controller is a thread of this process: the first publisher pairs.
+        pair: balbot_hardware::pairing::PairRule::Operator,
     };
     let backend = Audited {
         inner: SimBackend::new(Simulator::for_scenario(&scenario)),

@@ -140,7 +140,7 @@ pub fn bench(rounds: usize, duration_s: f64, scenario: &str, rt: bool, out: &Pat
             let dir = out.join(format!("{tag}{r}"));
             let inst = format!("obs-{tag}{r}-{}", std::process::id());
             let f = run_once(&dir, &inst, scenario, duration_s, watched, rt)?;
-            eprintln!(
+            balbot_runtime::tell!(
                 "round {r} {}: misses {:.3} %, round-trip p99 {:.1} µs",
                 if watched { "B watched" } else { "A alone" },
                 f.miss_pct,

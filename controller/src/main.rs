@@ -16,7 +16,7 @@ fn main() -> std::process::ExitCode {
     match run(ControllerArgs::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("balbot-controller: error: {e:#}");
+            balbot_runtime::tell!("balbot-controller: error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }
@@ -60,7 +60,7 @@ fn run(args: ControllerArgs) -> Result<()> {
         bail!("writing messages: {e}");
     }
     let s = &lp.stats;
-    eprintln!(
+    balbot_runtime::tell!(
         "balbot-controller: {} states, {} torques, {} seq gaps, {} rejected ({})",
         s.counters.states_received,
         s.counters.torques_published,

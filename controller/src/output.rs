@@ -36,7 +36,7 @@ pub struct EventPrinter {
 impl RecordWriter<ControllerEvent> for EventPrinter {
     fn write(&mut self, e: &ControllerEvent) -> io::Result<()> {
         if let Some(line) = e.describe() {
-            eprintln!("{}: {line}", self.program);
+            balbot_runtime::tell!("{}: {line}", self.program);
         }
         Ok(())
     }

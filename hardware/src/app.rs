@@ -32,7 +32,7 @@ pub fn main_with<B: Backend>(
     match run(program, PlantArgs::parse(), recorder, make) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{program}: error: {e:#}");
+            balbot_runtime::tell!("{program}: error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }
@@ -73,6 +73,7 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
             None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
+        pair: args.pair,
     })
 }
 
@@ -137,7 +138,7 @@ pub fn run_with<B: Backend>(
         bail!("the record files in {} are incomplete: {e}", args.out.display());
     }
     let s = &plant.stats.counters;
-    eprintln!(
+    balbot_runtime::tell!(
         "{program}: {} states, {} answered in time, {} deadline misses, {} skipped, {} seq gaps, {} records dropped ({})",
         s.states_published,
         s.answered_in_time,

@@ -44,6 +44,13 @@ pub struct PlantArgs {
     /// Wait for every answer, no clock and no deadline.
     #[arg(long)]
     pub lockstep: bool,
+    /// Who may pair with this plant as its controller: `operator` (the
+    /// first controller; after it is gone, the next only on SIGUSR1) or
+    /// `siblings` (only processes with this plant's parent: its launcher's;
+    /// what `balbot run` passes). Samples from any other torque publisher
+    /// are counted and never applied.
+    #[arg(long, value_enum, default_value_t = crate::pairing::PairRule::Operator)]
+    pub pair: crate::pairing::PairRule,
     /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
     #[arg(long, default_value = "out/plant")]
     pub out: PathBuf,

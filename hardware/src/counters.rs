@@ -21,6 +21,9 @@ balbot_runtime::counters! {
         sum late_answers: u64,
         /// Answers for a seq never published (ignored).
         sum foreign_answers: u64,
+        /// Torque samples from a publisher the plant is not paired with:
+        /// never applied, never an answer (docs/security.md).
+        sum intruder_torques: u64,
         /// A second answer to a seq already answered (ignored).
         sum duplicate_answers: u64,
         /// Commands refused: a non-finite torque (torque held).

@@ -19,16 +19,19 @@
 
 use crate::backend::{Backend, BackendError};
 use crate::counters::PlantCounters;
+use crate::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
 use crate::records::{PlantEvent, TickRecord};
 use crate::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
 use crate::timeline::Cue;
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
+use balbot_runtime::process_tree::parent_of;
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
+use balbot_wire::ports::PublisherInfo;
 use balbot_wire::ports::{PlantPorts, PortError};
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::{self, EventWait};
@@ -74,6 +77,11 @@ pub enum PlantError {
     Backend(#[from] BackendError),
     #[error("no controller connected to robot instance `{instance}` within {waited_s:.1} s")]
     NoController { instance: String, waited_s: f64 },
+    #[error(
+        "robot instance `{instance}`: the torque publisher (pid {pid}) was not started by this plant's \
+         launcher, so it is not paired (--pair siblings); no controller of ours connected within {waited_s:.1} s"
+    )]
+    Unpaired { instance: String, pid: String, waited_s: f64 },
     #[error("lockstep: no answer to state {seq} within {timeout_s:.1} s (controller gone?)")]
     LockstepTimeout { seq: u64, timeout_s: f64 },
 }
@@ -88,6 +96,8 @@ pub struct PlantConfig {
     pub spin_margin_ns: u64,
     /// How long to wait for a controller before the first tick [ns].
     pub startup_timeout_ns: u64,
+    /// Who may pair with the plant ([`crate::pairing`]).
+    pub pair: PairRule,
 }
 
 /// What a plant session leaves in `plant-stats.toml`: its settings and
@@ -102,6 +112,12 @@ pub struct PlantStats {
     pub lockstep: bool,
     /// CLOCK_MONOTONIC of tick 0's scheduled start [ns] (0 before the clock started).
     pub clock_start_ns: u64,
+    /// The controller the plant paired with last (its process), and how
+    /// many times it paired again after the first.
+    #[serde(default)]
+    pub paired_pid: Option<i32>,
+    #[serde(default)]
+    pub repairs: u64,
     /// CPU time of the loop thread and of the whole process over the run [ns].
     pub cpu_loop: CpuTime,
     pub cpu_process: CpuTime,
@@ -166,6 +182,13 @@ pub struct PlantLoop<B: Backend> {
     event_wait: EventWait,
     /// This tick's latencies, for the stats service.
     tick_timing: TickTiming,
+    pairing: Pairing,
+    /// The operator re-armed (SIGUSR1) since the last pairing.
+    operator_consent: bool,
+    /// The plant's own parent, whose children pair under `PairRule::Siblings`.
+    parent_pid: i32,
+    /// When a newcomer was last considered [ns]: at most once a period.
+    last_offer_ns: u64,
 }
 
 impl<B: Backend> PlantLoop<B> {
@@ -173,6 +196,7 @@ impl<B: Backend> PlantLoop<B> {
     pub fn new(cfg: PlantConfig, mut backend: B, sinks: PlantSinks) -> Result<Self, PlantError> {
         backend.configure(cfg.tick.period_ns)?;
         let ports = PlantPorts::open("plant", &cfg.names)?;
+        let cfg_pair = cfg.pair;
         let stats = PlantStats {
             period_ns: cfg.tick.period_ns,
             deadline_ns: cfg.tick.answer_deadline_ns(0),
@@ -192,6 +216,11 @@ impl<B: Backend> PlantLoop<B> {
             rearm: None,
             event_wait: EventWait::calibrated(),
             tick_timing: TickTiming::default(),
+            pairing: Pairing::new(cfg_pair),
+            operator_consent: false,
+            // SAFETY: getppid cannot fail.
+            parent_pid: unsafe { libc::getppid() },
+            last_offer_ns: 0,
         })
     }
 
@@ -210,22 +239,68 @@ impl<B: Backend> PlantLoop<B> {
         self.ports.services.controller_connected()
     }
 
-    /// Block until a controller is connected.
-    pub fn wait_for_controller(&self, stop: &AtomicBool) -> Result<(), PlantError> {
+    /// Block until a controller is connected and paired (a torque
+    /// publisher the pairing rule accepts).
+    pub fn wait_for_controller(&mut self, stop: &AtomicBool) -> Result<(), PlantError> {
         let start = monotonic_ns();
-        while !self.controller_connected() {
+        let mut refused = None;
+        loop {
+            if let Some(p) = self.ports.services.torque_publisher() {
+                if self.pairing.offer(self.newcomer(p), false, false) {
+                    self.stats.paired_pid = p.pid;
+                    return Ok(());
+                }
+                refused = Some(p);
+            }
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
             }
             if monotonic_ns() - start > self.cfg.startup_timeout_ns {
-                return Err(PlantError::NoController {
-                    instance: self.cfg.names.instance.clone(),
-                    waited_s: self.cfg.startup_timeout_ns as f64 * 1e-9,
+                let (instance, waited_s) = (self.cfg.names.instance.clone(), self.cfg.startup_timeout_ns as f64 * 1e-9);
+                return Err(match refused {
+                    Some(p) => PlantError::Unpaired {
+                        instance,
+                        pid: p.pid.map_or("unknown".into(), |pid| pid.to_string()),
+                        waited_s,
+                    },
+                    None => PlantError::NoController { instance, waited_s },
                 });
             }
             std::thread::sleep(Duration::from_millis(1));
         }
-        Ok(())
+    }
+
+    /// A torque publisher as the pairing rule sees it.
+    fn newcomer(&self, publisher: PublisherInfo) -> Newcomer {
+        let sibling = publisher.pid.and_then(parent_of).is_some_and(|ppid| ppid == self.parent_pid);
+        Newcomer { publisher, sibling }
+    }
+
+    /// A sample from `origin`, not the paired controller: pair with it if
+    /// the paired one is gone and the rule lets it (considered at most once
+    /// a period, so a flood costs a compare per sample).
+    fn offer_pairing(&mut self, origin: u128, now_ns: u64) -> bool {
+        if now_ns.saturating_sub(self.last_offer_ns) < self.cfg.tick.period_ns {
+            return false;
+        }
+        self.last_offer_ns = now_ns;
+        let Some(pinned) = self.pairing.pinned() else { return false };
+        let present = self.ports.services.has_torque_publisher(pinned.id);
+        let Some(candidate) = self.ports.services.torque_publisher().filter(|p| p.id == origin) else {
+            return false;
+        };
+        let paired = self.pairing.offer(self.newcomer(candidate), present, self.operator_consent);
+        if paired {
+            self.operator_consent = false;
+            self.stats.paired_pid = candidate.pid;
+            self.stats.repairs = self.pairing.repairs();
+        }
+        paired
+    }
+
+    /// The process behind publisher `origin`, when it is the one on the service (0: unknown).
+    fn publisher_pid(&self, origin: u128) -> i32 {
+        self.ports.services.torque_publisher().filter(|p| p.id == origin).and_then(|p| p.pid).unwrap_or(0)
     }
 
     /// The whole run: wait for a controller, tick to the end or until `stop`,
@@ -300,6 +375,7 @@ impl<B: Backend> PlantLoop<B> {
         if self.rearm.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed)) {
             self.cue(Cue::Rearm);
             self.core.request_rearm();
+            self.operator_consent = true;
         }
         let decision = self.decide();
         self.outputs();
@@ -366,11 +442,20 @@ impl<B: Backend> PlantLoop<B> {
         }
     }
 
-    /// Every torque sample waiting, to the core.
+    /// Every torque sample waiting, to the core: the paired controller's
+    /// as answers, anyone else's as an intruder's.
     fn take_torques(&mut self) {
         while let Ok(Some(sample)) = self.ports.torque.receive() {
             let command = *sample;
             let now = monotonic_ns();
+            let origin = sample.origin().value();
+            drop(sample);
+            if self.pairing.judge(origin) == PairVerdict::Intruder && !self.offer_pairing(origin, now) {
+                let pid = self.publisher_pid(origin);
+                self.cue(Cue::Intruder { pid });
+                self.core.on_intruder(pid);
+                continue;
+            }
             self.cue(Cue::Torque {
                 now_ns: now,
                 seq: command.seq,

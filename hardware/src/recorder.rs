@@ -56,12 +56,12 @@ impl EventTeller {
         let kind = match e {
             PlantEvent::ClockStarted { .. } | PlantEvent::Nothing => return,
             PlantEvent::Overrun { .. } => 0,
-            PlantEvent::SafeModeEntered { .. } | PlantEvent::SafeModeLeft { .. } => 1,
+            PlantEvent::SafeModeEntered { .. } | PlantEvent::SafeModeLeft { .. } | PlantEvent::Intruder { .. } => 1,
         };
         self.seen[kind] += 1;
         if self.seen[kind] <= TOLD_EVENTS || self.seen[kind].is_multiple_of(100) {
             if let Some(row) = e.row(self.period_ns) {
-                eprintln!("{}: {}", self.program, row.describe());
+                balbot_runtime::tell!("{}: {}", self.program, row.describe());
             }
         }
     }

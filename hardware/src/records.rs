@@ -35,6 +35,10 @@ pub enum PlantEvent {
     SafeModeEntered { tick: u64, last_valid_tick: Option<u64> },
     /// Safe mode ended at `tick`; valid commands came back from `first_valid_tick`.
     SafeModeLeft { tick: u64, first_valid_tick: u64 },
+    /// A torque sample came from a publisher the plant is not paired with
+    /// (its process `pid`, where iceoryx2 knows it): the first of an
+    /// intrusion, at `tick`; the samples were counted, never applied.
+    Intruder { tick: u64, pid: i32 },
     /// The plant woke `skipped` whole periods late: ticks `tick − skipped`
     /// to `tick − 1` were not run (the robot moved on under the held torque).
     Overrun { tick: u64, skipped: u64 },
@@ -52,6 +56,7 @@ impl PlantEvent {
                 (tick, "safe-mode-left", Some(first_valid_tick), None)
             }
             PlantEvent::Overrun { tick, skipped } => (tick, "overrun", None, Some(skipped)),
+            PlantEvent::Intruder { tick, pid } => (tick, "intruder", None, u64::try_from(pid).ok()),
         };
         Some(EventRow { tick, t_s: t(tick), event: event.to_string(), related_tick, count, session: 0 })
     }
@@ -63,11 +68,12 @@ pub struct EventRow {
     pub tick: u64,
     /// Plant time of the tick [s].
     pub t_s: f64,
-    /// `safe-mode-entered`, `safe-mode-left` or `overrun`.
+    /// `safe-mode-entered`, `safe-mode-left`, `overrun`, `intruder` or `clock-started`.
     pub event: String,
     /// The last valid command's tick (entered) or the first valid one's (left).
     pub related_tick: Option<u64>,
-    /// Ticks skipped (overrun); CLOCK_MONOTONIC of tick 0 [ns] (clock-started).
+    /// Ticks skipped (overrun); CLOCK_MONOTONIC of tick 0 [ns] (clock-started);
+    /// the intruder's pid (intruder).
     pub count: Option<u64>,
     /// The plant session (0, then 1, 2, ... after restarts; set when merged).
     #[serde(default)]
@@ -94,6 +100,12 @@ impl EventRow {
                 )
             }
             ("clock-started", _, _) => "clock started at tick 0".to_string(),
+            ("intruder", _, Some(pid)) => {
+                format!("tick {}: torque samples from a foreign publisher (pid {pid}): not applied", self.tick)
+            }
+            ("intruder", _, None) => {
+                format!("tick {}: torque samples from a foreign publisher: not applied", self.tick)
+            }
             (other, _, _) => format!("tick {}: {other}", self.tick),
         }
     }

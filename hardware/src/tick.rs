@@ -227,6 +227,8 @@ pub struct PlantTick {
     recorded: RobotState,
     /// next-tick: the previous tick's row, waiting for its answer's trace.
     pending_row: Option<TickRecord>,
+    /// Intruder samples came since the last valid answer.
+    intrusion: bool,
     outbox: Outbox<Output, OUTBOX>,
 }
 
@@ -254,6 +256,7 @@ impl PlantTick {
             measured: RobotState::default(),
             recorded: RobotState::default(),
             pending_row: None,
+            intrusion: false,
             outbox: Outbox::new(Output::Jitter(0)),
         }
     }
@@ -353,6 +356,18 @@ impl PlantTick {
                 self.counters.late_answers += 1;
             }
             _ => self.counters.foreign_answers += 1,
+        }
+    }
+
+    /// A torque sample from a publisher the plant is not paired with (its
+    /// process `pid`; 0 when unknown): counted, never judged or applied —
+    /// for the rules it never came. The first after a valid answer is an
+    /// event (an intrusion); the rest only count.
+    pub fn on_intruder(&mut self, pid: i32) {
+        self.counters.intruder_torques += 1;
+        if !self.intrusion {
+            self.intrusion = true;
+            self.emit(Output::Event(PlantEvent::Intruder { tick: self.seq, pid }));
         }
     }
 
@@ -516,6 +531,7 @@ impl PlantTick {
                         self.held_tau = tau_nm;
                         self.held_seq = c.seq;
                         valid = true;
+                        self.intrusion = false;
                     }
                     Verdict::NonFinite => self.counters.rejected_commands += 1,
                     Verdict::FromFuture => self.counters.future_commands += 1,

@@ -33,6 +33,10 @@ pub enum Cue {
     Published {
         now_ns: u64,
     },
+    /// A torque sample from a publisher the plant is not paired with.
+    Intruder {
+        pid: i32,
+    },
     Decide {
         now_ns: u64,
     },

@@ -531,3 +531,35 @@ fn row32_the_clock_starts_one_period_after_it_is_started() {
     core.drain(|o| out.push(o));
     assert_eq!(out, vec![Output::Event(PlantEvent::ClockStarted { clock_start_ns: 7 + PERIOD })]);
 }
+
+#[test]
+fn row33_an_intruders_samples_count_but_never_answer_nor_resume_safe_mode() {
+    let mut s = Script::new(config(ApplyMode::SameTick, 20));
+    s.step(on_time(0.1));
+    for _ in 0..3 {
+        s.step(silent());
+    }
+    assert!(s.core.is_safe(), "three misses: safe");
+    // The intruder answers every state; the driver hands its samples over as such.
+    for _ in 0..5 {
+        let now = s.publish();
+        s.core.on_intruder(4242);
+        s.core.on_intruder(4242);
+        let decision = s.core.decide(now + DEADLINE);
+        s.core.applied(&Applied { tau_nm: decision.command_nm, saturated: false });
+        s.keep();
+        assert_eq!(decision.command_nm, Vector2::zeros(), "nothing of the intruder's is applied");
+    }
+    assert!(s.core.is_safe(), "an intruder's answers never count toward resume");
+    assert_eq!(s.core.counters().intruder_torques, 10);
+    let intrusions: Vec<_> = s.events().into_iter().filter(|e| matches!(e, PlantEvent::Intruder { .. })).collect();
+    assert_eq!(intrusions, vec![PlantEvent::Intruder { tick: 4, pid: 4242 }], "one event per intrusion");
+    // The paired controller answers again: resume after three, and a later intrusion is a new event.
+    for _ in 0..3 {
+        s.step(on_time(0.2));
+    }
+    assert!(!s.core.is_safe());
+    s.core.on_intruder(7);
+    s.keep();
+    assert_eq!(s.events().iter().filter(|e| matches!(e, PlantEvent::Intruder { .. })).count(), 2);
+}

@@ -35,6 +35,8 @@ fn row_of(cue: &Cue) -> Option<Row<'static>> {
             Row { cue: "torque", now_ns, seq, publish_time_ns, receive_time_ns, flags }
         }
         Cue::Published { now_ns } => r("published", now_ns),
+        // The intruder's pid in the seq column.
+        Cue::Intruder { pid } => Row { seq: u64::try_from(pid).unwrap_or(0), ..r("intruder", 0) },
         Cue::Decide { now_ns } => r("decide", now_ns),
         Cue::Rearm => r("rearm", 0),
         Cue::Finish { now_ns } => r("finish", now_ns),
@@ -56,6 +58,7 @@ fn cue_of(row: &Row) -> Option<Cue> {
             flags: row.flags,
         },
         "published" => Cue::Published { now_ns },
+        "intruder" => Cue::Intruder { pid: i32::try_from(row.seq).unwrap_or(0) },
         "decide" => Cue::Decide { now_ns },
         "rearm" => Cue::Rearm,
         "finish" => Cue::Finish { now_ns },
@@ -188,6 +191,7 @@ mod tests {
             Cue::Published { now_ns: 11 },
             Cue::Decide { now_ns: 12 },
             Cue::Rearm,
+            Cue::Intruder { pid: 4242 },
             Cue::Finish { now_ns: 13 },
         ];
         let mut w = TimelineWriter::create(&path, &header()).unwrap();

@@ -34,7 +34,7 @@ impl RtArgs {
             busy_poll,
         });
         for w in &status.warnings {
-            eprintln!("{program}: warning: {w}");
+            crate::tell!("{program}: warning: {w}");
         }
         status
     }

@@ -84,7 +84,7 @@ pub fn run(args: &DriveArgs, path: &Path) -> Result<()> {
     while !link.plant_finished() && link.state.is_none_or(|s| s.plant_time_s() < last_s) {
         link.sleep_poll(Duration::from_millis(1))?;
     }
-    eprintln!("balbot drive: {} command(s) sent to robot `{}`", entries.len(), link.instance);
+    balbot_runtime::tell!("balbot drive: {} command(s) sent to robot `{}`", entries.len(), link.instance);
     Ok(())
 }
 

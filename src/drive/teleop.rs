@@ -90,7 +90,7 @@ pub fn run(args: &DriveArgs) -> Result<()> {
         }
     }
     execute!(out, cursor::MoveToColumn(0))?;
-    println!();
+    balbot_runtime::say!();
     Ok(())
 }
 

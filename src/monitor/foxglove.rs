@@ -38,7 +38,7 @@ pub fn serve(w: &mut Watch, addr: &str, stop: &AtomicBool) -> Result<()> {
         .bind(host.clone(), port)
         .start_blocking()
         .map_err(|e| anyhow!("--foxglove {addr}: the server did not start: {e}"))?;
-    eprintln!(
+    balbot_runtime::tell!(
         "balbot monitor: serving robot `{}` to Foxglove on ws://{host}:{} (Ctrl-C ends it)",
         w.instance,
         server.port()

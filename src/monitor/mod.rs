@@ -46,7 +46,7 @@ pub fn run(args: &MonitorArgs) -> Result<()> {
     if args.once {
         // Long enough for a stats sample (10 Hz) to arrive.
         watch.gather(std::time::Duration::from_millis(300))?;
-        println!("{}", view::text(&watch));
+        balbot_runtime::say!("{}", view::text(&watch));
         return Ok(());
     }
     tui::run(&mut watch)

@@ -92,6 +92,66 @@ impl Services {
     }
 }
 
+/// A publisher on a sample service: its iceoryx2 id (every sample carries
+/// it as its origin) and the process that created its node, where
+/// iceoryx2 can tell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PublisherInfo {
+    /// `UniquePublisherId::value()`.
+    pub id: u128,
+    /// The publisher's process.
+    pub pid: Option<i32>,
+}
+
+/// The first publisher a service lists (balbot's have at most one); walks
+/// the service's shared memory, no allocation.
+fn first_publisher<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+) -> Option<PublisherInfo> {
+    let mut found = None;
+    service.dynamic_config().list_publishers(|d| {
+        let pid = d.node_id.pid::<ipc::Service>().ok().map(|p| p.value());
+        found = Some(PublisherInfo { id: d.publisher_id.value(), pid });
+        iceoryx2::prelude::CallbackProgression::Stop
+    });
+    found
+}
+
+/// Whether a publisher with id `id` is still on the service.
+fn has_publisher<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    id: u128,
+) -> bool {
+    let mut present = false;
+    service.dynamic_config().list_publishers(|d| {
+        present = d.publisher_id.value() == id;
+        if present {
+            iceoryx2::prelude::CallbackProgression::Stop
+        } else {
+            iceoryx2::prelude::CallbackProgression::Continue
+        }
+    });
+    present
+}
+
+impl Services {
+    /// The torque service's publisher (the controller, or whoever holds its slot).
+    pub fn torque_publisher(&self) -> Option<PublisherInfo> {
+        first_publisher(&self.torque)
+    }
+
+    /// Whether torque publisher `id` is still there (its process alive, or
+    /// not yet cleaned up).
+    pub fn has_torque_publisher(&self, id: u128) -> bool {
+        has_publisher(&self.torque, id)
+    }
+
+    /// The state service's publisher (the plant, or whoever holds its slot).
+    pub fn state_publisher(&self) -> Option<PublisherInfo> {
+        first_publisher(&self.state)
+    }
+}
+
 /// The plant's (or a hardware adapter's) ports.
 pub struct PlantPorts {
     /// States, to the controller and any monitor.

@@ -41,7 +41,7 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("balbot-bench-peer: error: {e:#}");
+            balbot_runtime::tell!("balbot-bench-peer: error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }

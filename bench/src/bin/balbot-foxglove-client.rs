@@ -7,13 +7,13 @@ use std::time::Duration;
 
 fn main() -> std::process::ExitCode {
     let Some(addr) = std::env::args().nth(1) else {
-        eprintln!("usage: balbot-foxglove-client HOST:PORT");
+        balbot_runtime::tell!("usage: balbot-foxglove-client HOST:PORT");
         return std::process::ExitCode::from(2);
     };
     match client(&addr) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("balbot-foxglove-client: error: {e:#}");
+            balbot_runtime::tell!("balbot-foxglove-client: error: {e:#}");
             std::process::ExitCode::from(2)
         }
     }

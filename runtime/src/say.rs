@@ -1,0 +1,57 @@
+//! Output that never panics. `println!` and `eprintln!` panic when their
+//! stream is gone (`balbot run | head -1`, a launcher started with its
+//! stderr closed): for a process that supervises a robot that is the
+//! wrong failure. These write what they can and drop the rest — a broken
+//! pipe ends the output, not the process.
+
+/// `println!` that drops the line when stdout is gone.
+#[macro_export]
+macro_rules! say {
+    () => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stdout());
+    }};
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` that drops the text when stdout is gone.
+#[macro_export]
+macro_rules! say_raw {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::write!(::std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `eprintln!` that drops the line when stderr is gone.
+#[macro_export]
+macro_rules! tell {
+    ($($arg:tt)*) => {{
+        use ::std::io::Write as _;
+        let _ = ::std::writeln!(::std::io::stderr(), $($arg)*);
+    }};
+}
+
+#[cfg(test)]
+mod tests {
+    /// A closed stdout: the line is dropped, the process goes on.
+    #[test]
+    fn a_closed_stdout_is_no_panic() {
+        // SAFETY: pipe() fills the two descriptors; dup/dup2/close on our own fds.
+        unsafe {
+            let mut fds = [0i32; 2];
+            assert_eq!(libc::pipe(fds.as_mut_ptr()), 0);
+            libc::close(fds[0]); // no reader: writes get EPIPE (SIGPIPE is ignored by Rust)
+            let saved = libc::dup(1);
+            libc::dup2(fds[1], 1);
+            crate::say!("into a broken pipe");
+            crate::say_raw!("{}", 42);
+            libc::dup2(saved, 1);
+            libc::close(saved);
+            libc::close(fds[1]);
+        }
+    }
+}
