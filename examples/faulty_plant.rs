@@ -85,7 +85,7 @@ fn run() -> Result<()> {
 }
 
 fn is_refusal(e: &anyhow::Error) -> bool {
-    matches!(e.downcast_ref::<PlantError>(), Some(PlantError::Ports(PortError::SecondPlant(_))))
+    matches!(e.downcast_ref::<PlantError>(), Some(PlantError::Ports(PortError::SecondPlant { .. })))
 }
 
 fn main() -> std::process::ExitCode {

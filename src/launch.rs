@@ -95,9 +95,33 @@ fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &P
     }
 }
 
+/// The child dies with the launcher: the kernel sends it SIGTERM when the
+/// launcher goes (killed with SIGKILL included), so a robot is never left
+/// running unsupervised, and its clean stop disables the drives.
+fn dies_with_launcher(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: getpid cannot fail.
+    let launcher = unsafe { libc::getpid() };
+    // SAFETY: between fork and exec the closure calls only prctl and
+    // getppid, both async-signal-safe, and allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher died before the prctl took effect: do not start.
+            if libc::getppid() != launcher {
+                return Err(std::io::Error::other("the launcher is gone"));
+            }
+            Ok(())
+        });
+    }
+}
+
 /// The plant of session `n`, running `duration_s` (None: the scenario's).
 pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(Role::Plant.binary())?);
+    dies_with_launcher(&mut cmd);
     common_args(spec, &mut cmd, spec.plant_cpu, &session_dir(&spec.out, Role::Plant, n));
     cmd.arg("--deadline-frac").arg(spec.deadline_frac.to_string());
     if let Some(r) = spec.rate_hz {
@@ -126,6 +150,7 @@ pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Resu
 /// The controller of session `n`.
 pub fn controller_command(spec: &LaunchSpec, n: u32) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(Role::Controller.binary())?);
+    dies_with_launcher(&mut cmd);
     common_args(spec, &mut cmd, spec.controller_cpu, &session_dir(&spec.out, Role::Controller, n));
     Ok(cmd)
 }

@@ -261,6 +261,7 @@ fn evaluate(quick: bool, out: &Path, jobs: usize) -> Result<()> {
 }
 
 fn main() -> std::process::ExitCode {
+    balbot_runtime::say::guard_std_streams();
     match run(Cli::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) if e.downcast_ref::<balbot::retime::Differs>().is_some() => {
@@ -507,6 +508,15 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         scenario.spec.plant.apply = a;
     }
     let names = ServiceNames::new(&args.instance)?;
+    // A leftover of an earlier run (its launcher killed) holds the instance: name it.
+    for binary in ["balbot-plant", "balbot-controller"] {
+        if let Some(pid) = balbot_harness::child::find_process(binary, &args.instance) {
+            anyhow::bail!(
+                "{binary} (pid {pid}) already runs on robot instance `{}`: stop it (`kill {pid}`) or use another --instance",
+                args.instance
+            );
+        }
+    }
     let spec = LaunchSpec {
         scenario: args.scenario.clone(),
         instance: args.instance,
@@ -548,13 +558,30 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         std::process::exit(i32::from(outcome.exit_code));
     }
     let plant = balbot_records::files::PlantStatsFile::read(&args.out.join(balbot_records::files::STATS_TOML));
-    if let Some(n) = plant.ok().map(|p| p.stats.counters.intruder_torques).filter(|&n| n > 0) {
-        balbot_runtime::tell!("balbot: error: {n} torque samples came from a foreign publisher (never applied; see report.txt)");
-        std::process::exit(EXIT_INTRUDER);
+    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats.counters)) {
+        balbot_runtime::tell!("balbot: error: {why}");
+        std::process::exit(code);
     }
     Ok(())
 }
 
-/// `balbot run`'s exit status when a process it did not start published
-/// torques to the robot (README: exit statuses).
-const EXIT_INTRUDER: i32 = 3;
+use balbot_harness::exit::{ENDED_SAFE as EXIT_ENDED_SAFE, FELL as EXIT_FELL, INTRUDER as EXIT_INTRUDER};
+
+/// The exit status and its reason for a run whose processes all did their
+/// job, from what the plant counted; None: the run went well.
+fn run_verdict(c: &balbot_hardware::counters::PlantCounters) -> Option<(i32, String)> {
+    if c.intruder_torques > 0 {
+        let n = c.intruder_torques;
+        return Some((
+            EXIT_INTRUDER,
+            format!("{n} torque samples came from a foreign publisher (never applied; see report.txt)"),
+        ));
+    }
+    if c.fallen_ticks > 0 {
+        return Some((EXIT_FELL, format!("the robot fell ({} ticks beyond the fall limit)", c.fallen_ticks)));
+    }
+    if c.safe_mode_entries > c.safe_mode_exits {
+        return Some((EXIT_ENDED_SAFE, "the run ended in safe mode (no valid torque at its end)".to_string()));
+    }
+    None
+}

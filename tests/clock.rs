@@ -46,7 +46,7 @@ fn a_frozen_controller_does_not_slow_the_plants_clock() {
     let frozen_for = stopped.elapsed();
     signal_pid(pid, libc::SIGCONT);
     let o = finish(run, Duration::from_secs(60));
-    assert_success("balbot run", &o);
+    assert_completed("balbot run", &o);
 
     let advanced = seq_at_cont - seq_at_stop;
     let expected = frozen_for.as_nanos() as u64 / PERIOD_NS;
@@ -83,7 +83,7 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
     std::thread::sleep(Duration::from_millis(50));
     signal_pid(pid, libc::SIGCONT);
     let o = finish(run, Duration::from_secs(60));
-    assert_success("balbot run", &o);
+    assert_completed("balbot run", &o);
     let rec = monitor.stop();
 
     let states: &[StateSample] = &rec.states;

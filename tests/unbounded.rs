@@ -38,7 +38,7 @@ fn an_unbounded_run_holds_its_memory_and_stops_on_sigint_with_everything_written
     let at_45 = rss();
     signal_pid(run.id() as i32, libc::SIGINT);
     let o = finish(run, Duration::from_secs(60));
-    assert_success("balbot run (stopped with SIGINT)", &o);
+    assert_completed("balbot run (stopped with SIGINT)", &o);
 
     println!("RSS plant {} -> {} kB, controller {} -> {} kB (5 s -> 45 s at 10 kHz)", at_5.0, at_45.0, at_5.1, at_45.1);
     assert!(at_45.0.abs_diff(at_5.0) < RSS_TOLERANCE_KB, "plant RSS {} -> {} kB", at_5.0, at_45.0);

@@ -77,7 +77,7 @@ fn run_once(
         stop(c);
     }
     client_ok?;
-    if !o.status.success() {
+    if !balbot_harness::exit::run_completed(&o.status) {
         bail!("balbot run failed: {}", String::from_utf8_lossy(&o.stderr));
     }
     let p = PlantStatsFile::read(&out.join(STATS_TOML)).with_context(|| format!("reading {}", out.display()))?;

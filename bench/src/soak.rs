@@ -59,7 +59,8 @@ pub fn run(spec: &SoakSpec) -> Result<SoakVerdict> {
         cmd.args(["--apply", a.name()]);
     }
     let status = cmd.status().with_context(|| format!("starting {}", balbot.display()))?;
-    if !status.success() {
+    // Safe mode or a fall is the soak's verdict to give, not a failure to start.
+    if !balbot_harness::exit::run_completed(&status) {
         anyhow::bail!("balbot run ended with {status}: see {}", spec.out.display());
     }
     let v = verdict(&spec.out, spec.minutes)?;

@@ -130,7 +130,8 @@ impl Peer<'_> {
 
 fn finish(child: Child, what: &str) -> Result<()> {
     let out = child.wait_with_output()?;
-    if !out.status.success() {
+    // A run whose robot went safe or fell was still measured.
+    if !balbot_harness::exit::run_completed(&out.status) {
         bail!("{what} failed ({}): {}", out.status, String::from_utf8_lossy(&out.stderr));
     }
     Ok(())

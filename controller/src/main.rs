@@ -13,6 +13,7 @@ use balbot_wire::services::ServiceNames;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    balbot_runtime::say::guard_std_streams();
     match run(ControllerArgs::parse()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -29,6 +29,7 @@ pub fn main_with<B: Backend>(
     recorder: &dyn Recorder,
     make: impl FnOnce(&Scenario) -> Result<B>,
 ) -> std::process::ExitCode {
+    balbot_runtime::say::guard_std_streams();
     match run(program, PlantArgs::parse(), recorder, make) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

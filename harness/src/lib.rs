@@ -6,4 +6,5 @@
 
 pub mod binaries;
 pub mod child;
+pub mod exit;
 pub mod probe;

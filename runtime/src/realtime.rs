@@ -40,10 +40,12 @@ impl RtArgs {
     }
 }
 
-/// A flag set by SIGINT or SIGTERM: loops finish their tick and stop.
+/// A flag set by SIGINT, SIGTERM or SIGHUP: loops finish their tick and stop.
 pub fn termination_flag() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
     let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+    // SIGHUP too: a closed terminal or a dying launcher's session stops us
+    // the same clean way (drives disabled, records written).
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM, signal_hook::consts::SIGHUP] {
         signal_hook::flag::register(signal, std::sync::Arc::clone(&flag))?;
     }
     Ok(flag)

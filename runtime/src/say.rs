@@ -4,6 +4,19 @@
 //! wrong failure. These write what they can and drop the rest — a broken
 //! pipe ends the output, not the process.
 
+/// Give a process started with stdin, stdout or stderr closed /dev/null
+/// in their place, before it opens anything: otherwise its first file
+/// (a shared-memory segment) takes fd 1 or 2, and a message lands in it.
+pub fn guard_std_streams() {
+    for fd in 0..3 {
+        // SAFETY: F_GETFD only queries the descriptor.
+        if unsafe { libc::fcntl(fd, libc::F_GETFD) } == -1 {
+            // SAFETY: a NUL-terminated path; the lowest free descriptor is `fd`.
+            unsafe { libc::open(c"/dev/null".as_ptr(), libc::O_RDWR) };
+        }
+    }
+}
+
 /// `println!` that drops the line when stdout is gone.
 #[macro_export]
 macro_rules! say {

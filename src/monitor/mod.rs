@@ -32,6 +32,13 @@ pub struct MonitorArgs {
 }
 
 pub fn run(args: &MonitorArgs) -> Result<()> {
+    use std::io::IsTerminal;
+    // The terminal UI needs a terminal on both ends; say so before touching it.
+    if args.foxglove.is_none() && !args.once && !(std::io::stdout().is_terminal() && std::io::stdin().is_terminal()) {
+        anyhow::bail!(
+            "balbot monitor: not a terminal; use --once for a plain-text snapshot or --foxglove to serve one"
+        );
+    }
     let limits = match &args.scenario {
         Some(name) => balbot_model::Scenario::load(name)?.robot.drive,
         None => None,

@@ -85,6 +85,18 @@ pub fn assert_success(what: &str, o: &Output) {
     );
 }
 
+/// `balbot run` went to its end with both processes doing their job; what
+/// the robot went through (safe mode, a fall) is the test's to judge.
+pub fn assert_completed(what: &str, o: &Output) {
+    assert!(
+        balbot_harness::exit::run_completed(&o.status),
+        "{what} failed ({}):\nstderr:\n{}\nstdout:\n{}",
+        o.status,
+        stderr(o),
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
 /// Everything seen on a robot's two sample services.
 #[derive(Default, Debug)]
 pub struct Recording {

@@ -19,18 +19,30 @@ pub enum PortError {
     /// A service could not be opened.
     #[error(transparent)]
     Service(#[from] ServiceError),
-    /// A plant already publishes states on the instance.
+    /// A plant already publishes states on the instance (its process, where known).
     #[error(
-        "another plant or hardware adapter already publishes state for robot instance `{0}` \
-         (one state publisher per instance); stop it or use another --instance"
+        "another plant or hardware adapter{} already publishes state for robot instance `{instance}` \
+         (one state publisher per instance); stop it or use another --instance",
+        holder(*pid)
     )]
-    SecondPlant(String),
-    /// A controller already publishes torques on the instance.
+    SecondPlant {
+        /// The robot instance.
+        instance: String,
+        /// The process holding the slot.
+        pid: Option<i32>,
+    },
+    /// A controller already publishes torques on the instance (its process, where known).
     #[error(
-        "another controller already publishes torques for robot instance `{0}` \
-         (one torque publisher per instance); stop it or use another --instance"
+        "another controller{} already publishes torques for robot instance `{instance}` \
+         (one torque publisher per instance); stop it or use another --instance",
+        holder(*pid)
     )]
-    SecondController(String),
+    SecondController {
+        /// The robot instance.
+        instance: String,
+        /// The process holding the slot.
+        pid: Option<i32>,
+    },
     /// A commander already drives the instance.
     #[error(
         "another commander (balbot drive, a bridge) already drives robot instance `{0}` \
@@ -45,6 +57,11 @@ pub enum PortError {
         /// iceoryx2's error.
         detail: String,
     },
+}
+
+/// " (pid N)" for a known holder of a slot.
+fn holder(pid: Option<i32>) -> String {
+    pid.map_or(String::new(), |p| format!(" (pid {p})"))
 }
 
 fn port<E: core::fmt::Debug>(what: &'static str) -> impl FnOnce(E) -> PortError {
@@ -171,7 +188,10 @@ impl PlantPorts {
     pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
         let services = Services::open(role, names)?;
         let state = services.state.publisher_builder().create().map_err(|e| match e {
-            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondPlant(names.instance.clone()),
+            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondPlant {
+                instance: names.instance.clone(),
+                pid: services.state_publisher().and_then(|p| p.pid),
+            },
             other => PortError::Port { what: "state publisher", detail: format!("{other:?}") },
         })?;
         Ok(Self {
@@ -209,7 +229,10 @@ impl ControllerPorts {
         let state_ready = services.state_ready.listener_builder().create().map_err(port("state listener"))?;
         let torque_ready = services.torque_ready.notifier_builder().create().map_err(port("torque notifier"))?;
         let torque = services.torque.publisher_builder().create().map_err(|e| match e {
-            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondController(names.instance.clone()),
+            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondController {
+                instance: names.instance.clone(),
+                pid: services.torque_publisher().and_then(|p| p.pid),
+            },
             other => PortError::Port { what: "torque publisher", detail: format!("{other:?}") },
         })?;
         Ok(Self { state, torque, state_ready, torque_ready, services })

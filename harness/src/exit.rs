@@ -1,0 +1,25 @@
+//! `balbot run`'s exit statuses, defined once for the launcher and for the
+//! tools that run it (benchmarks, tests): beyond success, whether the
+//! processes did their job and what the robot went through.
+
+use std::process::ExitStatus;
+
+/// The run and the robot went well.
+pub const OK: i32 = 0;
+/// The supervisor gave up: a child died and the respawn budget was spent.
+pub const GAVE_UP: i32 = 1;
+/// Bad input or setup (a configuration, a service that is not balbot's).
+pub const BAD_INPUT: i32 = 2;
+/// A process balbot did not start published torques (never applied).
+pub const INTRUDER: i32 = 3;
+/// The robot fell (|α| beyond the fall limit at some tick).
+pub const FELL: i32 = 4;
+/// The run ended with the drives in safe mode.
+pub const ENDED_SAFE: i32 = 5;
+
+/// The run went to its end with both processes doing their job, whatever
+/// the robot did (a benchmark's measurement stands: a 10 kHz cell on a busy
+/// machine may end in safe mode, a frozen controller lets the robot fall).
+pub fn run_completed(status: &ExitStatus) -> bool {
+    matches!(status.code(), Some(OK | FELL | ENDED_SAFE))
+}
