@@ -90,6 +90,9 @@ enum Command {
         /// The scenario the robot runs (recorded as metadata, for replay).
         #[arg(long)]
         scenario: Option<String>,
+        /// Overwrite FILE if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Re-run a controller on a recording's states and compare its torques with the recorded ones.
     Replay {
@@ -203,6 +206,9 @@ struct RunArgs {
     /// (a subscriber in the launcher: the loop does not wait for it).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Overwrite the --record file if it exists.
+    #[arg(long, requires = "record")]
+    force: bool,
     /// When the plant applies the torque answering state k: same-tick (by the
     /// deadline within tick k) or next-tick (at tick k + 1, a fieldbus drive's timing).
     #[arg(long)]
@@ -235,8 +241,8 @@ struct RunArgs {
     /// Real-time set-up: SCHED_FIFO priority 80, plant on CPU 0, controller on CPU 1.
     #[arg(long)]
     rt: bool,
-    /// SCHED_FIFO priority of both loops (implies nothing else).
-    #[arg(long)]
+    /// SCHED_FIFO priority of both loops, 1-99 (implies nothing else).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
     priority: Option<u8>,
     /// Robot instance (services under balbot/<instance>/).
     #[arg(long, default_value = DEFAULT_INSTANCE)]
@@ -281,7 +287,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
         Command::Evaluate { quick, out, jobs } => evaluate(quick, &out, jobs),
-        Command::Record { file, instance, scenario } => record(&file, &instance, scenario.as_deref()),
+        Command::Record { file, instance, scenario, force } => {
+            refuse_overwrite(&file, force)?;
+            record(&file, &instance, scenario.as_deref())
+        }
         Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
             let n = balbot::replay::publish(&file, &instance, speed, lenient)?;
             balbot_runtime::tell!("balbot replay: {n} samples published on robot `{instance}`");
@@ -458,6 +467,14 @@ fn plot_file(file: &Path, out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A recording is a run's only copy: an existing file is kept unless told.
+fn refuse_overwrite(file: &Path, force: bool) -> Result<()> {
+    if file.exists() && !force {
+        anyhow::bail!("{} exists: give --force to overwrite it", file.display());
+    }
+    Ok(())
+}
+
 fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
     let loaded = scenario.map(Scenario::load).transpose()?;
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
@@ -508,6 +525,9 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         scenario.spec.plant.apply = a;
     }
     let names = ServiceNames::new(&args.instance)?;
+    if let Some(file) = &args.record {
+        refuse_overwrite(file, args.force)?;
+    }
     // A leftover of an earlier run (its launcher killed) holds the instance: name it.
     for binary in ["balbot-plant", "balbot-controller"] {
         if let Some(pid) = balbot_harness::child::find_process(binary, &args.instance) {

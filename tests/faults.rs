@@ -517,6 +517,8 @@ fn config_errors_exit_before_any_shared_memory() {
         ("balbot-plant", vec![bad], vec!["bad.toml", "controller.gains.k_p", "> 0"]),
         ("balbot-plant", vec!["balance-body", "--watchdog-periods", "0"], vec!["--watchdog-periods"]),
         ("balbot-plant", vec!["balance-body", "--rate", "0"], vec!["--rate"]),
+        ("balbot-plant", vec!["balance-body", "--priority", "0"], vec!["--priority", "1..=99"]),
+        ("balbot-controller", vec!["balance-body", "--priority", "255"], vec!["--priority"]),
         ("balbot-plant", vec!["balance-body", "--fall-limit=-1"], vec!["--fall-limit"]),
         ("balbot-plant", vec!["balance-body", "--safe-action", "coast"], vec!["--safe-action", "coast"]),
         ("balbot-controller", vec!["balance-body", "--state-timeout-periods", "0"], vec!["--state-timeout-periods"]),

@@ -119,6 +119,32 @@ fn bad_scenario_and_robot_files_name_file_and_key() {
     expect_error(&dir.path().join("absent.toml"), &["absent.toml", "not a built-in"]);
 }
 
+/// Inputs that are not config files, or not of the length a key needs,
+/// are refused at once by name: nothing hangs, nothing is truncated.
+#[test]
+fn unbounded_or_misshapen_inputs_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = std::time::Instant::now();
+    expect_error(Path::new("/dev/zero"), &["/dev/zero", "not a regular file"]);
+    let big = dir.path().join("big.toml");
+    std::fs::write(&big, vec![b'#'; 3 << 20]).unwrap();
+    expect_error(&big, &["big.toml", "larger than a config file may be"]);
+    let good = balbot_model::builtin::scenario_text("balance-body").unwrap();
+    for (name, k_m) in [("km3.toml", "[50.0, 50.0, 7.0]"), ("km1.toml", "[50.0]")] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, good.replace("k_m = [50.0, 50.0]", &format!("k_m = {k_m}"))).unwrap();
+        expect_error(&p, &[name, "controller.gains.k_m", "expected 2 numbers"]);
+    }
+    // A recording is never overwritten unasked.
+    let existing = dir.path().join("kept.mcap");
+    std::fs::write(&existing, b"precious").unwrap();
+    let o = balbot(&["record", existing.to_str().unwrap(), "--instance", "nobody"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+    assert_eq!(std::fs::read(&existing).unwrap(), b"precious");
+    println!("all refused in {:.0} ms", start.elapsed().as_secs_f64() * 1e3);
+}
+
 /// The controller's kind, its LQR weights and its model's factors are
 /// checked like every other key.
 #[test]

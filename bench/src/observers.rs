@@ -50,7 +50,8 @@ fn run_once(
     let mut run_args = vec!["run", scenario, "--duration", &d, "--instance", instance, "--out", &out_s];
     let record = out.join("observed.mcap").display().to_string();
     if watched {
-        run_args.extend(["--record", &record]);
+        // The benchmark owns its output folder: a rerun replaces its recording.
+        run_args.extend(["--record", &record, "--force"]);
     }
     if rt {
         run_args.push("--rt");

@@ -65,12 +65,45 @@ fn located(text: &str, origin: &str, key: String, e: toml::de::Error) -> ConfigE
     ConfigError::new(origin, key, reason)
 }
 
+/// The largest configuration file balbot reads [bytes]: a scenario with a
+/// long command list is a few kB; anything past this is not a config.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// A config file's text: it must be a regular file (not `/dev/zero`, a
+/// FIFO or a directory) of at most [`MAX_CONFIG_BYTES`], read with that
+/// bound (a file that grows while read is cut off and refused).
+pub fn read_config_text(path: &Path) -> Result<String, ConfigError> {
+    use std::io::Read;
+    let origin = path.display().to_string();
+    let fail = |why: String| ConfigError::new(&origin, "", why);
+    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read file: {e}")))?;
+    if !meta.is_file() {
+        return Err(fail("not a regular file".into()));
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        return Err(fail(format!("{} bytes: larger than a config file may be ({MAX_CONFIG_BYTES})", meta.len())));
+    }
+    let file = std::fs::File::open(path).map_err(|e| fail(format!("cannot read file: {e}")))?;
+    let mut text = String::new();
+    file.take(MAX_CONFIG_BYTES + 1).read_to_string(&mut text).map_err(|e| fail(format!("cannot read file: {e}")))?;
+    if text.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(fail(format!("grew past {MAX_CONFIG_BYTES} bytes while read")));
+    }
+    Ok(text)
+}
+
 /// Read and parse a TOML file.
 pub fn read_toml<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
-    let origin = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| ConfigError::new(&origin, "", format!("cannot read file: {e}")))?;
-    parse_toml(&text, &origin)
+    let text = read_config_text(path)?;
+    parse_toml(&text, &path.display().to_string())
+}
+
+/// A fixed-length array that refuses any other length (serde's own takes
+/// the first N and drops the rest): `#[serde(deserialize_with = "exactly")]`.
+pub fn exactly<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v: Vec<f64> = serde::Deserialize::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| serde::de::Error::custom(format!("expected {N} numbers, found {n}")))
 }
 
 /// Check a value is finite and strictly positive.

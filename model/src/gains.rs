@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {
+    #[serde(deserialize_with = "crate::config::exactly")]
     pub k_m: [f64; 2],
     pub k_p: f64,
     pub k_d: f64,

@@ -320,8 +320,7 @@ impl Scenario {
 
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::new(&origin, "", format!("cannot read file: {e}")))?;
+        let text = crate::config::read_config_text(path)?;
         Self::from_toml_str(&text, &origin, path.parent())
     }
 

@@ -14,7 +14,7 @@ const STACK_PREFAULT_BYTES: usize = 256 * 1024;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::Args)]
 pub struct RtArgs {
     /// SCHED_FIFO priority (1-99) for the loop thread.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=99))]
     pub priority: Option<u8>,
     /// Pin the loop thread to this CPU.
     #[arg(long)]
