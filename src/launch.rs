@@ -152,6 +152,8 @@ pub fn controller_command(spec: &LaunchSpec, n: u32) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(Role::Controller.binary())?);
     dies_with_launcher(&mut cmd);
     common_args(spec, &mut cmd, spec.controller_cpu, &session_dir(&spec.out, Role::Controller, n));
+    // The launcher starts (and restarts) the plant: only its children are served.
+    cmd.arg("--pair").arg("siblings");
     Ok(cmd)
 }
 

@@ -578,7 +578,10 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         std::process::exit(i32::from(outcome.exit_code));
     }
     let plant = balbot_records::files::PlantStatsFile::read(&args.out.join(balbot_records::files::STATS_TOML));
-    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats.counters)) {
+    let controller =
+        balbot_controller::output::ControllerStatsFile::read(&args.out.join(balbot_controller::output::STATS_TOML));
+    let intruder_states = controller.map_or(0, |c| c.stats.intruder_states);
+    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats.counters, intruder_states)) {
         balbot_runtime::tell!("balbot: error: {why}");
         std::process::exit(code);
     }
@@ -589,12 +592,18 @@ use balbot_harness::exit::{ENDED_SAFE as EXIT_ENDED_SAFE, FELL as EXIT_FELL, INT
 
 /// The exit status and its reason for a run whose processes all did their
 /// job, from what the plant counted; None: the run went well.
-fn run_verdict(c: &balbot_hardware::counters::PlantCounters) -> Option<(i32, String)> {
+fn run_verdict(c: &balbot_hardware::counters::PlantCounters, intruder_states: u64) -> Option<(i32, String)> {
     if c.intruder_torques > 0 {
         let n = c.intruder_torques;
         return Some((
             EXIT_INTRUDER,
             format!("{n} torque samples came from a foreign publisher (never applied; see report.txt)"),
+        ));
+    }
+    if intruder_states > 0 {
+        return Some((
+            EXIT_INTRUDER,
+            format!("{intruder_states} states came from a foreign publisher (never answered; see report.txt)"),
         ));
     }
     if c.fallen_ticks > 0 {

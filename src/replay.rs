@@ -141,8 +141,11 @@ fn serve(plant: &mut Option<PlantPorts>, names: &ServiceNames, rec: &Recording, 
     let last = rec.states.len() - 1;
     for (i, state) in rec.states.iter().enumerate() {
         if restarted_on_its_own(state, recorded.get(&state.seq), i == 0) {
-            // One state publisher per service: the old one goes first.
+            // One state publisher per service: the old one goes first. The
+            // replay is its controller's operator: its word (SIGUSR1) lets
+            // the controller pair with the new publisher.
             *plant = None;
+            balbot_harness::child::signal(child, libc::SIGUSR1);
             *plant = Some(PlantPorts::open("replay", names)?);
             out.sessions += 1;
         }

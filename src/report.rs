@@ -105,6 +105,13 @@ fn latency_and_budget(
             s.counters.safe_mode_entries, s.counters.safe_mode_exits, s.counters.safe_mode_ticks
         );
     }
+    if ctrl.stats.intruder_states > 0 {
+        let _ = writeln!(
+            out,
+            "INTRUSION: {} states from a publisher the controller is not paired with, none answered",
+            ctrl.stats.intruder_states
+        );
+    }
     if s.counters.intruder_torques > 0 {
         let _ = writeln!(
             out,

@@ -114,7 +114,9 @@ fn plant_killed_controller_holds_and_resumes_after_restart() {
     let dir = tempfile::tempdir().unwrap();
     let out = |n: &str| dir.path().join(n).to_str().unwrap().to_string();
     let monitor = Monitor::start(&inst);
-    let controller = spawn("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c")]);
+    // This test is the launcher of both: the restarted plant is the controller's sibling.
+    let controller =
+        spawn("balbot-controller", &["balance-body", "--instance", &inst, "--pair", "siblings", "--out", &out("c")]);
     let mut first =
         spawn("balbot-plant", &["balance-body", "--instance", &inst, "--duration", "30", "--out", &out("p1")]);
     assert!(Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");

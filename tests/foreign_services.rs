@@ -182,3 +182,63 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
     println!("{}", String::from_utf8_lossy(&replay.stdout));
     assert!(replay.status.success(), "the replay differs: {}", common::stderr(&replay));
 }
+
+/// A foreign process takes the state slot right after the plant's death
+/// (the launcher held still) and publishes states: the controller answers
+/// none, serves the plant the launcher restarts, and the run exits 3.
+#[test]
+fn a_foreign_state_publisher_after_the_plants_death_is_never_answered() {
+    let inst = common::unique_instance("fake-plant");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let run = common::spawn(
+        "balbot",
+        &["run", "balance-body", "--duration", "8", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    assert!(common::Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
+    let launcher = run.id() as i32;
+    let plant = common::pid_of("balbot-plant", &inst).expect("the plant runs");
+    balbot_harness::child::signal_pid(launcher, libc::SIGSTOP);
+    balbot_harness::child::signal_pid(plant, libc::SIGKILL);
+
+    let names = ServiceNames::new(&inst).unwrap();
+    let start = std::time::Instant::now();
+    let ports = loop {
+        match balbot_wire::ports::PlantPorts::open("fake-plant", &names) {
+            Ok(p) => break p,
+            Err(_) if start.elapsed() < Duration::from_secs(10) => std::thread::sleep(Duration::from_millis(1)),
+            Err(e) => panic!("the dead plant's slot never came free: {e}"),
+        }
+    };
+    let (mut published, mut answered) = (0u64, 0u64);
+    for seq in 0..300u64 {
+        let state = StateSample {
+            seq,
+            plant_time_ns: seq * 1_000_000,
+            period_ns: 1_000_000,
+            publish_time_ns: balbot_wire::clock::monotonic_ns(),
+            ..Default::default()
+        };
+        ports.state.send_copy(state).unwrap();
+        ports.state_ready.notify().unwrap();
+        published += 1;
+        std::thread::sleep(Duration::from_millis(1));
+        while let Ok(Some(_)) = ports.torque.receive() {
+            answered += 1;
+        }
+    }
+    drop(ports);
+    balbot_harness::child::signal_pid(launcher, libc::SIGCONT);
+    let o = common::finish(run, Duration::from_secs(60));
+    let report = String::from_utf8_lossy(&o.stdout).to_string();
+    println!("{report}\n{}", common::stderr(&o));
+    println!("fake plant: {published} states published, {answered} answered");
+    assert_eq!(answered, 0, "the controller answered a foreign plant");
+    assert_eq!(o.status.code(), Some(3), "balbot run exits 3 after an intrusion");
+    assert!(report.contains("INTRUSION") && report.contains("not paired"), "the report names it");
+    let ctrl: balbot_controller::output::ControllerStatsFile =
+        common::read_toml(&out.join(balbot_controller::output::STATS_TOML));
+    assert!(ctrl.stats.intruder_states > 0 && ctrl.stats.intruder_states <= published, "{:?}", ctrl.stats);
+    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
+    assert!(plant.stats.counters.safe_mode_exits >= 1, "the restarted plant was served: {:?}", plant.stats.counters);
+}

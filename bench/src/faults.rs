@@ -101,7 +101,8 @@ pub fn measure(dir: &Path, timer_dir: &Path, base: &str, duration_s: f64) -> Res
     let last = probe.newest().map_or(first, |s| s.seq);
     let elapsed = stopped.elapsed();
     signal_pid(pid, libc::SIGCONT);
-    if !run.wait()?.success() {
+    // The robot may fall while its controller is frozen: the clock is what is measured.
+    if !balbot_harness::exit::run_completed(&run.wait()?) {
         bail!("the frozen run failed");
     }
     let (served_jitter, _) = jitter_and_overshoot(&served_dir.join("sessions/plant-0"))?;

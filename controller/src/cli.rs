@@ -46,6 +46,12 @@ pub struct ControllerArgs {
     /// Where to write controller-*.hgrm and controller-stats.toml.
     #[arg(long, default_value = "out/controller")]
     pub out: PathBuf,
+    /// Which plant this controller serves: `operator` (the first one; after
+    /// it is gone, the next only on SIGUSR1) or `siblings` (only processes
+    /// with this controller's parent: its launcher's; what `balbot run`
+    /// passes). States from any other publisher are never answered.
+    #[arg(long, value_enum, default_value_t = balbot_runtime::pairing::PairRule::Operator)]
+    pub pair: balbot_runtime::pairing::PairRule,
     #[command(flatten)]
     pub rt: RtArgs,
 }

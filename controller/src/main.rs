@@ -46,10 +46,15 @@ fn run(args: ControllerArgs) -> Result<()> {
         min_outage_ns: (args.state_timeout_min_ms * 1e6) as u64,
         fall_limit_rad: args.fall_limit,
         command_timeout_s: args.command_timeout,
+        pair: args.pair,
     };
     let stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::CONTROLLER)
         .context("starting the stats writer")?;
     let mut lp = ControllerLoop::new(cfg, controller, events)?.with_stats(stats);
+    let consent = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, std::sync::Arc::clone(&consent))
+        .context("installing SIGUSR1")?;
+    lp.set_consent_flag(consent);
     lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);
     lp.stats.rss_end_kb = rss_kb();

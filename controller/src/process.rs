@@ -18,6 +18,7 @@ use crate::tick::{ControllerRules, ControllerTick};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
+use balbot_runtime::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
@@ -75,6 +76,8 @@ pub struct ControllerConfig {
     pub fall_limit_rad: f64,
     /// Deadman: a commander silent this long (plant time) stops the robot [s].
     pub command_timeout_s: f64,
+    /// Which plant the controller serves ([`balbot_runtime::pairing`]).
+    pub pair: PairRule,
 }
 
 /// What a controller session leaves in `controller-stats.toml`: its wait
@@ -88,6 +91,14 @@ pub struct ControllerStats {
     /// Resident memory before and after the loop [kB].
     pub rss_start_kb: Option<u64>,
     pub rss_end_kb: Option<u64>,
+    /// States from a publisher the controller is not paired with: never
+    /// answered (docs/security.md). Outside `counters`: the plant's
+    /// timeline, which replays the controller, never carries them.
+    #[serde(default)]
+    pub intruder_states: u64,
+    /// The plant the controller paired with last (its process).
+    #[serde(default)]
+    pub paired_pid: Option<i32>,
     pub counters: ControllerCounters,
 }
 
@@ -98,6 +109,8 @@ impl ControllerStats {
         self.cpu_loop.add(&later.cpu_loop);
         self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
+        self.intruder_states += later.intruder_states;
+        self.paired_pid = later.paired_pid.or(self.paired_pid);
     }
 }
 
@@ -127,6 +140,13 @@ pub struct ControllerLoop {
     commands: Option<Commands>,
     /// Per-state timings to the stats service's writer.
     stats_sink: RecordSink<TickTiming>,
+    pairing: Pairing,
+    /// The operator's word (SIGUSR1) to pair with the next plant.
+    consent: Option<std::sync::Arc<AtomicBool>>,
+    /// The controller's own parent: its siblings pair under `PairRule::Siblings`.
+    parent_pid: i32,
+    /// An intrusion is going on (told once, on its first state).
+    intrusion: bool,
 }
 
 /// A commander already connected gets to hand over what it has (a
@@ -194,6 +214,7 @@ impl ControllerLoop {
             false => None,
         };
         let ports = ControllerPorts::open("controller", &cfg.names)?;
+        let pair = cfg.pair;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         Ok(Self {
             cfg,
@@ -207,6 +228,11 @@ impl ControllerLoop {
             event_wait: EventWait::calibrated(),
             commands,
             stats_sink: RecordSink::discard(64)?,
+            pairing: Pairing::new(pair),
+            consent: None,
+            // SAFETY: getppid cannot fail.
+            parent_pid: unsafe { libc::getppid() },
+            intrusion: false,
         })
     }
 
@@ -294,6 +320,16 @@ impl ControllerLoop {
             Err(e) => return Err(ControllerError::Receive(e)),
         };
         let receive_ns = monotonic_ns();
+        if self.pairing.judge(origin.value()) == PairVerdict::Intruder && !self.offer_pairing(origin.value()) {
+            self.stats.intruder_states += 1;
+            if !self.intrusion {
+                self.intrusion = true;
+                let pid = self.ports.services.state_publisher().and_then(|p| p.pid).unwrap_or(0);
+                self.events.push(ControllerEvent::Intruder { pid });
+            }
+            return Ok(Some(Served::Ignored));
+        }
+        self.intrusion = false;
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
         let subscriber = self.commands.as_ref().map(|c| &c.subscriber);
         let next_command = || match subscriber.map(|s| s.receive()) {
@@ -313,6 +349,30 @@ impl ControllerLoop {
             self.spin_resume_ns = spin_resume_ns(receive_ns, sample.period_ns, self.cfg.spin_guard_frac);
         }
         Ok(Some(Served::Answered { seq: sample.seq, final_state: sample.has(state_flags::FINAL) }))
+    }
+
+    /// A state from `origin`, not the paired plant's: pair with it when
+    /// nobody is paired yet or the paired plant is gone, and the rule lets
+    /// it (an intruder's states cost this check each: a plant's rate).
+    fn offer_pairing(&mut self, origin: u128) -> bool {
+        let Some(candidate) = self.ports.services.state_publisher().filter(|p| p.id == origin) else {
+            return false;
+        };
+        let present = self.pairing.pinned().is_some_and(|p| self.ports.services.has_state_publisher(p.id));
+        let consent = self.consent.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
+        let paired = self.pairing.offer(Newcomer::of(candidate, self.parent_pid), present, consent);
+        if paired {
+            if let Some(f) = &self.consent {
+                f.store(false, Ordering::Relaxed);
+            }
+            self.stats.paired_pid = candidate.pid;
+        }
+        paired
+    }
+
+    /// A flag (set by SIGUSR1): the operator's word to pair with the next plant.
+    pub fn set_consent_flag(&mut self, flag: std::sync::Arc<AtomicBool>) {
+        self.consent = Some(flag);
     }
 
     /// The core's messages to the event ring (printed by its writer thread).

@@ -75,6 +75,9 @@ pub enum ControllerEvent {
     CommandRejected { seq: u64, why: Rejection, count: u64 },
     /// The commander went silent: the robot stops and holds.
     Deadman { plant_time_ns: u64, count: u64 },
+    /// States from a publisher the controller is not paired with (its
+    /// process `pid`, 0 unknown): never answered. Told once per intrusion.
+    Intruder { pid: i32 },
 }
 
 impl ControllerEvent {
@@ -103,6 +106,9 @@ impl ControllerEvent {
             }
             ControllerEvent::NewSession { count } => {
                 Some(format!("a new plant publishes states (session {count}): η_r restarts from its state"))
+            }
+            ControllerEvent::Intruder { pid } => {
+                Some(format!("states from a publisher this controller is not paired with (pid {pid}): not answered"))
             }
         }
     }

@@ -49,8 +49,8 @@ pub struct PlantArgs {
     /// `siblings` (only processes with this plant's parent: its launcher's;
     /// what `balbot run` passes). Samples from any other torque publisher
     /// are counted and never applied.
-    #[arg(long, value_enum, default_value_t = crate::pairing::PairRule::Operator)]
-    pub pair: crate::pairing::PairRule,
+    #[arg(long, value_enum, default_value_t = balbot_runtime::pairing::PairRule::Operator)]
+    pub pair: balbot_runtime::pairing::PairRule,
     /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
     #[arg(long, default_value = "out/plant")]
     pub out: PathBuf,

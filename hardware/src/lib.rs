@@ -17,7 +17,6 @@ pub mod command;
 pub mod counters;
 pub mod estimator;
 pub mod output;
-pub mod pairing;
 pub mod process;
 pub mod recorder;
 pub mod records;

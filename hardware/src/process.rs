@@ -19,14 +19,13 @@
 
 use crate::backend::{Backend, BackendError};
 use crate::counters::PlantCounters;
-use crate::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
 use crate::records::{PlantEvent, TickRecord};
 use crate::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
 use crate::timeline::Cue;
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
-use balbot_runtime::process_tree::parent_of;
+use balbot_runtime::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
@@ -96,7 +95,7 @@ pub struct PlantConfig {
     pub spin_margin_ns: u64,
     /// How long to wait for a controller before the first tick [ns].
     pub startup_timeout_ns: u64,
-    /// Who may pair with the plant ([`crate::pairing`]).
+    /// Who may pair with the plant ([`balbot_runtime::pairing`]).
     pub pair: PairRule,
 }
 
@@ -272,8 +271,7 @@ impl<B: Backend> PlantLoop<B> {
 
     /// A torque publisher as the pairing rule sees it.
     fn newcomer(&self, publisher: PublisherInfo) -> Newcomer {
-        let sibling = publisher.pid.and_then(parent_of).is_some_and(|ppid| ppid == self.parent_pid);
-        Newcomer { publisher, sibling }
+        Newcomer::of(publisher, self.parent_pid)
     }
 
     /// A sample from `origin`, not the paired controller: pair with it if

@@ -11,6 +11,7 @@ pub mod counters;
 pub mod cpu;
 pub mod latency;
 pub mod outbox;
+pub mod pairing;
 pub mod process_tree;
 pub mod realtime;
 #[macro_use]

@@ -167,6 +167,11 @@ impl Services {
     pub fn state_publisher(&self) -> Option<PublisherInfo> {
         first_publisher(&self.state)
     }
+
+    /// Whether state publisher `id` is still there.
+    pub fn has_state_publisher(&self, id: u128) -> bool {
+        has_publisher(&self.state, id)
+    }
 }
 
 /// The plant's (or a hardware adapter's) ports.

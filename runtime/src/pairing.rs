@@ -1,20 +1,21 @@
-//! Which controller the plant obeys. The plant pins one torque publisher —
-//! by the iceoryx2 publisher id every sample carries as its origin — and a
-//! sample from any other is an intruder's: counted, never judged, never
-//! applied, so the watchdog holds the drives safe until the paired
-//! controller answers again. A pure rule: the process asks the services
-//! who is there and whose child a process is, and hands the answers in.
+//! Whom a process obeys: the plant one controller, the controller one
+//! plant. Each pins its peer's publisher — by the iceoryx2 publisher id
+//! every sample carries as its origin — and a sample from any other is an
+//! intruder's: counted, never acted on. The plant's watchdog then holds the
+//! drives safe until its controller answers again; the controller answers
+//! no intruder's state. A pure rule: the process asks the services who is
+//! there and whose child a process is, and hands the answers in.
 //!
-//! Pairing happens when the controller connects, and again only when the
+//! Pairing happens when the peer first shows up, and again only when the
 //! pinned publisher is gone (its process died and iceoryx2 cleaned it up)
 //! and the newcomer passes the rule:
 //!
 //! - [`PairRule::Siblings`] (what `balbot run` asks for): the newcomer's
-//!   process has the plant's own parent — the launcher, which starts and
-//!   restarts the controller. A process started by anyone else never pairs.
-//! - [`PairRule::Operator`] (a standalone plant): the first controller
-//!   pairs; after it is gone, a newcomer pairs only on the operator's word
-//!   (SIGUSR1, the re-arm), since nothing else vouches for it.
+//!   process has this process's own parent — the launcher, which starts
+//!   and restarts both. A process started by anyone else never pairs.
+//! - [`PairRule::Operator`] (a standalone process): the first peer pairs;
+//!   after it is gone, a newcomer pairs only on the operator's word
+//!   (SIGUSR1), since nothing else vouches for it.
 
 use balbot_wire::ports::PublisherInfo;
 
@@ -35,6 +36,15 @@ pub struct Newcomer {
     pub publisher: PublisherInfo,
     /// Its process has the plant's parent.
     pub sibling: bool,
+}
+
+impl Newcomer {
+    /// `publisher` as the rule sees it from a process whose parent is
+    /// `parent_pid` (reads `/proc` without allocating).
+    pub fn of(publisher: PublisherInfo, parent_pid: i32) -> Self {
+        let sibling = publisher.pid.and_then(crate::process_tree::parent_of).is_some_and(|ppid| ppid == parent_pid);
+        Newcomer { publisher, sibling }
+    }
 }
 
 /// The rule's verdict on a sample's publisher.
