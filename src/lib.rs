@@ -16,4 +16,5 @@ pub mod report;
 pub mod retime;
 pub mod show;
 pub mod status;
+pub mod stop;
 pub mod supervisor;

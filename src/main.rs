@@ -78,6 +78,13 @@ enum Command {
         #[arg(long, default_value = "out/bench-observers")]
         out: PathBuf,
     },
+    /// The operator's stop: the robot stops (shaped) and holds, whoever
+    /// commands it; the commander that drove is no longer obeyed.
+    Stop {
+        /// Robot instance to stop.
+        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
+        instance: String,
+    },
     /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
     Monitor(balbot::monitor::MonitorArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
@@ -286,6 +293,17 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim { scenario, timeline: Some(timeline), out, .. } => retime(&scenario, &timeline, &out),
         Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
+        Command::Stop { instance } => {
+            match balbot::stop::stop(&instance)? {
+                balbot::stop::Sent::Event => {
+                    balbot_runtime::say!("balbot stop: robot `{instance}` stops and holds (stop service)")
+                }
+                balbot::stop::Sent::Signal { pid } => balbot_runtime::say!(
+                    "balbot stop: robot `{instance}` stops and holds (SIGUSR2 to its controller, pid {pid})"
+                ),
+            }
+            Ok(())
+        }
         Command::Evaluate { quick, out, jobs } => evaluate(quick, &out, jobs),
         Command::Record { file, instance, scenario, force } => {
             refuse_overwrite(&file, force)?;

@@ -91,14 +91,19 @@ fn a_standalone_controller_refuses_a_state_service_it_did_not_make() {
     refused("balbot-controller", &["balance-body", "--instance", &inst], "balbot attribute", &names.state);
 }
 
-/// A foreign process takes the torque slot right after the controller's
-/// death (the launcher held still meanwhile, so nothing races it) and
-/// answers every state with 0.3 N·m: the plant applies none of it, stays
-/// safe, pairs with the controller the launcher restarts, resumes; the
-/// report names the intrusion and `balbot run` exits 3.
-#[test]
-fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
-    let inst = common::unique_instance("intruder");
+/// A `balbot run` whose `victim` was SIGKILLed while its launcher is held
+/// still (SIGSTOP): nothing restarts the victim until SIGCONT, so a
+/// foreign process can take its slot without a race.
+struct Halted {
+    run: std::process::Child,
+    dir: tempfile::TempDir,
+    out: std::path::PathBuf,
+    launcher: i32,
+    names: ServiceNames,
+}
+
+fn halted_after_death(tag: &str, victim: &str) -> Halted {
+    let inst = common::unique_instance(tag);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let run = common::spawn(
@@ -107,20 +112,35 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
     );
     assert!(common::Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
     let launcher = run.id() as i32;
-    let controller = common::pid_of("balbot-controller", &inst).expect("the controller runs");
+    let pid = common::pid_of(victim, &inst).unwrap_or_else(|| panic!("{victim} runs"));
     balbot_harness::child::signal_pid(launcher, libc::SIGSTOP);
-    balbot_harness::child::signal_pid(controller, libc::SIGKILL);
+    balbot_harness::child::signal_pid(pid, libc::SIGKILL);
+    Halted { run, dir, out, launcher, names: ServiceNames::new(&inst).unwrap() }
+}
 
-    // The intruder: the freed torque slot, 300 answers of 0.3 N·m.
-    let names = ServiceNames::new(&inst).unwrap();
+/// The dead process's ports, once iceoryx2 has freed its slot.
+fn take_slot<T, E: std::fmt::Display>(open: impl Fn() -> Result<T, E>) -> T {
     let start = std::time::Instant::now();
-    let ports = loop {
-        match balbot_wire::ports::ControllerPorts::open("intruder", &names) {
-            Ok(p) => break p,
+    loop {
+        match open() {
+            Ok(p) => return p,
             Err(_) if start.elapsed() < Duration::from_secs(10) => std::thread::sleep(Duration::from_millis(1)),
-            Err(e) => panic!("the dead controller's slot never came free: {e}"),
+            Err(e) => panic!("the dead process's slot never came free: {e}"),
         }
-    };
+    }
+}
+
+/// A foreign process takes the torque slot right after the controller's
+/// death (the launcher held still meanwhile, so nothing races it) and
+/// answers every state with 0.3 N·m: the plant applies none of it, stays
+/// safe, pairs with the controller the launcher restarts, resumes; the
+/// report names the intrusion and `balbot run` exits 3.
+#[test]
+fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
+    let Halted { run, dir, out, launcher, names } = halted_after_death("intruder", "balbot-controller");
+    // The intruder: the freed torque slot, 300 answers of 0.3 N·m.
+    let start = std::time::Instant::now();
+    let ports = take_slot(|| balbot_wire::ports::ControllerPorts::open("intruder", &names));
     let mut sent = 0;
     while sent < 300 && start.elapsed() < Duration::from_secs(20) {
         while let Ok(Some(s)) = ports.state.receive() {
@@ -156,8 +176,9 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
     // to the restarted controller's resume the drives held zero.
     let events = balbot_records::files::read_events(&out.join(balbot_records::files::EVENTS_CSV)).unwrap();
     let intruder = events.iter().find(|e| e.event == "intruder").expect("an intruder event");
-    let entered = events.iter().find(|e| e.event == "safe-mode-entered").unwrap().tick;
-    let left = events.iter().find(|e| e.event == "safe-mode-left").unwrap().tick;
+    // The safe-mode interval the intrusion fell in (a busy machine may add others).
+    let entered = events.iter().rev().find(|e| e.event == "safe-mode-entered" && e.tick <= intruder.tick).unwrap().tick;
+    let left = events.iter().find(|e| e.event == "safe-mode-left" && e.tick > intruder.tick).unwrap().tick;
     assert!(entered <= intruder.tick && intruder.tick < left, "the intrusion fell in safe mode: {events:?}");
     let rows = balbot_records::trajectory::read_csv(&out.join(balbot_records::files::TRAJECTORY_CSV)).unwrap();
     let period_s = 1e-3;
@@ -188,28 +209,8 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
 /// none, serves the plant the launcher restarts, and the run exits 3.
 #[test]
 fn a_foreign_state_publisher_after_the_plants_death_is_never_answered() {
-    let inst = common::unique_instance("fake-plant");
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let run = common::spawn(
-        "balbot",
-        &["run", "balance-body", "--duration", "8", "--instance", &inst, "--out", out.to_str().unwrap()],
-    );
-    assert!(common::Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
-    let launcher = run.id() as i32;
-    let plant = common::pid_of("balbot-plant", &inst).expect("the plant runs");
-    balbot_harness::child::signal_pid(launcher, libc::SIGSTOP);
-    balbot_harness::child::signal_pid(plant, libc::SIGKILL);
-
-    let names = ServiceNames::new(&inst).unwrap();
-    let start = std::time::Instant::now();
-    let ports = loop {
-        match balbot_wire::ports::PlantPorts::open("fake-plant", &names) {
-            Ok(p) => break p,
-            Err(_) if start.elapsed() < Duration::from_secs(10) => std::thread::sleep(Duration::from_millis(1)),
-            Err(e) => panic!("the dead plant's slot never came free: {e}"),
-        }
-    };
+    let Halted { run, dir: _dir, out, launcher, names } = halted_after_death("fake-plant", "balbot-plant");
+    let ports = take_slot(|| balbot_wire::ports::PlantPorts::open("fake-plant", &names));
     let (mut published, mut answered) = (0u64, 0u64);
     for seq in 0..300u64 {
         let state = StateSample {
@@ -239,6 +240,7 @@ fn a_foreign_state_publisher_after_the_plants_death_is_never_answered() {
     let ctrl: balbot_controller::output::ControllerStatsFile =
         common::read_toml(&out.join(balbot_controller::output::STATS_TOML));
     assert!(ctrl.stats.intruder_states > 0 && ctrl.stats.intruder_states <= published, "{:?}", ctrl.stats);
-    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
-    assert!(plant.stats.counters.safe_mode_exits >= 1, "the restarted plant was served: {:?}", plant.stats.counters);
+    let restarted = out.join("sessions/plant-1").join(balbot_records::files::STATS_TOML);
+    let plant = balbot_records::files::PlantStatsFile::read(&restarted).expect("the launcher restarted the plant");
+    assert!(plant.stats.counters.answered_in_time > 100, "the restarted plant was served: {:?}", plant.stats.counters);
 }

@@ -389,3 +389,64 @@ fn bad_motion_tables_and_scripts_are_refused_by_file_and_key() {
         refused(&["drive", "--script", &path, "--scenario", &target, "--instance", "never-started"], &[file, key]);
     }
 }
+
+/// A foreign commander holds the commander slot and drives the robot at
+/// 0.2 m/s, keeping its goal alive: `balbot stop` stops it anyway, shaped,
+/// and it holds within 5 cm of where it stopped while the foreign
+/// commander goes on sending (its commands are no longer obeyed).
+#[test]
+fn balbot_stop_stops_and_holds_a_robot_a_foreign_commander_drives() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write(dir.path(), "target.toml", &HOLD_FOR_DRIVE.replace("duration_s = 6.0", "duration_s = 9.0"));
+    let inst = common::unique_instance("opstop");
+    let out = dir.path().join("run");
+    let run = common::spawn("balbot", &["run", &scenario, "--rt", "--instance", &inst, "--out", out.to_str().unwrap()]);
+    let mut tick = common::Tick::attach(&inst);
+    assert!(common::wait_until(Duration::from_secs(20), || tick.poll().is_some()), "the robot runs");
+    let names = balbot_wire::services::ServiceNames::new(&inst).unwrap();
+    let commander = balbot_wire::ports::CommanderPorts::open("foreign-commander", &names).unwrap();
+    let drive = balbot_model::Goal::Velocity { v_m_s: 0.2, omega_rad_s: 0.0 };
+    let mut seq = 0;
+    let mut send = |seq: &mut u64| {
+        *seq += 1;
+        commander.command.send_copy(balbot::drive::link::command(&drive, *seq, 0)).unwrap();
+    };
+    let mut stop_at = None;
+    let started = std::time::Instant::now();
+    while started.elapsed() < Duration::from_secs(60) {
+        send(&mut seq);
+        let Some(s) = tick.poll() else { continue };
+        let t = s.plant_time_s();
+        if stop_at.is_none() && t > 3.0 {
+            let o = balbot(&["stop", "--instance", &inst]);
+            assert_ok("balbot stop", &o);
+            println!("{}", String::from_utf8_lossy(&o.stdout).trim());
+            stop_at = Some(t);
+        }
+        if s.has(balbot_wire::state_flags::FINAL) || t > 8.5 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    drop(commander);
+    common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
+    let stop_s = stop_at.expect("the stop was sent");
+    let rows = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
+    let drove = rows.iter().filter(|r| r.t < stop_s).filter_map(|r| r.v_ref).fold(0.0, f64::max);
+    assert!(drove > 0.19, "the foreign commander drove the robot: v_ref up to {drove} m/s");
+    // Braking from 0.2 m/s within the envelope and the lean filter's settling, as for the deadman.
+    let stopped_by = stop_s + 1.5;
+    let stop = rows.iter().find(|r| r.t >= stopped_by).unwrap();
+    let (x_stop, y_stop) = (stop.x_ref.unwrap(), stop.y_ref.unwrap());
+    assert!(stop.v_ref.unwrap().abs() < 5e-3, "the reference has stopped by {stopped_by:.2} s: {:?}", stop.v_ref);
+    let worst =
+        rows.iter().filter(|r| r.t >= stopped_by).map(|r| (r.x - x_stop).hypot(r.y - y_stop)).fold(0.0, f64::max);
+    let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
+    println!(
+        "stopped at plant time {stop_s:.2} s with the foreign commander sending ({} of its commands dropped); held within {worst:.4} m",
+        ctrl.stats.revoked_commands
+    );
+    assert!(worst < 0.05, "held within {worst} m of where it stopped");
+    assert_eq!(ctrl.stats.counters.operator_stops, 1);
+    assert!(ctrl.stats.revoked_commands > 10, "the foreign commander kept sending and was not obeyed");
+}

@@ -133,6 +133,16 @@ impl Controller {
         }
     }
 
+    /// The operator's stop: the outer loops stop where their reference gets
+    /// to (shaped by their limits) and hold; a pendulum reference becomes
+    /// upright (α_d = 0), which the law reaches by its own dynamics.
+    pub fn stop(&mut self) {
+        match &mut self.source {
+            Source::Motion(m) => m.stop(),
+            Source::Waveform(w) => *w = Waveform::Constant { value: 0.0 },
+        }
+    }
+
     /// Forget η_r only: the next valid state re-initialises it, while the
     /// outer loops keep their goal, reference and learnt bias (a brief
     /// safe mode, after which the robot should hold the same place).

@@ -35,6 +35,8 @@ balbot_runtime::counters! {
         sum commands_rejected: u64,
         /// ... and the deadman's stops (a commander gone silent).
         sum deadman_stops: u64,
+        /// Operator stops taken (`balbot stop`, the stop service, SIGUSR2).
+        sum operator_stops: u64,
         /// Stretches of more than `state_timeout_periods` without a state.
         sum outages: u64,
         /// Longest gap between two states across an outage [ns].

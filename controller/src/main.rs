@@ -55,6 +55,10 @@ fn run(args: ControllerArgs) -> Result<()> {
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, std::sync::Arc::clone(&consent))
         .context("installing SIGUSR1")?;
     lp.set_consent_flag(consent);
+    let stop_request = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR2, std::sync::Arc::clone(&stop_request))
+        .context("installing SIGUSR2")?;
+    lp.set_stop_flag(stop_request);
     lp.stats.rss_start_kb = rss_kb();
     let result = lp.run(&stop);
     lp.stats.rss_end_kb = rss_kb();

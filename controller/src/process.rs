@@ -24,10 +24,11 @@ use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{ControllerPorts, PortError};
-use balbot_wire::services::CommandService;
 use balbot_wire::services::ServiceNames;
+use balbot_wire::services::{CommandService, EventService};
 use balbot_wire::wait::EventWait;
 use balbot_wire::{state_flags, MotionCommand, TorqueCommand};
+use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::NotifierNotifyError;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
@@ -99,6 +100,9 @@ pub struct ControllerStats {
     /// The plant the controller paired with last (its process).
     #[serde(default)]
     pub paired_pid: Option<i32>,
+    /// Commands from a commander the operator's stop revoked (dropped).
+    #[serde(default)]
+    pub revoked_commands: u64,
     pub counters: ControllerCounters,
 }
 
@@ -110,6 +114,7 @@ impl ControllerStats {
         self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
         self.intruder_states += later.intruder_states;
+        self.revoked_commands += later.revoked_commands;
         self.paired_pid = later.paired_pid.or(self.paired_pid);
     }
 }
@@ -147,6 +152,13 @@ pub struct ControllerLoop {
     parent_pid: i32,
     /// An intrusion is going on (told once, on its first state).
     intrusion: bool,
+    /// The operator's stop: its event, and a flag (SIGUSR2) for when no
+    /// notifier slot is free.
+    stop_listener: Listener<ipc::Service>,
+    _stop_service: EventService,
+    stop_flag: Option<std::sync::Arc<AtomicBool>>,
+    /// The commander that drove when the operator stopped: no longer obeyed.
+    revoked: Option<u128>,
 }
 
 /// A commander already connected gets to hand over what it has (a
@@ -215,6 +227,12 @@ impl ControllerLoop {
         };
         let ports = ControllerPorts::open("controller", &cfg.names)?;
         let pair = cfg.pair;
+        let stop_service =
+            balbot_wire::services::stop_service(&ports.services.node, &cfg.names).map_err(PortError::from)?;
+        let stop_listener = stop_service
+            .listener_builder()
+            .create()
+            .map_err(|e| PortError::Port { what: "stop listener", detail: format!("{e:?}") })?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         Ok(Self {
             cfg,
@@ -233,6 +251,10 @@ impl ControllerLoop {
             // SAFETY: getppid cannot fail.
             parent_pid: unsafe { libc::getppid() },
             intrusion: false,
+            stop_listener,
+            _stop_service: stop_service,
+            stop_flag: None,
+            revoked: None,
         })
     }
 
@@ -330,11 +352,16 @@ impl ControllerLoop {
             return Ok(Some(Served::Ignored));
         }
         self.intrusion = false;
+        self.take_stop_request();
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
         let subscriber = self.commands.as_ref().map(|c| &c.subscriber);
-        let next_command = || match subscriber.map(|s| s.receive()) {
-            Some(Ok(Some(c))) => Some(*c),
-            _ => None,
+        let (revoked, dropped) = (self.revoked, &mut self.stats.revoked_commands);
+        let next_command = || loop {
+            match subscriber.map(|s| s.receive()) {
+                Some(Ok(Some(c))) if revoked == Some(c.origin().value()) => *dropped += 1,
+                Some(Ok(Some(c))) => return Some(*c),
+                _ => return None,
+            }
         };
         let answer = self.core.on_state(receive_ns, origin.value(), &sample, next_command);
         let compute_ns = monotonic_ns().saturating_sub(receive_ns);
@@ -368,6 +395,25 @@ impl ControllerLoop {
             self.stats.paired_pid = candidate.pid;
         }
         paired
+    }
+
+    /// An operator's stop, by event or by signal: the core stops at this
+    /// state; the commander driving now is no longer obeyed (a new one,
+    /// once its process is gone and the slot free, may drive again).
+    fn take_stop_request(&mut self) {
+        let mut asked = self.stop_flag.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed));
+        // Drain every notification (a flood costs one call, not one per event).
+        let _ = self.stop_listener.try_wait(|_| asked = true);
+        if asked {
+            self.core.request_stop();
+            let commander = self.commands.as_ref().and_then(|c| balbot_wire::ports::first_publisher(&c._service));
+            self.revoked = commander.map(|p| p.id).or(self.revoked);
+        }
+    }
+
+    /// A flag (set by SIGUSR2): the operator's stop when no notifier is free.
+    pub fn set_stop_flag(&mut self, flag: std::sync::Arc<AtomicBool>) {
+        self.stop_flag = Some(flag);
     }
 
     /// A flag (set by SIGUSR1): the operator's word to pair with the next plant.

@@ -75,6 +75,8 @@ pub enum ControllerEvent {
     CommandRejected { seq: u64, why: Rejection, count: u64 },
     /// The commander went silent: the robot stops and holds.
     Deadman { plant_time_ns: u64, count: u64 },
+    /// The operator stopped the robot at plant time `plant_time_ns`.
+    OperatorStop { plant_time_ns: u64 },
     /// States from a publisher the controller is not paired with (its
     /// process `pid`, 0 unknown): never answered. Told once per intrusion.
     Intruder { pid: i32 },
@@ -107,6 +109,11 @@ impl ControllerEvent {
             ControllerEvent::NewSession { count } => {
                 Some(format!("a new plant publishes states (session {count}): η_r restarts from its state"))
             }
+            ControllerEvent::OperatorStop { plant_time_ns } => Some(format!(
+                "operator's stop at plant time {:.3} s: stopping and holding; the commander that drove is \
+                 no longer obeyed",
+                balbot_wire::ns_to_s(plant_time_ns)
+            )),
             ControllerEvent::Intruder { pid } => {
                 Some(format!("states from a publisher this controller is not paired with (pid {pid}): not answered"))
             }
@@ -128,6 +135,8 @@ pub struct ControllerTick {
     /// The last trusted state was a lockstep one: no clock, so no outage.
     lockstep: bool,
     in_outage: bool,
+    /// The operator asked for a stop, taken at the next accepted state.
+    stop_requested: bool,
     outbox: Outbox<ControllerEvent, OUTBOX>,
 }
 
@@ -145,6 +154,7 @@ impl ControllerTick {
             last_period_ns: 0,
             lockstep: false,
             in_outage: false,
+            stop_requested: false,
             outbox: Outbox::default(),
         }
     }
@@ -160,6 +170,13 @@ impl ControllerTick {
     /// For the driver's own counters (the event ring's drops, a stop).
     pub fn counters_mut(&mut self) -> &mut ControllerCounters {
         &mut self.counters
+    }
+
+    /// The operator's stop: at the next accepted state the robot stops
+    /// (shaped) and holds. It can only stop: goals waiting are dropped, and
+    /// nothing here moves the robot.
+    pub fn request_stop(&mut self) {
+        self.stop_requested = true;
     }
 
     /// The outer loops run: motion commands are taken.
@@ -293,6 +310,11 @@ impl ControllerTick {
             Screening::Accept => {
                 let state = RobotState::from_arrays(&sample.q, &sample.eta, sample.alpha_dot);
                 self.take_commands(sample, receive_ns, commands);
+                if core::mem::take(&mut self.stop_requested) {
+                    self.controller.stop();
+                    self.counters.operator_stops += 1;
+                    self.emit(ControllerEvent::OperatorStop { plant_time_ns: sample.plant_time_ns });
+                }
                 self.controller.step(&state, sample.plant_time_s())
             }
             Screening::Down => {

@@ -122,7 +122,7 @@ pub struct PublisherInfo {
 
 /// The first publisher a service lists (balbot's have at most one); walks
 /// the service's shared memory, no allocation.
-fn first_publisher<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+pub fn first_publisher<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     service: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
 ) -> Option<PublisherInfo> {
     let mut found = None;

@@ -138,6 +138,9 @@ pub struct ServiceNames {
     pub torque_ready: String,
     /// `balbot/<instance>/command`: [`MotionCommand`]s, commander → controller.
     pub command: String,
+    /// `balbot/<instance>/stop`: the operator's stop (an event; the
+    /// controller listens, anyone may notify).
+    pub stop: String,
     /// `balbot/<instance>/stats/plant`: the plant's [`StatsSample`]s at 10 Hz.
     pub stats_plant: String,
     /// `balbot/<instance>/stats/controller`: the controller's.
@@ -161,6 +164,7 @@ impl ServiceNames {
             state_ready: format!("{base}/state/ready"),
             torque_ready: format!("{base}/torque/ready"),
             command: format!("{base}/command"),
+            stop: format!("{base}/stop"),
             stats_plant: format!("{base}/stats/plant"),
             stats_controller: format!("{base}/stats/controller"),
         })
@@ -275,6 +279,22 @@ pub fn event_service(node: &Node<ipc::Service>, name: &str) -> Result<EventServi
             };
             ServiceError::Setup { service: name.to_string(), detail }
         })
+}
+
+/// Notifiers the stop service admits: every operator tool that may want to
+/// stop the robot at once (a slot a squatter holds is one less, and
+/// `balbot stop` falls back to a signal).
+pub const STOP_NOTIFIERS: usize = 16;
+
+/// Open (or create) the operator's stop event.
+pub fn stop_service(node: &Node<ipc::Service>, names: &ServiceNames) -> Result<EventService, ServiceError> {
+    node.service_builder(&service_name(&names.stop)?)
+        .event()
+        .max_notifiers(STOP_NOTIFIERS)
+        .max_listeners(MAX_LISTENERS)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|e| ServiceError::Setup { service: names.stop.clone(), detail: format!("{e:?}") })
 }
 
 /// A node for one balbot process. Signal handling stays with the process
