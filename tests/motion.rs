@@ -407,7 +407,7 @@ fn balbot_stop_stops_and_holds_a_robot_a_foreign_commander_drives() {
     let commander = balbot_wire::ports::CommanderPorts::open("foreign-commander", &names).unwrap();
     let drive = balbot_model::Goal::Velocity { v_m_s: 0.2, omega_rad_s: 0.0 };
     let mut seq = 0;
-    let mut send = |seq: &mut u64| {
+    let send = |seq: &mut u64| {
         *seq += 1;
         commander.command.send_copy(balbot::drive::link::command(&drive, *seq, 0)).unwrap();
     };
