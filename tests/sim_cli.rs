@@ -135,6 +135,11 @@ fn unbounded_or_misshapen_inputs_are_refused_by_name() {
         std::fs::write(&p, good.replace("k_m = [50.0, 50.0]", &format!("k_m = {k_m}"))).unwrap();
         expect_error(&p, &[name, "controller.gains.k_m", "expected 2 numbers"]);
     }
+    // A command at 1e300 s would be waited for for ever.
+    let p = dir.path().join("late.toml");
+    let hold = balbot_model::builtin::scenario_text("velocity-steps").unwrap();
+    std::fs::write(&p, hold.replace("at_s = 2.0", "at_s = 1e300")).unwrap();
+    expect_error(&p, &["late.toml", "motion.commands[0].at_s", "a year"]);
     // A recording is never overwritten unasked.
     let existing = dir.path().join("kept.mcap");
     std::fs::write(&existing, b"precious").unwrap();

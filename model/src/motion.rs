@@ -123,6 +123,10 @@ pub struct DriveScript {
     pub commands: Vec<TimedCommand>,
 }
 
+/// The latest plant time a command may start at [s]: a year. Beyond it
+/// is a typo (or 1e300), and a script would wait for it for ever.
+pub const MAX_COMMAND_TIME_S: f64 = 365.0 * 86_400.0;
+
 /// Check a command list: in time order, each entry one kind, finite, within `limits`.
 pub fn validate_commands(
     origin: &str,
@@ -134,8 +138,12 @@ pub fn validate_commands(
     for (i, c) in commands.iter().enumerate() {
         let k = |f: &str| format!("{key}[{i}].{f}");
         finite(origin, &k("at_s"), c.at_s)?;
-        if c.at_s < 0.0 {
-            return Err(ConfigError::new(origin, k("at_s"), format!("must be >= 0, got {}", c.at_s)));
+        if !(0.0..=MAX_COMMAND_TIME_S).contains(&c.at_s) {
+            return Err(ConfigError::new(
+                origin,
+                k("at_s"),
+                format!("must be in [0, {MAX_COMMAND_TIME_S:e}] s (a year), got {}", c.at_s),
+            ));
         }
         if c.at_s < last {
             return Err(ConfigError::new(
