@@ -3,7 +3,7 @@
 //! merge), its counters as TOML and a latency table, written after the loop.
 
 use crate::process::{ControllerEvent, ControllerLatency, ControllerStats, EVENT_RING_CAPACITY};
-use balbot_runtime::latency::{table, Latency, StatsFile};
+use balbot_runtime::latency::{table, write_after_loop, Latency, RunFiles, StatsFile};
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::io::{self, Write};
 use std::path::Path;
@@ -60,14 +60,6 @@ pub fn latency_table(latency: &ControllerLatency) -> String {
 }
 
 pub fn write_all(dir: &Path, stats: &ControllerStats, latency: &ControllerLatency, rt: &str) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let hists = histograms(latency);
-    for (_, file, hist) in &hists {
-        hist.write_hgrm(&dir.join(file))?;
-        hist.write_hdr(&dir.join(file).with_extension("hdr"))?;
-    }
-    let named: Vec<(&str, &Latency)> = hists.iter().map(|(n, _, h)| (*n, *h)).collect();
-    ControllerStatsFile::new(rt, stats.clone(), &named).write(&dir.join(STATS_TOML))?;
-    std::fs::write(dir.join(REPORT_TXT), latency_table(latency))?;
-    Ok(())
+    let files = RunFiles { stats_toml: STATS_TOML, report_txt: REPORT_TXT };
+    write_after_loop(dir, files, rt, stats.clone(), &histograms(latency), &latency_table(latency))
 }

@@ -4,7 +4,7 @@
 //! [`crate::recorder::Recorder`]'s.
 
 use crate::process::{PlantLatency, PlantStats};
-use balbot_runtime::latency::{table, Latency, StatsFile};
+use balbot_runtime::latency::{table, write_after_loop, Latency, RunFiles, StatsFile};
 use std::io;
 use std::path::Path;
 
@@ -39,14 +39,6 @@ pub fn latency_table(latency: &PlantLatency) -> String {
 
 /// Histograms, counters and the latency table, after the loop.
 pub fn write_all(dir: &Path, stats: &PlantStats, latency: &PlantLatency, rt: &str) -> io::Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let hists = histograms(latency);
-    for (_, file, hist) in &hists {
-        hist.write_hgrm(&dir.join(file))?;
-        hist.write_hdr(&dir.join(file).with_extension("hdr"))?;
-    }
-    let named: Vec<(&str, &Latency)> = hists.iter().map(|(n, _, h)| (*n, *h)).collect();
-    PlantStatsFile::new(rt, stats.clone(), &named).write(&dir.join(STATS_TOML))?;
-    std::fs::write(dir.join(REPORT_TXT), latency_table(latency))?;
-    Ok(())
+    let files = RunFiles { stats_toml: STATS_TOML, report_txt: REPORT_TXT };
+    write_after_loop(dir, files, rt, stats.clone(), &histograms(latency), &latency_table(latency))
 }

@@ -238,6 +238,34 @@ fn us(ns: u64) -> String {
 }
 
 /// A fixed-width table of percentiles in µs, one row per histogram.
+/// Where a process's after-loop files go, by name.
+#[derive(Debug, Clone, Copy)]
+pub struct RunFiles<'a> {
+    pub stats_toml: &'a str,
+    pub report_txt: &'a str,
+}
+
+/// What a process writes after its loop, into `dir`: each histogram
+/// (name, file, histogram) as `.hgrm` to read and `.hdr` to merge, the
+/// stats file with their percentiles, and the latency table.
+pub fn write_after_loop<S: serde::Serialize + serde::de::DeserializeOwned>(
+    dir: &Path,
+    files: RunFiles,
+    rt: &str,
+    stats: S,
+    histograms: &[(&str, &str, &Latency)],
+    latency_table: &str,
+) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    for (_, file, hist) in histograms {
+        hist.write_hgrm(&dir.join(file))?;
+        hist.write_hdr(&dir.join(file).with_extension("hdr"))?;
+    }
+    let named: Vec<(&str, &Latency)> = histograms.iter().map(|(n, _, h)| (*n, *h)).collect();
+    StatsFile::new(rt, stats, &named).write(&dir.join(files.stats_toml))?;
+    std::fs::write(dir.join(files.report_txt), latency_table)
+}
+
 pub fn table(rows: &[(&str, Percentiles)]) -> String {
     let width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0).max(9);
     let mut out = format!(
