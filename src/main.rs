@@ -481,6 +481,13 @@ fn plot_file(file: &Path, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let name = file.file_stem().map_or("run".to_string(), |s| s.to_string_lossy().to_string());
     let drawn = plot::panels(out, &name, &rows)?;
+    if drawn.is_empty() {
+        anyhow::bail!(
+            "{}: {} rows, but nothing to draw (no closed-loop e_alpha, no reference path)",
+            file.display(),
+            rows.len()
+        );
+    }
     balbot_runtime::say!("wrote {} to {}", drawn.join(", "), out.display());
     Ok(())
 }

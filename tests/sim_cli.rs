@@ -140,6 +140,13 @@ fn unbounded_or_misshapen_inputs_are_refused_by_name() {
     let hold = balbot_model::builtin::scenario_text("velocity-steps").unwrap();
     std::fs::write(&p, hold.replace("at_s = 2.0", "at_s = 1e300")).unwrap();
     expect_error(&p, &["late.toml", "motion.commands[0].at_s", "a year"]);
+    // A plot that would draw nothing says so: an open-loop run has no e_alpha.
+    let open = dir.path().join("open");
+    assert!(balbot(&["sim", "open-loop-yaw", "--out", open.to_str().unwrap()]).status.success());
+    let traj = open.join("trajectory.csv");
+    let o = balbot(&["plot", traj.to_str().unwrap(), "--out", dir.path().join("plots").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nothing to draw"));
     // A recording is never overwritten unasked.
     let existing = dir.path().join("kept.mcap");
     std::fs::write(&existing, b"precious").unwrap();
