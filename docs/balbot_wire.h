@@ -25,6 +25,12 @@
 /* Versioned apart from the plant's wire (a commander is not an adapter). */
 #define BALBOT_COMMAND_TYPE_NAME "balbot::MotionCommand::v1"
 
+/* The attribute every balbot sample service is created with and required on
+ * open (key = value); a service without it, or with more than one publisher
+ * slot, is not balbot's and must be refused (docs/wire.md, Services). */
+#define BALBOT_WIRE_ATTRIBUTE_KEY "balbot.wire"
+#define BALBOT_WIRE_ATTRIBUTE_VALUE "1"
+
 /* balbot_state_sample.applied_seq before any command, and in safe mode. */
 #define BALBOT_NO_COMMAND UINT64_MAX
 /* A time stamp this far past the receiver's clock is from the future [ns]. */

@@ -4,6 +4,7 @@
 //! name and every constant, and each must equal Rust's. The comparison is shown to catch a changed field width
 //! that keeps every offset (a `float alpha_dot`, padded) by its own negative case.
 
+use balbot_wire::services::{WIRE_ATTRIBUTE_KEY, WIRE_ATTRIBUTE_VALUE};
 use balbot_wire::{
     command_flags, drive_status, motion_mode, state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand,
     COMMAND_TYPE_NAME, FUTURE_TOLERANCE_NS, NO_COMMAND, STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,
@@ -112,7 +113,8 @@ fn program() -> String {
          printf(\"torque.size %zu\\ntorque.align %zu\\n\", sizeof(balbot_torque_command), alignof(balbot_torque_command));\n\
          printf(\"command.size %zu\\ncommand.align %zu\\n\", sizeof(balbot_motion_command), alignof(balbot_motion_command));\n\
          printf(\"state_type %s\\ntorque_type %s\\ncommand_type %s\\n\", BALBOT_STATE_TYPE_NAME, BALBOT_TORQUE_TYPE_NAME, \
-         BALBOT_COMMAND_TYPE_NAME);\n",
+         BALBOT_COMMAND_TYPE_NAME);\n\
+         printf(\"attribute %s=%s\\n\", BALBOT_WIRE_ATTRIBUTE_KEY, BALBOT_WIRE_ATTRIBUTE_VALUE);\n",
     );
     for (name, _, _) in rust_fields() {
         let (t, f) = name.split_once('.').unwrap();
@@ -161,6 +163,7 @@ fn mismatches(header: &str) -> Vec<String> {
     expect("state_type", STATE_TYPE_NAME.to_string());
     expect("torque_type", TORQUE_TYPE_NAME.to_string());
     expect("command_type", COMMAND_TYPE_NAME.to_string());
+    expect("attribute", format!("{WIRE_ATTRIBUTE_KEY}={WIRE_ATTRIBUTE_VALUE}"));
     for (name, offset, size) in rust_fields() {
         expect(name, format!("{offset} {size}"));
     }
