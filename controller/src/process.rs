@@ -18,7 +18,7 @@ use crate::tick::{ControllerRules, ControllerTick};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
-use balbot_runtime::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
+use balbot_runtime::pairing::{PairRule, Peer, Verdict as PairVerdict};
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
@@ -145,11 +145,10 @@ pub struct ControllerLoop {
     commands: Option<Commands>,
     /// Per-state timings to the stats service's writer.
     stats_sink: RecordSink<TickTiming>,
-    pairing: Pairing,
+    /// Which plant the controller serves.
+    peer: Peer,
     /// The operator's word (SIGUSR1) to pair with the next plant.
     consent: Option<std::sync::Arc<AtomicBool>>,
-    /// The controller's own parent: its siblings pair under `PairRule::Siblings`.
-    parent_pid: i32,
     /// An intrusion is going on (told once, on its first state).
     intrusion: bool,
     /// The operator's stop: its event, and a flag (SIGUSR2) for when no
@@ -246,10 +245,8 @@ impl ControllerLoop {
             event_wait: EventWait::calibrated(),
             commands,
             stats_sink: RecordSink::discard(64)?,
-            pairing: Pairing::new(pair),
+            peer: Peer::new(pair),
             consent: None,
-            // SAFETY: getppid cannot fail.
-            parent_pid: unsafe { libc::getppid() },
             intrusion: false,
             stop_listener,
             _stop_service: stop_service,
@@ -342,14 +339,15 @@ impl ControllerLoop {
             Err(e) => return Err(ControllerError::Receive(e)),
         };
         let receive_ns = monotonic_ns();
-        if self.pairing.judge(origin.value()) == PairVerdict::Intruder && !self.offer_pairing(origin.value()) {
-            self.stats.intruder_states += 1;
-            if !self.intrusion {
-                self.intrusion = true;
-                let pid = self.ports.services.state_publisher().and_then(|p| p.pid).unwrap_or(0);
-                self.events.push(ControllerEvent::Intruder { pid });
+        if self.peer.judge(origin.value()) == PairVerdict::Intruder {
+            if let Err(pid) = self.offer_pairing(origin.value(), receive_ns, sample.period_ns) {
+                self.stats.intruder_states += 1;
+                if !self.intrusion {
+                    self.intrusion = true;
+                    self.events.push(ControllerEvent::Intruder { pid });
+                }
+                return Ok(Some(Served::Ignored));
             }
-            return Ok(Some(Served::Ignored));
         }
         self.intrusion = false;
         self.take_stop_request();
@@ -380,21 +378,22 @@ impl ControllerLoop {
 
     /// A state from `origin`, not the paired plant's: pair with it when
     /// nobody is paired yet or the paired plant is gone, and the rule lets
-    /// it (an intruder's states cost this check each: a plant's rate).
-    fn offer_pairing(&mut self, origin: u128) -> bool {
-        let Some(candidate) = self.ports.services.state_publisher().filter(|p| p.id == origin) else {
-            return false;
-        };
-        let present = self.pairing.pinned().is_some_and(|p| self.ports.services.has_state_publisher(p.id));
+    /// it (at most once per `period_ns`, the state's own); otherwise the
+    /// process behind it, for the intruder's record (0: unknown).
+    fn offer_pairing(&mut self, origin: u128, now_ns: u64, period_ns: u64) -> Result<(), i32> {
+        let services = &self.ports.services;
+        let listed = services.state_publisher();
         let consent = self.consent.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
-        let paired = self.pairing.offer(Newcomer::of(candidate, self.parent_pid), present, consent);
-        if paired {
-            if let Some(f) = &self.consent {
-                f.store(false, Ordering::Relaxed);
+        match self.peer.offer(origin, listed, now_ns, period_ns, |id| services.has_state_publisher(id), consent) {
+            Some(paired) => {
+                if let Some(f) = &self.consent {
+                    f.store(false, Ordering::Relaxed);
+                }
+                self.stats.paired_pid = paired.pid;
+                Ok(())
             }
-            self.stats.paired_pid = candidate.pid;
+            None => Err(listed.filter(|p| p.id == origin).and_then(|p| p.pid).unwrap_or(0)),
         }
-        paired
     }
 
     /// An operator's stop, by event or by signal: the core stops at this

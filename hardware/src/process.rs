@@ -25,12 +25,11 @@ use crate::timeline::Cue;
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
-use balbot_runtime::pairing::{Newcomer, PairRule, Pairing, Verdict as PairVerdict};
+use balbot_runtime::pairing::{PairRule, Peer, Verdict as PairVerdict};
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
-use balbot_wire::ports::PublisherInfo;
 use balbot_wire::ports::{PlantPorts, PortError};
 use balbot_wire::services::ServiceNames;
 use balbot_wire::wait::{self, EventWait};
@@ -181,13 +180,10 @@ pub struct PlantLoop<B: Backend> {
     event_wait: EventWait,
     /// This tick's latencies, for the stats service.
     tick_timing: TickTiming,
-    pairing: Pairing,
+    /// Which controller the plant obeys.
+    peer: Peer,
     /// The operator re-armed (SIGUSR1) since the last pairing.
     operator_consent: bool,
-    /// The plant's own parent, whose children pair under `PairRule::Siblings`.
-    parent_pid: i32,
-    /// When a newcomer was last considered [ns]: at most once a period.
-    last_offer_ns: u64,
 }
 
 impl<B: Backend> PlantLoop<B> {
@@ -215,11 +211,8 @@ impl<B: Backend> PlantLoop<B> {
             rearm: None,
             event_wait: EventWait::calibrated(),
             tick_timing: TickTiming::default(),
-            pairing: Pairing::new(cfg_pair),
+            peer: Peer::new(cfg_pair),
             operator_consent: false,
-            // SAFETY: getppid cannot fail.
-            parent_pid: unsafe { libc::getppid() },
-            last_offer_ns: 0,
         })
     }
 
@@ -245,7 +238,7 @@ impl<B: Backend> PlantLoop<B> {
         let mut refused = None;
         loop {
             if let Some(p) = self.ports.services.torque_publisher() {
-                if self.pairing.offer(self.newcomer(p), false, false) {
+                if self.peer.connect(p) {
                     self.stats.paired_pid = p.pid;
                     return Ok(());
                 }
@@ -269,36 +262,24 @@ impl<B: Backend> PlantLoop<B> {
         }
     }
 
-    /// A torque publisher as the pairing rule sees it.
-    fn newcomer(&self, publisher: PublisherInfo) -> Newcomer {
-        Newcomer::of(publisher, self.parent_pid)
-    }
-
-    /// A sample from `origin`, not the paired controller: pair with it if
-    /// the paired one is gone and the rule lets it (considered at most once
-    /// a period, so a flood costs a compare per sample).
-    fn offer_pairing(&mut self, origin: u128, now_ns: u64) -> bool {
-        if now_ns.saturating_sub(self.last_offer_ns) < self.cfg.tick.period_ns {
-            return false;
+    /// A sample from `origin`, not the paired controller's: pair with it
+    /// if the paired one is gone and the rule lets it (at most once a
+    /// period); otherwise the process behind it, for the intruder's record
+    /// (0: unknown).
+    fn offer_pairing(&mut self, origin: u128, now_ns: u64) -> Result<(), i32> {
+        let services = &self.ports.services;
+        let listed = services.torque_publisher();
+        let period_ns = self.cfg.tick.period_ns;
+        let consent = self.operator_consent;
+        match self.peer.offer(origin, listed, now_ns, period_ns, |id| services.has_torque_publisher(id), consent) {
+            Some(paired) => {
+                self.operator_consent = false;
+                self.stats.paired_pid = paired.pid;
+                self.stats.repairs = self.peer.repairs();
+                Ok(())
+            }
+            None => Err(listed.filter(|p| p.id == origin).and_then(|p| p.pid).unwrap_or(0)),
         }
-        self.last_offer_ns = now_ns;
-        let Some(pinned) = self.pairing.pinned() else { return false };
-        let present = self.ports.services.has_torque_publisher(pinned.id);
-        let Some(candidate) = self.ports.services.torque_publisher().filter(|p| p.id == origin) else {
-            return false;
-        };
-        let paired = self.pairing.offer(self.newcomer(candidate), present, self.operator_consent);
-        if paired {
-            self.operator_consent = false;
-            self.stats.paired_pid = candidate.pid;
-            self.stats.repairs = self.pairing.repairs();
-        }
-        paired
-    }
-
-    /// The process behind publisher `origin`, when it is the one on the service (0: unknown).
-    fn publisher_pid(&self, origin: u128) -> i32 {
-        self.ports.services.torque_publisher().filter(|p| p.id == origin).and_then(|p| p.pid).unwrap_or(0)
     }
 
     /// The whole run: wait for a controller, tick to the end or until `stop`,
@@ -448,11 +429,12 @@ impl<B: Backend> PlantLoop<B> {
             let now = monotonic_ns();
             let origin = sample.origin().value();
             drop(sample);
-            if self.pairing.judge(origin) == PairVerdict::Intruder && !self.offer_pairing(origin, now) {
-                let pid = self.publisher_pid(origin);
-                self.cue(Cue::Intruder { pid });
-                self.core.on_intruder(pid);
-                continue;
+            if self.peer.judge(origin) == PairVerdict::Intruder {
+                if let Err(pid) = self.offer_pairing(origin, now) {
+                    self.cue(Cue::Intruder { pid });
+                    self.core.on_intruder(pid);
+                    continue;
+                }
             }
             self.cue(Cue::Torque {
                 now_ns: now,

@@ -108,6 +108,68 @@ impl Pairing {
     }
 }
 
+/// The pairing as a process drives it, plant and controller alike: the
+/// rule's state, this process's parent (whose children are siblings), and
+/// when a newcomer was last considered.
+#[derive(Debug, Clone, Copy)]
+pub struct Peer {
+    pairing: Pairing,
+    parent_pid: i32,
+    last_offer_ns: Option<u64>,
+}
+
+impl Peer {
+    pub fn new(rule: PairRule) -> Self {
+        // SAFETY: getppid cannot fail.
+        let parent_pid = unsafe { libc::getppid() };
+        Self { pairing: Pairing::new(rule), parent_pid, last_offer_ns: None }
+    }
+
+    pub fn judge(&self, id: u128) -> Verdict {
+        self.pairing.judge(id)
+    }
+
+    pub fn pinned(&self) -> Option<PublisherInfo> {
+        self.pairing.pinned()
+    }
+
+    pub fn repairs(&self) -> u64 {
+        self.pairing.repairs()
+    }
+
+    /// The peer connects: pair with `listed`, the service's publisher, if the rule lets it.
+    pub fn connect(&mut self, listed: PublisherInfo) -> bool {
+        self.pairing.offer(Newcomer::of(listed, self.parent_pid), false, false)
+    }
+
+    /// A sample from `origin`, which [`Self::judge`] called an intruder's:
+    /// pair with it when it is `listed` (the service's publisher now), the
+    /// pinned one is gone (`pinned_present` says) and the rule lets it
+    /// (`consent`: the operator's word). Considered at most once per
+    /// `interval_ns`, so a flood costs a compare per sample, and the
+    /// sibling check (a `/proc` read) only when it can matter. Returns the
+    /// newly paired publisher.
+    pub fn offer(
+        &mut self,
+        origin: u128,
+        listed: Option<PublisherInfo>,
+        now_ns: u64,
+        interval_ns: u64,
+        pinned_present: impl FnOnce(u128) -> bool,
+        consent: bool,
+    ) -> Option<PublisherInfo> {
+        if self.last_offer_ns.is_some_and(|t| now_ns.saturating_sub(t) < interval_ns) {
+            return None;
+        }
+        self.last_offer_ns = Some(now_ns);
+        let candidate = listed.filter(|p| p.id == origin)?;
+        if self.pairing.pinned().is_some_and(|p| pinned_present(p.id)) {
+            return None;
+        }
+        self.pairing.offer(Newcomer::of(candidate, self.parent_pid), false, consent).then_some(candidate)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

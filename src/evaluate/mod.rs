@@ -61,8 +61,12 @@ pub struct Evaluation {
 
 /// The cells whose e_α the report draws: each controller, the exact model.
 pub fn is_plotted(cell: &Cell) -> bool {
-    cell.mismatch == Mismatch::Body(0.0)
-        && matches!(cell.reference, Reference::Lean | Reference::Sine | Reference::Push | Reference::Tilt(0.3))
+    cell.mismatch == Mismatch::Body(0.0) && is_plotted_reference(&cell.reference)
+}
+
+/// The references whose e_α the report draws.
+pub fn is_plotted_reference(reference: &Reference) -> bool {
+    matches!(reference, Reference::Lean | Reference::Sine | Reference::Push | Reference::Tilt(0.3))
 }
 
 /// Run one cell.

@@ -87,10 +87,8 @@ impl Evaluation {
         best
     }
 
-    /// The largest body mismatch s (of the matrix's) such that at every
-    /// ±x ≤ s each reference the exact model brings through still succeeds;
-    /// Some(0) when even the smallest breaks one, None without body cells.
-    pub fn tolerated_mismatch(&self, c: ControllerKind, robot: Robot) -> Option<f64> {
+    /// The matrix's body mismatch levels |s| > 0, smallest first.
+    fn body_levels(&self) -> Vec<f64> {
         let mut levels: Vec<f64> = self
             .mismatches()
             .iter()
@@ -101,6 +99,13 @@ impl Evaluation {
             .collect();
         levels.sort_by(f64::total_cmp);
         levels.dedup();
+        levels
+    }
+
+    /// The largest body mismatch s (of the matrix's) such that at every
+    /// ±x ≤ s each reference the exact model brings through still succeeds;
+    /// Some(0) when even the smallest breaks one, None without body cells.
+    pub fn tolerated_mismatch(&self, c: ControllerKind, robot: Robot) -> Option<f64> {
         let holds = |m: Mismatch| {
             self.references().into_iter().all(|r| {
                 let exact = self.exact(c, r, robot).is_some_and(|o| o.metrics.success);
@@ -108,7 +113,7 @@ impl Evaluation {
             })
         };
         let mut best = Some(0.0);
-        for s in levels {
+        for s in self.body_levels() {
             if holds(Mismatch::Body(s)) && holds(Mismatch::Body(-s)) {
                 best = Some(s);
             } else {
@@ -175,16 +180,8 @@ fn write_cells(path: &Path, ev: &Evaluation) -> Result<()> {
 
 fn plots(out: &Path, ev: &Evaluation) -> Result<Vec<String>> {
     let mut files = Vec::new();
-    for reference in ev.references() {
-        let probe = super::matrix::Cell {
-            controller: ControllerKind::Paper,
-            reference,
-            robot: Robot::NxtIdeal,
-            mismatch: EXACT,
-        };
-        if super::is_plotted(&probe) {
-            files.push(e_alpha_plot(out, ev, reference)?);
-        }
+    for reference in ev.references().into_iter().filter(super::is_plotted_reference) {
+        files.push(e_alpha_plot(out, ev, reference)?);
     }
     files.push(success_plot(out, ev)?);
     Ok(files)
@@ -461,14 +458,7 @@ fn verdict(s: &mut String, ev: &Evaluation) {
     let tolerated: Vec<String> = Robot::ALL
         .iter()
         .map(|&r| {
-            let smallest = ev
-                .mismatches()
-                .iter()
-                .filter_map(|m| match m {
-                    Mismatch::Body(s) if *s != 0.0 => Some(s.abs()),
-                    _ => None,
-                })
-                .fold(f64::INFINITY, f64::min);
+            let smallest = ev.body_levels().first().copied().unwrap_or(f64::INFINITY);
             let t = |c| rad_pct(ev.tolerated_mismatch(c, r), smallest);
             format!("{} {} vs {}", r.name(), t(p), t(l))
         })
