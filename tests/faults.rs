@@ -537,7 +537,7 @@ fn config_errors_exit_before_any_shared_memory() {
     for service in [&names.state, &names.torque, &names.state_ready, &names.torque_ready] {
         let name = ServiceName::new(service).unwrap();
         for pattern in [MessagingPattern::PublishSubscribe, MessagingPattern::Event] {
-            let exists = ipc::Service::does_exist(&name, Config::global_config(), pattern).unwrap();
+            let exists = ipc::Service::does_exist(&name, balbot_wire::iceoryx::config().unwrap(), pattern).unwrap();
             assert!(!exists, "{service} was created despite the bad configuration");
         }
     }

@@ -53,7 +53,7 @@ fn refused(binary: &str, args: &[&str], setting: &str, service: &str) {
 
 #[test]
 fn services_precreated_with_a_second_publisher_slot_are_refused_by_name() {
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = NodeBuilder::new().config(balbot_wire::iceoryx::config().unwrap()).create::<ipc::Service>().unwrap();
     for which in ["state", "torque", "command"] {
         let inst = common::unique_instance(&format!("squat-{which}"));
         let names = ServiceNames::new(&inst).unwrap();
@@ -82,7 +82,7 @@ fn services_precreated_with_a_second_publisher_slot_are_refused_by_name() {
 /// another program: no balbot attribute) never answers it.
 #[test]
 fn a_standalone_controller_refuses_a_state_service_it_did_not_make() {
-    let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+    let node = NodeBuilder::new().config(balbot_wire::iceoryx::config().unwrap()).create::<ipc::Service>().unwrap();
     let inst = common::unique_instance("squat-attr");
     let names = ServiceNames::new(&inst).unwrap();
     let state = squat::<StateSample>(&node, &names.state, SUBSCRIBER_BUFFER, false);

@@ -134,7 +134,7 @@ fn bad_run_options_are_refused_before_any_shared_memory() {
     for service in [&names.state, &names.torque] {
         let name = ServiceName::new(service).unwrap();
         let exists =
-            ipc::Service::does_exist(&name, Config::global_config(), MessagingPattern::PublishSubscribe).unwrap();
+            ipc::Service::does_exist(&name, balbot_wire::iceoryx::config().unwrap(), MessagingPattern::PublishSubscribe).unwrap();
         assert!(!exists, "{service} was created despite the bad option");
     }
 }

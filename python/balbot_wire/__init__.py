@@ -28,7 +28,9 @@ What it gives a plant:
 
 import ctypes
 import enum
+import os
 import signal
+import stat
 import time
 
 import iceoryx2 as iox2
@@ -210,12 +212,74 @@ class ServiceNames:
         self.command = f"{base}/command"
 
 
+#: Names the iceoryx2 configuration file balbot uses (as ``balbot_wire::iceoryx``).
+CONFIG_ENV = "BALBOT_ICEORYX2_CONFIG"
+#: The file balbot reads when ``CONFIG_ENV`` is not set.
+SYSTEM_CONFIG_FILE = "/etc/balbot/iceoryx2.toml"
+
+
+class UnsafeRoot(RuntimeError):
+    """The iceoryx2 root directory is not this user's alone (see docs/security.md)."""
+
+
+def config_file():
+    """The configuration file by balbot's rule, or ``None`` for iceoryx2's
+    defaults: never ``config/iceoryx2.toml`` in the working directory."""
+    chosen = os.environ.get(CONFIG_ENV)
+    if chosen:
+        return chosen
+    return SYSTEM_CONFIG_FILE if os.path.exists(SYSTEM_CONFIG_FILE) else None
+
+
+def _judge_root(root: str):
+    """Refuse a root another user owns or may write, or one in a directory
+    others may change (the same rule as ``balbot_wire::iceoryx``)."""
+    euid = os.geteuid()
+    parent = os.path.dirname(root.rstrip("/"))
+    while parent:
+        if os.path.exists(parent):
+            st = os.stat(parent)
+            swappable = st.st_mode & 0o022 and not st.st_mode & stat.S_ISVTX
+            if st.st_uid not in (euid, 0) or swappable:
+                raise UnsafeRoot(f"iceoryx2 root `{root}` lies in a directory others may change: {parent}")
+        if parent == "/":
+            break
+        parent = os.path.dirname(parent)
+    if not os.path.lexists(root):
+        os.makedirs(root, mode=0o700)
+    st = os.lstat(root)
+    if not stat.S_ISDIR(st.st_mode):
+        raise UnsafeRoot(f"iceoryx2 root `{root}` is not a directory (or is a symbolic link)")
+    if st.st_uid != euid:
+        raise UnsafeRoot(f"iceoryx2 root `{root}` is owned by uid {st.st_uid}, not by this process's uid {euid}")
+    if st.st_mode & 0o022:
+        raise UnsafeRoot(f"iceoryx2 root `{root}` may be written by group or others (mode {st.st_mode & 0o7777:o})")
+
+
+_CONFIG = None
+
+
+def iceoryx_config():
+    """balbot's iceoryx2 configuration, installed as iceoryx2's global one,
+    its root checked (once per process)."""
+    global _CONFIG
+    if _CONFIG is None:
+        path = iox2.FilePath.new(config_file() or "/dev/null")
+        config = iox2.config.setup_global_config_from_file(path)
+        _judge_root(config.global_cfg.root_path.to_string())
+        _CONFIG = config
+    return _CONFIG
+
+
 def create_node(role: str, names: ServiceNames):
-    """A node named ``balbot-<role>-<instance>``. Signal handling stays with
-    the process (its loop checks a ``StopFlag``): iceoryx2 installs none."""
+    """A node named ``balbot-<role>-<instance>`` under balbot's iceoryx2
+    configuration. Signal handling stays with the process (its loop checks a
+    ``StopFlag``): iceoryx2 installs none."""
     iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+    config = iceoryx_config()
     return (
         iox2.NodeBuilder.new()
+        .config(config)
         .name(iox2.NodeName.new(f"balbot-{role}-{names.instance}"))
         .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
         .create(iox2.ServiceType.Ipc)

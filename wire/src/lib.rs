@@ -67,6 +67,7 @@
 
 pub mod clock;
 mod command;
+pub mod iceoryx;
 pub mod ports;
 mod samples;
 pub mod services;

@@ -113,6 +113,25 @@ pub enum ServiceError {
         /// What balbot creates.
         expected: String,
     },
+    /// balbot's iceoryx2 configuration file cannot be used.
+    #[error("iceoryx2 configuration {file}: {reason} (set {env} to a readable iceoryx2 TOML file, or unset it)", env = crate::iceoryx::CONFIG_ENV)]
+    Config {
+        /// The file (or "iceoryx2's defaults").
+        file: String,
+        /// Why.
+        reason: String,
+    },
+    /// The iceoryx2 root directory is not this user's alone.
+    #[error(
+        "iceoryx2 root `{root}` {reason}: another user could replace balbot's services there; \
+         use a root this user owns (docs/security.md)"
+    )]
+    UnsafeRoot {
+        /// The root path.
+        root: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// iceoryx2 refused the service or the node.
     #[error("service `{service}`: {detail}")]
     Setup {
@@ -178,7 +197,7 @@ fn service_name(name: &str) -> Result<ServiceName, ServiceError> {
 /// The payload type name an existing service was created with.
 fn existing_payload_type(service: &str) -> Option<String> {
     let name = ServiceName::new(service).ok()?;
-    let details = ipc::Service::details(&name, Config::global_config(), MessagingPattern::PublishSubscribe).ok()??;
+    let details = ipc::Service::details(&name, crate::iceoryx::config().ok()?, MessagingPattern::PublishSubscribe).ok()??;
     let payload = &details.static_details.publish_subscribe().message_type_details().payload;
     Some(format!("{} ({} bytes)", payload.type_name(), payload.size()))
 }
@@ -315,7 +334,9 @@ pub fn create_node_of<S: iceoryx2::service::Service>(
     let node_name = format!("balbot-{role}-{}", names.instance);
     let name = NodeName::new(&node_name)
         .map_err(|e| ServiceError::Setup { service: node_name.clone(), detail: format!("node name: {e:?}") })?;
+    let config = crate::iceoryx::config()?;
     NodeBuilder::new()
+        .config(config)
         .name(&name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<S>()
