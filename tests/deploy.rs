@@ -37,7 +37,17 @@ fn verify(dir: &Path) -> Option<(bool, String)> {
 fn the_systemd_units_verify_and_a_broken_one_does_not() {
     for unit in UNITS {
         let text = std::fs::read_to_string(units_dir().join(unit)).unwrap();
-        for key in ["Restart=on-failure", "LimitRTPRIO=", "LimitMEMLOCK=", "CPUAffinity=", "--instance %i"] {
+        for key in [
+            "Restart=on-failure",
+            "LimitRTPRIO=",
+            "LimitMEMLOCK=",
+            "CPUAffinity=",
+            "--instance %i",
+            "User=balbot",
+            "RuntimeDirectory=balbot",
+            "BALBOT_ICEORYX2_CONFIG=/etc/balbot/iceoryx2.toml",
+            "ExecStartPost=",
+        ] {
             assert!(text.contains(key), "{unit} lacks {key}");
         }
     }
@@ -57,4 +67,14 @@ fn the_systemd_units_verify_and_a_broken_one_does_not() {
     install(broken.path(), |t| t.replace("Restart=on-failure", "Restart=sometimes"));
     let (_, said) = verify(broken.path()).unwrap();
     assert!(said.contains("sometimes"), "a broken unit must be reported:\n{said}");
+}
+
+/// The shipped iceoryx2 configuration is one iceoryx2 reads, and puts the
+/// root in the units' runtime directory, not in shared /tmp.
+#[test]
+fn the_shipped_iceoryx2_config_puts_the_root_in_the_runtime_directory() {
+    let file = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/balbot/iceoryx2.toml"));
+    let config: iceoryx2::prelude::Config = toml::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+    assert_eq!(config.global.root_path().to_string(), "/run/balbot/iceoryx2/");
+    assert_eq!(config.global.prefix, iceoryx2::prelude::Config::default().global.prefix);
 }
