@@ -78,6 +78,14 @@ enum Command {
         #[arg(long, default_value = "out/bench-observers")]
         out: PathBuf,
     },
+    /// Does a notification flood cost the loop? A 1 kHz run alone and with its wake-up events flooded, side by side.
+    BenchFlood {
+        /// Length of each run [s].
+        #[arg(long, default_value_t = 5.0, value_parser = balbot_runtime::arg::seconds)]
+        duration: f64,
+        #[arg(long, default_value = "out/bench-flood")]
+        out: PathBuf,
+    },
     /// The operator's stop: the robot stops (shaped) and holds, whoever
     /// commands it; the commander that drove is no longer obeyed.
     Stop {
@@ -320,6 +328,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Plot { file, out } => plot_file(&file, &out),
         Command::BenchObservers { rounds, duration, scenario, rt, out } => {
             balbot_runtime::say!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
+            Ok(())
+        }
+        Command::BenchFlood { duration, out } => {
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let result = balbot_bench::flood::measure(&out, &format!("flood{}", std::process::id()), duration)?;
+            balbot_runtime::say!("{}", balbot_bench::flood::render(&result));
             Ok(())
         }
         Command::Bench { quick, full: _, duration, out } => {

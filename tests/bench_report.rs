@@ -98,4 +98,11 @@ fn quick_bench_report_is_complete() {
             .unwrap();
     assert!(fault.served_jitter.count > 100 && fault.frozen_jitter.count > 100, "{fault:?}");
     assert!(fault.frozen_overshoot.count > 0, "unanswered deadlines while frozen: {fault:?}");
+    let flood: balbot_bench::flood::FloodResult =
+        toml::from_str(&std::fs::read_to_string(dir.join("notification-flood/flood.toml")).unwrap()).unwrap();
+    assert!(flood.notifications > 100_000, "the flood ran: {flood:?}");
+    assert!(flood.quiet.ticks > 1000 && flood.busy.ticks > 1000 && flood.flooded.ticks > 1000, "{flood:?}");
+    assert!(flood.flooded.flooded_waits_controller > 0, "the controller's guard saw the flood: {flood:?}");
+    assert_eq!(flood.quiet.flooded_waits_controller + flood.quiet.flooded_waits_plant, 0, "no flood, no guard");
+    assert!(report.contains("## The loop under a notification flood"), "report lacks the flood section");
 }

@@ -133,8 +133,12 @@ fn bad_run_options_are_refused_before_any_shared_memory() {
     let names = ServiceNames::new(&inst).unwrap();
     for service in [&names.state, &names.torque] {
         let name = ServiceName::new(service).unwrap();
-        let exists =
-            ipc::Service::does_exist(&name, balbot_wire::iceoryx::config().unwrap(), MessagingPattern::PublishSubscribe).unwrap();
+        let exists = ipc::Service::does_exist(
+            &name,
+            balbot_wire::iceoryx::config().unwrap(),
+            MessagingPattern::PublishSubscribe,
+        )
+        .unwrap();
         assert!(!exists, "{service} was created despite the bad option");
     }
 }

@@ -6,6 +6,7 @@
 pub mod compute_floor;
 pub mod deadline_floor;
 pub mod faults;
+pub mod flood;
 pub mod machine;
 pub mod mechanism;
 pub mod observers;

@@ -29,7 +29,7 @@ pub struct BalbotRun {
 }
 
 impl BalbotRun {
-    fn read(dir: &Path) -> Result<Self> {
+    pub fn read(dir: &Path) -> Result<Self> {
         Ok(Self {
             plant: PlantStatsFile::read(&dir.join(pout::STATS_TOML)).context("plant stats")?,
             controller: ControllerStatsFile::read(&dir.join(cout::STATS_TOML)).context("controller stats")?,
@@ -183,7 +183,13 @@ pub fn plot_cell(path: &Path, title: &str, series: &[(&str, &Path)]) -> Result<(
     draw().map_err(|e| anyhow::anyhow!("plotting {}: {e}", path.display()))
 }
 
-pub fn render(spec: &SuiteSpec, cells: &[Cell], floor: &ComputeFloor, fault: &FaultTiming) -> Result<String> {
+pub fn render(
+    spec: &SuiteSpec,
+    cells: &[Cell],
+    floor: &ComputeFloor,
+    fault: &FaultTiming,
+    flood: &crate::flood::FloodResult,
+) -> Result<String> {
     let results: Vec<CellResult> =
         cells.iter().map(|c| CellResult::read(*c, &spec.out.join("cells").join(c.tag()))).collect::<Result<_>>()?;
     let mut mechanisms = Vec::new();
@@ -220,6 +226,7 @@ pub fn render(spec: &SuiteSpec, cells: &[Cell], floor: &ComputeFloor, fault: &Fa
     ratio_section(&mut out, &results);
     budget_section(&mut out, &results);
     fault_section(&mut out, fault);
+    out.push_str(&crate::flood::render(flood));
     targets_section(&mut out, floor, &results, fault);
     misses_section(&mut out, &results);
     Ok(out)

@@ -26,7 +26,7 @@ use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{ControllerPorts, PortError};
 use balbot_wire::services::ServiceNames;
 use balbot_wire::services::{CommandService, EventService};
-use balbot_wire::wait::EventWait;
+use balbot_wire::wait::{EventWait, FloodGuard, FLOOD_SLICES_PER_PERIOD};
 use balbot_wire::{state_flags, MotionCommand, TorqueCommand};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::NotifierNotifyError;
@@ -38,6 +38,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Longest single block on the wake-up event, so a stop request is seen.
 const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
+/// The flood guard's period before the first state [ns], and the least it
+/// takes from a state (whose `period_ns` is screened only later: a wild one
+/// must not make its slices zero or a day).
+const DEFAULT_PERIOD_NS: u64 = 1_000_000;
+const MIN_PERIOD_NS: u64 = 10_000;
 /// Events the ring holds.
 pub const EVENT_RING_CAPACITY: usize = 256;
 
@@ -103,6 +108,10 @@ pub struct ControllerStats {
     /// Commands from a commander the operator's stop revoked (dropped).
     #[serde(default)]
     pub revoked_commands: u64,
+    /// State waits spent sleeping a slice instead of listening: a flood of
+    /// notifications without states (`balbot_wire::wait::FloodGuard`).
+    #[serde(default)]
+    pub flooded_waits: u64,
     pub counters: ControllerCounters,
 }
 
@@ -115,6 +124,7 @@ impl ControllerStats {
         self.rss_end_kb = later.rss_end_kb;
         self.intruder_states += later.intruder_states;
         self.revoked_commands += later.revoked_commands;
+        self.flooded_waits += later.flooded_waits;
         self.paired_pid = later.paired_pid.or(self.paired_pid);
     }
 }
@@ -141,6 +151,12 @@ pub struct ControllerLoop {
     cpu_start: Option<(CpuTime, CpuTime)>,
     /// Coarse while the outage limit is far, precise near it.
     event_wait: EventWait,
+    /// Keeps a notification flood from spinning the state wait.
+    flood: FloodGuard,
+    /// The period of the last state served [ns] (the flood guard's slices),
+    /// and when the next state is expected (CLOCK_MONOTONIC) [ns].
+    period_ns: u64,
+    next_state_ns: u64,
     /// Motion commands, when the controller runs outer loops.
     commands: Option<Commands>,
     /// Per-state timings to the stats service's writer.
@@ -243,6 +259,9 @@ impl ControllerLoop {
             spin_resume_ns: None,
             cpu_start: None,
             event_wait: EventWait::calibrated(),
+            flood: FloodGuard::default(),
+            period_ns: DEFAULT_PERIOD_NS,
+            next_state_ns: 0,
             commands,
             stats_sink: RecordSink::discard(64)?,
             peer: Peer::new(pair),
@@ -317,7 +336,9 @@ impl ControllerLoop {
                 let now = monotonic_ns();
                 let cap = now + MAX_EVENT_WAIT_NS;
                 let until = self.core.outage_deadline_ns().map_or(cap, |d| d.saturating_add(1).min(cap));
-                self.event_wait.until(&self.ports.state_ready, until);
+                let slice_ns = self.period_ns / FLOOD_SLICES_PER_PERIOD;
+                self.flood.until(&self.event_wait, &self.ports.state_ready, until, self.next_state_ns, slice_ns);
+                self.stats.flooded_waits = self.flood.flooded_waits();
             }
             WaitMode::Spin => {
                 // At most one period (a trusted one): a stop request is seen in time.
@@ -350,6 +371,11 @@ impl ControllerLoop {
             }
         }
         self.intrusion = false;
+        self.flood.sample_arrived();
+        self.period_ns = sample.period_ns.clamp(MIN_PERIOD_NS, MAX_EVENT_WAIT_NS);
+        // The plant's next state, a slice after its tick: flooded, the wait wakes once for it.
+        let slice_ns = self.period_ns / FLOOD_SLICES_PER_PERIOD;
+        self.next_state_ns = sample.publish_time_ns.saturating_add(self.period_ns + slice_ns);
         self.take_stop_request();
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
         let subscriber = self.commands.as_ref().map(|c| &c.subscriber);

@@ -32,7 +32,7 @@ use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};
 use balbot_wire::ports::{PlantPorts, PortError};
 use balbot_wire::services::ServiceNames;
-use balbot_wire::wait::{self, EventWait};
+use balbot_wire::wait::{self, EventWait, FloodGuard, FLOOD_SLICES_PER_PERIOD};
 use iceoryx2::port::notifier::NotifierNotifyError;
 use iceoryx2::port::{LoanError, SendError};
 use serde::{Deserialize, Serialize};
@@ -116,6 +116,10 @@ pub struct PlantStats {
     pub paired_pid: Option<i32>,
     #[serde(default)]
     pub repairs: u64,
+    /// Answer waits spent sleeping a slice instead of listening: a flood of
+    /// notifications without torques (`balbot_wire::wait::FloodGuard`).
+    #[serde(default)]
+    pub flooded_waits: u64,
     /// CPU time of the loop thread and of the whole process over the run [ns].
     pub cpu_loop: CpuTime,
     pub cpu_process: CpuTime,
@@ -132,6 +136,7 @@ impl PlantStats {
         self.cpu_loop.add(&later.cpu_loop);
         self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
+        self.flooded_waits += later.flooded_waits;
     }
 }
 
@@ -178,6 +183,12 @@ pub struct PlantLoop<B: Backend> {
     sinks: PlantSinks,
     rearm: Option<std::sync::Arc<AtomicBool>>,
     event_wait: EventWait,
+    /// Keeps a notification flood from spinning the answer wait.
+    flood: FloodGuard,
+    /// When the last state was published, and how long after it the last
+    /// answer came (CLOCK_MONOTONIC) [ns]: when a flooded wait wakes.
+    published_ns: u64,
+    answer_after_ns: u64,
     /// This tick's latencies, for the stats service.
     tick_timing: TickTiming,
     /// Which controller the plant obeys.
@@ -210,6 +221,9 @@ impl<B: Backend> PlantLoop<B> {
             sinks,
             rearm: None,
             event_wait: EventWait::calibrated(),
+            flood: FloodGuard::default(),
+            published_ns: 0,
+            answer_after_ns: 0,
             tick_timing: TickTiming::default(),
             peer: Peer::new(cfg_pair),
             operator_consent: false,
@@ -348,6 +362,7 @@ impl<B: Backend> PlantLoop<B> {
         let header = self.core.state_read(&state, &recorded);
         self.outputs();
         let publish_ns = self.publish(&header, &state)?;
+        self.published_ns = publish_ns;
         self.cue(Cue::Published { now_ns: publish_ns });
         self.core.published(publish_ns);
         self.await_answer(stop)?;
@@ -415,7 +430,10 @@ impl<B: Backend> PlantLoop<B> {
             match self.cfg.wait {
                 WaitMode::Spin => core::hint::spin_loop(),
                 WaitMode::Event => {
-                    self.event_wait.until(&self.ports.torque_ready, wait_until);
+                    let slice_ns = self.cfg.tick.period_ns / FLOOD_SLICES_PER_PERIOD;
+                    let expected_ns = self.published_ns + self.answer_after_ns + slice_ns;
+                    self.flood.until(&self.event_wait, &self.ports.torque_ready, wait_until, expected_ns, slice_ns);
+                    self.stats.flooded_waits = self.flood.flooded_waits();
                 }
             }
         }
@@ -436,6 +454,8 @@ impl<B: Backend> PlantLoop<B> {
                     continue;
                 }
             }
+            self.flood.sample_arrived();
+            self.answer_after_ns = now.saturating_sub(self.published_ns).min(self.cfg.tick.period_ns);
             self.cue(Cue::Torque {
                 now_ns: now,
                 seq: command.seq,

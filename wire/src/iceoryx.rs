@@ -76,8 +76,7 @@ fn install(file: Option<&StdPath>) -> Result<&'static Config, ServiceError> {
         None => Config::default(),
     };
     let path = file.map_or_else(|| DEFAULTS_FILE.to_string(), |f| f.display().to_string());
-    let file_path =
-        FilePath::new(path.as_bytes()).map_err(|e| bad(format!("not a path iceoryx2 accepts ({e:?})")))?;
+    let file_path = FilePath::new(path.as_bytes()).map_err(|e| bad(format!("not a path iceoryx2 accepts ({e:?})")))?;
     let installed =
         Config::setup_global_config_from_file(&file_path).map_err(|e| bad(format!("iceoryx2 refused it ({e:?})")))?;
     if *installed != wanted {

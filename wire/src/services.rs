@@ -197,7 +197,8 @@ fn service_name(name: &str) -> Result<ServiceName, ServiceError> {
 /// The payload type name an existing service was created with.
 fn existing_payload_type(service: &str) -> Option<String> {
     let name = ServiceName::new(service).ok()?;
-    let details = ipc::Service::details(&name, crate::iceoryx::config().ok()?, MessagingPattern::PublishSubscribe).ok()??;
+    let details =
+        ipc::Service::details(&name, crate::iceoryx::config().ok()?, MessagingPattern::PublishSubscribe).ok()??;
     let payload = &details.static_details.publish_subscribe().message_type_details().payload;
     Some(format!("{} ({} bytes)", payload.type_name(), payload.size()))
 }

@@ -18,7 +18,7 @@
 //! Deadlines within a few jiffies — every answer deadline at a kHz rate — are
 //! waited for with `ppoll` alone.
 
-use crate::clock::monotonic_ns;
+use crate::clock::{monotonic_ns, sleep_until_ns};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::*;
 
@@ -121,6 +121,94 @@ fn precise_wait(listener: &Listener<ipc::Service>, remaining_ns: u64) -> Wake {
     }
 }
 
+/// Notified wakes in a row that found no sample before a wait stops
+/// trusting its listener (the peer's one notification per sample, plus one
+/// left pending when the sample was taken before the wait, stay well below).
+pub const SPURIOUS_WAKE_BUDGET: u32 = 4;
+
+/// A flooded wait that missed the sample's expected time sleeps slices of
+/// a period over this: a late sample is taken at most period/16 late (62 µs
+/// at 1 kHz).
+pub const FLOOD_SLICES_PER_PERIOD: u64 = 16;
+/// Samples a flooded wait keeps sleeping before it listens again to see
+/// whether the flood is over (a probe costs [`SPURIOUS_WAKE_BUDGET`] wakes).
+pub const FLOOD_HOLD_SAMPLES: u32 = 64;
+
+/// A wait a notification flood cannot turn into a spin. Any process of the
+/// same user may take a free notifier slot (or write to the listener's
+/// socket) and notify without pause; each notification would end the wait
+/// at once, and the loop would spin at the flood's rate. While
+/// notifications keep bringing samples the guard waits on the listener as
+/// [`EventWait::until`] does. After [`SPURIOUS_WAKE_BUDGET`] wakes in a row
+/// brought none it stops listening for the next [`FLOOD_HOLD_SAMPLES`]
+/// samples: it sleeps to the time the caller expects the next sample
+/// (one wake per sample, since every wake costs a context switch), then in
+/// slices to the deadline. The deadline stays the caller's clock's, and a
+/// wait costs at most 1 + deadline/slice wakes, whatever the flood's rate.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FloodGuard {
+    spurious: u32,
+    /// Samples left to sleep through before listening again.
+    hold: u32,
+    flooded_waits: u64,
+}
+
+impl FloodGuard {
+    /// Wait until a notification, `deadline_ns`, or — flooded — until
+    /// `expected_ns` (when the caller expects the sample) or, past that, the
+    /// end of a slice of `slice_ns`: then [`Wake::Early`], look for the sample.
+    #[inline]
+    pub fn until(
+        &mut self,
+        wait: &EventWait,
+        listener: &Listener<ipc::Service>,
+        deadline_ns: u64,
+        expected_ns: u64,
+        slice_ns: u64,
+    ) -> Wake {
+        if self.hold == 0 {
+            let wake = wait.until(listener, deadline_ns);
+            if wake == Wake::Notified {
+                self.spurious += 1;
+                if self.spurious >= SPURIOUS_WAKE_BUDGET {
+                    self.hold = FLOOD_HOLD_SAMPLES;
+                }
+            }
+            return wake;
+        }
+        self.flooded_waits += 1;
+        let now = monotonic_ns();
+        if now >= deadline_ns {
+            return Wake::Deadline;
+        }
+        let target = if now < expected_ns { expected_ns } else { now.saturating_add(slice_ns.max(1)) };
+        let end = deadline_ns.min(target);
+        sleep_until_ns(end);
+        if end == deadline_ns {
+            Wake::Deadline
+        } else {
+            Wake::Early
+        }
+    }
+
+    /// A sample from the peer arrived: its notification was not spurious.
+    #[inline]
+    pub fn sample_arrived(&mut self) {
+        self.spurious = 0;
+        self.hold = self.hold.saturating_sub(1);
+    }
+
+    /// The guard is sleeping instead of listening.
+    pub fn flooded(&self) -> bool {
+        self.hold > 0
+    }
+
+    /// Waits spent sleeping instead of listening (0 unless flooded).
+    pub fn flooded_waits(&self) -> u64 {
+        self.flooded_waits
+    }
+}
+
 /// Consume every notification already queued (before a loop starts, so a
 /// stale one does not end its first wait).
 pub fn drain_events(listener: &Listener<ipc::Service>) {
@@ -171,5 +259,64 @@ mod tests {
             // Drained: the next wait runs to its deadline again.
             assert_eq!(until_not_early(&wait, &listener, monotonic_ns() + 1_000_000), Wake::Deadline);
         }
+    }
+
+    /// A flood of notifications with no sample: after the budget the guard
+    /// sleeps slices (a 20 ms wait flooded from another thread takes about
+    /// 20 ms / slice wakes, not one per notification), still ends at its
+    /// deadline, sleeps to an expected sample in one wake, and listens
+    /// again after its hold.
+    #[test]
+    fn a_flood_costs_slices_not_a_wake_per_notification() {
+        let names = ServiceNames::new(&format!("flood-{}", std::process::id())).unwrap();
+        let node = create_node("flood", &names).unwrap();
+        let event = event_service(&node, &names.state_ready).unwrap();
+        let listener = event.listener_builder().create().unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flooder = {
+            let (stop, names) = (stop.clone(), names.clone());
+            std::thread::spawn(move || {
+                let node = create_node("flooder", &names).unwrap();
+                let notifier = event_service(&node, &names.state_ready).unwrap().notifier_builder().create().unwrap();
+                let mut sent = 0u64;
+                while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    let _ = notifier.notify();
+                    sent += 1;
+                }
+                sent
+            })
+        };
+        let mut guard = FloodGuard::default();
+        let (slice_ns, wait_ns) = (1_000_000, 20_000_000);
+        let deadline = monotonic_ns() + wait_ns;
+        let mut wakes = 0u64;
+        while guard.until(&EventWait::PRECISE, &listener, deadline, 0, slice_ns) != Wake::Deadline {
+            wakes += 1;
+        }
+        assert!(monotonic_ns() >= deadline, "ends at its deadline, not before");
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let sent = flooder.join().unwrap();
+        let most = u64::from(SPURIOUS_WAKE_BUDGET) + wait_ns / slice_ns + 1;
+        println!("{sent} notifications, {wakes} wakes ({} flooded)", guard.flooded_waits());
+        assert!(sent > most * 10, "the flood ran ({sent} notifications)");
+        assert!(wakes <= most, "{wakes} wakes for a {wait_ns} ns wait, more than {most}");
+        assert!(guard.flooded_waits() > 0);
+        // Flooded, it sleeps to the expected time in one wake.
+        let (expected, deadline) = (monotonic_ns() + 2_000_000, monotonic_ns() + 10_000_000);
+        assert_eq!(guard.until(&EventWait::PRECISE, &listener, deadline, expected, slice_ns), Wake::Early);
+        assert!(monotonic_ns() >= expected);
+        // It listens again after FLOOD_HOLD_SAMPLES samples.
+        for _ in 0..FLOOD_HOLD_SAMPLES {
+            assert!(guard.flooded());
+            guard.sample_arrived();
+        }
+        assert!(!guard.flooded());
+        drain_events(&listener);
+        let before = guard.flooded_waits();
+        assert_eq!(
+            guard.until(&EventWait::PRECISE, &listener, monotonic_ns() + 1_000_000, 0, slice_ns),
+            Wake::Deadline
+        );
+        assert_eq!(guard.flooded_waits(), before, "listening again, not sleeping");
     }
 }
