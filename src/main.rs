@@ -485,7 +485,14 @@ const MAX_RESPAWN: u32 = 100;
 
 fn plot_file(file: &Path, out: &Path) -> Result<()> {
     let rows = if file.extension().is_some_and(|e| e == "mcap") {
-        balbot::record::reader::read(file, true)?.rows()
+        let rec = balbot::record::reader::read(file, true)?;
+        if rec.truncated {
+            balbot_runtime::tell!(
+                "balbot plot: warning: {} was cut short (no footer); plotting it up to its last complete chunk",
+                file.display()
+            );
+        }
+        rec.rows()
     } else {
         trajectory::read_csv(file).with_context(|| format!("reading {}", file.display()))?
     };
