@@ -288,6 +288,39 @@ fn a_script_from_a_third_process_equals_the_same_commands_offline() {
     assert!(d <= 1e-9, "commanded lockstep differs from offline by {d:e}");
     let ctrl: ControllerStatsFile = common::read_toml(&out.join(cout::STATS_TOML));
     assert_eq!((ctrl.stats.counters.commands_taken, ctrl.stats.counters.commands_rejected), (2, 0));
+    let said = common::stderr(&drove);
+    assert!(said.contains("2 command(s) sent") && said.contains("0 rejected, 0 goal(s) capped"), "{said}");
+}
+
+/// The controller's verdicts, as `balbot drive` reports them: with
+/// `[motion.limits]` wider than the robot (5 m/s), a 3 m/s goal is taken but
+/// capped to what its drives allow; an 8 m/s one is beyond the limits and
+/// rejected. Each is told when it happens and counted in the summary — not
+/// only "sent".
+#[test]
+fn balbot_drive_reports_the_controllers_verdict_on_each_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write(dir.path(), "target.toml", &HOLD_FOR_DRIVE.replace("speed_m_s = 0.4", "speed_m_s = 5.0"));
+    let script = write(
+        dir.path(),
+        "fast.toml",
+        "commands = [\n  { at_s = 1.0, v_m_s = 3.0, omega_rad_s = 0.0 },\n  { at_s = 2.0, v_m_s = 8.0, omega_rad_s = 0.0 },\n  { at_s = 3.0, hold = true },\n]\n",
+    );
+    let inst = common::unique_instance("verdict");
+    let out = dir.path().join("run");
+    let run =
+        common::spawn("balbot", &["run", &scenario, "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
+    let drove = common::finish(
+        common::spawn("balbot", &["drive", "--script", &script, "--instance", &inst]),
+        Duration::from_secs(60),
+    );
+    assert_ok("balbot drive --script (too fast)", &drove);
+    common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
+    let said = common::stderr(&drove);
+    println!("{said}");
+    assert!(said.contains("the controller capped 1 goal(s) to the robot's envelope"), "{said}");
+    assert!(said.contains("the controller rejected 1 command(s)"), "{said}");
+    assert!(said.contains("3 command(s) sent") && said.contains("1 rejected, 1 goal(s) capped"), "{said}");
 }
 
 /// A live commander killed with `kill -9` while the robot drives: the

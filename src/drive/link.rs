@@ -1,6 +1,7 @@
 //! The commander's side of the command service: open it (one commander
 //! per robot), find the controller and the plant's clock, send goals.
 
+use super::verdict::Verdicts;
 use anyhow::{bail, Context, Result};
 use balbot_model::Goal;
 use balbot_wire::clock::monotonic_ns;
@@ -20,6 +21,10 @@ pub struct Link {
     /// The newest state and answer seen.
     pub state: Option<StateSample>,
     pub torque: Option<TorqueCommand>,
+    /// What the controller made of this commander's commands, and whether
+    /// each change is told on stderr as it comes (teleop shows it in its line).
+    pub verdicts: Verdicts,
+    pub announce: bool,
 }
 
 /// The wire form of a goal; `start_plant_time_ns` 0 means at once.
@@ -46,7 +51,15 @@ impl Link {
     pub fn open(instance: &str) -> Result<Self> {
         let names = ServiceNames::new(instance)?;
         let ports = CommanderPorts::open("drive", &names)?;
-        Ok(Self { ports, seq: 0, instance: instance.to_string(), state: None, torque: None })
+        Ok(Self {
+            ports,
+            seq: 0,
+            instance: instance.to_string(),
+            state: None,
+            torque: None,
+            verdicts: Verdicts::default(),
+            announce: true,
+        })
     }
 
     /// Wait until a controller takes commands (its subscriber exists).
@@ -90,6 +103,10 @@ impl Link {
         }
         while let Some(t) = self.ports.torque.receive().context("receiving torques")? {
             self.torque = Some(*t);
+            for change in self.verdicts.observe(&t).into_iter().flatten().filter(|_| self.announce) {
+                let at_s = self.state.map_or(0.0, |s| s.plant_time_s());
+                balbot_runtime::tell!("balbot drive: at plant time {at_s:.3} s {change}");
+            }
         }
         self.ports.command.update_connections().map_err(|e| anyhow::anyhow!("command connections: {e:?}"))?;
         Ok(())
@@ -101,10 +118,19 @@ impl Link {
     }
 
     pub fn send(&mut self, goal: &Goal, start_plant_time_ns: u64) -> Result<()> {
+        self.verdicts.sending(self.torque.as_ref());
         self.seq += 1;
         let c = command(goal, self.seq, start_plant_time_ns);
         self.ports.command.send_copy(c).map_err(|e| anyhow::anyhow!("sending a command: {e:?}"))?;
         Ok(())
+    }
+
+    /// The closing line: what was sent and what the controller made of it.
+    pub fn summary(&self, sent: usize) -> String {
+        format!(
+            "balbot drive: {sent} command(s) sent to robot `{}`: {} rejected, {} goal(s) capped by the controller",
+            self.instance, self.verdicts.rejected, self.verdicts.capped
+        )
     }
 
     pub fn sleep_poll(&mut self, d: Duration) -> Result<()> {

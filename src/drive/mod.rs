@@ -16,6 +16,7 @@
 pub mod link;
 pub mod script;
 pub mod teleop;
+pub mod verdict;
 
 use anyhow::Result;
 use clap::Args;

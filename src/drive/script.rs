@@ -84,7 +84,9 @@ pub fn run(args: &DriveArgs, path: &Path) -> Result<()> {
     while !link.plant_finished() && link.state.is_none_or(|s| s.plant_time_s() < last_s) {
         link.sleep_poll(Duration::from_millis(1))?;
     }
-    balbot_runtime::tell!("balbot drive: {} command(s) sent to robot `{}`", entries.len(), link.instance);
+    // The last answers carry the verdict on the last entries.
+    link.sleep_poll(Duration::from_millis(20))?;
+    balbot_runtime::tell!("{}", link.summary(entries.len()));
     Ok(())
 }
 

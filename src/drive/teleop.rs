@@ -40,6 +40,7 @@ impl Drop for RawMode {
 
 pub fn run(args: &DriveArgs) -> Result<()> {
     let mut link = Link::open(&args.instance)?;
+    link.announce = false;
     link.wait_for_controller(args.connect_timeout)?;
     terminal::enable_raw_mode().context("the terminal has no raw mode (use --script for a non-interactive drive)")?;
     let _raw = RawMode;
@@ -83,8 +84,11 @@ pub fn run(args: &DriveArgs) -> Result<()> {
             execute!(out, cursor::MoveToColumn(0), terminal::Clear(terminal::ClearType::CurrentLine))?;
             write!(
                 out,
-                "cmd v {v:+.2} m/s ω {w:+.2} rad/s | {reference} | measured {speed:.2} m/s, heading {:+.1}° | arrows/WASD, space stop, q quit",
-                s.q[2].to_degrees()
+                "cmd v {v:+.2} m/s ω {w:+.2} rad/s | {reference} | measured {speed:.2} m/s, heading {:+.1}° | \
+                 capped {}, rejected {} | arrows/WASD, space stop, q quit",
+                s.q[2].to_degrees(),
+                link.verdicts.capped,
+                link.verdicts.rejected
             )?;
             out.flush()?;
         }
