@@ -24,7 +24,9 @@ impl Verdict {
 }
 
 /// Judge `command`, received at `receive_ns`, against the drive's peak
-/// torque `limit_nm` (None: no limit).
+/// torque `limit_nm` (None: no limit). Total: a limit that is no torque
+/// (NaN) allows none, and a negative one is read as its size, so no
+/// configuration can make the check panic (`f64::clamp` would).
 pub fn judge(command: &TorqueCommand, receive_ns: u64, limit_nm: Option<f64>) -> Verdict {
     if !command.tau_nm.iter().all(|v| v.is_finite()) {
         return Verdict::NonFinite;
@@ -35,6 +37,7 @@ pub fn judge(command: &TorqueCommand, receive_ns: u64, limit_nm: Option<f64>) ->
     let tau = Vector2::from(command.tau_nm);
     match limit_nm {
         Some(limit) => {
+            let limit = if limit.is_nan() { 0.0 } else { limit.abs() };
             let clamped = tau.map(|t| t.clamp(-limit, limit));
             Verdict::Apply { tau_nm: clamped, clamped: clamped != tau }
         }
@@ -48,6 +51,14 @@ mod tests {
 
     fn command(tau: [f64; 2], publish_ns: u64) -> TorqueCommand {
         TorqueCommand { tau_nm: tau, publish_time_ns: publish_ns, ..Default::default() }
+    }
+
+    #[test]
+    fn a_nonsense_limit_never_panics_and_never_widens() {
+        let v = judge(&command([0.1, -0.2], 10), 20, Some(f64::NAN));
+        assert_eq!(v, Verdict::Apply { tau_nm: Vector2::new(0.0, 0.0), clamped: true });
+        let v = judge(&command([0.5, -0.5], 10), 20, Some(-0.3));
+        assert_eq!(v, Verdict::Apply { tau_nm: Vector2::new(0.3, -0.3), clamped: true });
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use super::link::Link;
 use super::DriveArgs;
 use anyhow::{bail, Result};
-use balbot_model::config::{read_toml, ConfigError};
+use balbot_model::config::{parse_toml, read_config_text, ConfigError};
 use balbot_model::motion::{validate_commands, DriveScript, MotionLimits};
 use balbot_model::{Goal, Scenario};
 use std::path::Path;
@@ -28,15 +28,19 @@ pub const SANITY_LIMITS: MotionLimits = MotionLimits {
 /// Read and check a script: keys, numbers, time order, one kind per entry,
 /// modes the wire has, speeds within `limits`.
 pub fn load(path: &Path, limits: &MotionLimits) -> Result<DriveScript, ConfigError> {
-    let script: DriveScript = read_toml(path)?;
-    let origin = path.display().to_string();
-    validate_commands(&origin, "commands", &script.commands, limits)?;
+    parse(&read_config_text(path)?, &path.display().to_string(), limits)
+}
+
+/// [`load`] of a script's text; `origin` names it in errors.
+pub fn parse(text: &str, origin: &str, limits: &MotionLimits) -> Result<DriveScript, ConfigError> {
+    let script: DriveScript = parse_toml(text, origin)?;
+    validate_commands(origin, "commands", &script.commands, limits)?;
     if script.commands.is_empty() {
-        return Err(ConfigError::new(&origin, "commands", "the script has no entries"));
+        return Err(ConfigError::new(origin, "commands", "the script has no entries"));
     }
     if script.commands.len() > MAX_ENTRIES {
         return Err(ConfigError::new(
-            &origin,
+            origin,
             "commands",
             format!("at most {MAX_ENTRIES} entries (the controller's queue), got {}", script.commands.len()),
         ));
