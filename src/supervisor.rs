@@ -97,6 +97,13 @@ impl Supervisor<'_> {
             ),
         };
         self.note(format!("{} (session {session}) died {at}: {}", role.binary(), describe(&status)));
+        if status.code() == Some(balbot_harness::exit::SLOT_HELD) {
+            self.note(format!(
+                "{}'s publisher slot is held by another process (its message above names it): \
+                 retrying with back-off while the respawn budget lasts",
+                role.binary()
+            ));
+        }
         if status.code() == Some(CONFIG_ERROR) {
             self.failure =
                 Some((format!("{} refused its configuration (exit 2); see its message above", role.binary()), 2));

@@ -244,3 +244,63 @@ fn a_foreign_state_publisher_after_the_plants_death_is_never_answered() {
     let plant = balbot_records::files::PlantStatsFile::read(&restarted).expect("the launcher restarted the plant");
     assert!(plant.stats.counters.answered_in_time > 100, "the restarted plant was served: {:?}", plant.stats.counters);
 }
+
+/// A foreign process still holds the torque slot when the launcher
+/// restarts its controller: the new controller exits 6 naming the holder,
+/// the launcher says the slot is held and retries with back-off (not a
+/// configuration error), and once the holder is gone the next controller
+/// pairs and the run goes on to its end (the holder published nothing, so
+/// no intrusion; the robot may fall while it has no controller).
+#[test]
+fn a_held_torque_slot_is_retried_until_the_holder_is_gone() {
+    use std::io::BufRead;
+    let inst = common::unique_instance("held");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut run = common::spawn(
+        "balbot",
+        &[
+            "run",
+            "balance-body",
+            "--duration",
+            "8",
+            "--respawn",
+            "6",
+            "--instance",
+            &inst,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let stderr = run.stderr.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = tx.send(line);
+        }
+        all
+    });
+    assert!(common::Tick::attach(&inst).wait_for(1500, Duration::from_secs(30)), "the run never reached tick 1500");
+    let launcher = run.id() as i32;
+    let pid = common::pid_of("balbot-controller", &inst).expect("the controller runs");
+    balbot_harness::child::signal_pid(launcher, libc::SIGSTOP);
+    balbot_harness::child::signal_pid(pid, libc::SIGKILL);
+    let names = ServiceNames::new(&inst).unwrap();
+    let holder = take_slot(|| balbot_wire::ports::ControllerPorts::open("holder", &names));
+    balbot_harness::child::signal_pid(launcher, libc::SIGCONT);
+    let held = lines.iter().any(|l| l.contains("publisher slot is held by another process"));
+    assert!(held, "the launcher said the slot is held");
+    drop(holder);
+    let status = run.wait().unwrap();
+    let said = reader.join().unwrap();
+    let stdout = std::io::read_to_string(run.stdout.take().unwrap()).unwrap();
+    println!("{said}\n{stdout}");
+    assert!(said.contains(&format!("(pid {})", std::process::id())), "the controller named the holder: {said}");
+    assert!(!said.contains("refused its configuration"), "a held slot is not a configuration error: {said}");
+    assert!(balbot_harness::exit::run_completed(&status), "the run went on to its end: {status}");
+    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
+    assert_eq!(plant.stats.repairs, 1, "the plant paired with the controller that finally started");
+}

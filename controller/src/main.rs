@@ -18,9 +18,20 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("balbot-controller: error: {e:#}");
-            std::process::ExitCode::from(2)
+            std::process::ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// A held torque slot is worth a retry (status 6); anything else is set-up (2).
+fn exit_code(e: &anyhow::Error) -> u8 {
+    use balbot_controller::process::ControllerError;
+    use balbot_wire::ports::{PortError, SETUP_EXIT};
+    let port = e.chain().find_map(|c| match c.downcast_ref::<ControllerError>() {
+        Some(ControllerError::Ports(p)) => Some(p),
+        _ => c.downcast_ref::<PortError>(),
+    });
+    port.map_or(SETUP_EXIT, PortError::exit_code)
 }
 
 fn run(args: ControllerArgs) -> Result<()> {

@@ -22,8 +22,8 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 /// Run a plant process with the backend `make` builds from the scenario,
-/// its records kept by `recorder`. Exit code 0 on success, 2 with a message
-/// naming what was wrong otherwise.
+/// its records kept by `recorder`. Exit code 0 on success, 6 when another
+/// process holds the state slot, 2 with a message naming what was wrong otherwise.
 pub fn main_with<B: Backend>(
     program: &str,
     recorder: &dyn Recorder,
@@ -34,9 +34,20 @@ pub fn main_with<B: Backend>(
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("{program}: error: {e:#}");
-            std::process::ExitCode::from(2)
+            std::process::ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// A held state slot is worth a retry (status 6); anything else is set-up (2).
+fn exit_code(e: &anyhow::Error) -> u8 {
+    use crate::process::PlantError;
+    use balbot_wire::ports::{PortError, SETUP_EXIT};
+    let port = e.chain().find_map(|c| match c.downcast_ref::<PlantError>() {
+        Some(PlantError::Ports(p)) => Some(p),
+        _ => c.downcast_ref::<PortError>(),
+    });
+    port.map_or(SETUP_EXIT, PortError::exit_code)
 }
 
 /// Microseconds (validated by the parser) to nanoseconds.

@@ -16,6 +16,9 @@ pub const INTRUDER: i32 = 3;
 pub const FELL: i32 = 4;
 /// The run ended with the drives in safe mode.
 pub const ENDED_SAFE: i32 = 5;
+/// A plant or controller found its publisher slot held by another process
+/// (its message names it); `balbot run` retries such a child with back-off.
+pub const SLOT_HELD: i32 = balbot_wire::ports::SLOT_HELD_EXIT as i32;
 
 /// The run went to its end with both processes doing their job, whatever
 /// the robot did (a benchmark's measurement stands: a 10 kHz cell on a busy

@@ -352,8 +352,14 @@ def open_command_service(node, names: ServiceNames):
     return _sample_service(node, names.command, MotionCommand, COMMAND_BUFFER, COMMAND_BUFFER)
 
 
+#: Exit status when another process holds the publisher slot: a supervisor
+#: retries it (``balbot_wire::ports::SLOT_HELD_EXIT``); other set-up errors exit 2.
+SLOT_HELD_EXIT = 6
+SETUP_EXIT = 2
+
+
 class SecondPlant(Exception):
-    """A plant already publishes states on the robot instance."""
+    """A plant already publishes states on the robot instance (exit with ``SLOT_HELD_EXIT``)."""
 
 
 class PlantPorts:

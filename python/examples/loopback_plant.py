@@ -54,9 +54,12 @@ def main() -> int:
     stop = bw.StopFlag()
     try:
         ports = bw.PlantPorts(args.instance, role="python-loopback")
+    except bw.UnsafeRoot as e:
+        print(f"loopback_plant: error: {e}", file=sys.stderr)
+        return bw.SETUP_EXIT
     except bw.SecondPlant as e:
         print(f"loopback_plant: error: {e}", file=sys.stderr)
-        return 2
+        return bw.SLOT_HELD_EXIT
     waited = bw.monotonic_ns()
     while not ports.controller_connected():
         if stop.requested:

@@ -13,6 +13,15 @@ use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory};
 
+/// The exit status of a process whose publisher slot another process
+/// holds (a plant's state slot, a controller's torque slot): not a bad
+/// configuration but a wait — a supervisor retries it with back-off once
+/// the holder, named in the message, may be gone. Any other set-up error
+/// exits 2.
+pub const SLOT_HELD_EXIT: u8 = 6;
+/// The exit status of a set-up error that retrying cannot mend.
+pub const SETUP_EXIT: u8 = 2;
+
 /// Why a role's ports could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum PortError {
@@ -60,6 +69,16 @@ pub enum PortError {
 }
 
 /// " (pid N)" for a known holder of a slot.
+impl PortError {
+    /// [`SLOT_HELD_EXIT`] for a held slot, [`SETUP_EXIT`] otherwise.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            PortError::SecondPlant { .. } | PortError::SecondController { .. } => SLOT_HELD_EXIT,
+            _ => SETUP_EXIT,
+        }
+    }
+}
+
 fn holder(pid: Option<i32>) -> String {
     pid.map_or(String::new(), |p| format!(" (pid {p})"))
 }
