@@ -22,7 +22,9 @@ fn balbot_wire_depends_on_iceoryx2_and_what_the_types_need_only() {
     let direct = cargo_tree("balbot-wire", &["--depth", "1"]);
     let mut names: Vec<&str> = direct.lines().skip(1).filter_map(|l| l.split_whitespace().next()).collect();
     names.sort();
-    assert_eq!(names, ["bytemuck", "iceoryx2", "libc", "thiserror"], "balbot-wire's own dependencies");
+    // toml: iceoryx2 reads its configuration with it already (the same
+    // version); balbot-wire parses that file itself to name a bad line.
+    assert_eq!(names, ["bytemuck", "iceoryx2", "libc", "thiserror", "toml"], "balbot-wire's own dependencies");
     let tree = cargo_tree("balbot-wire", &[]);
     let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
     for forbidden in ["clap", "hdrhistogram", "thread-priority", "plotters", "csv", "core_affinity", "nalgebra", "rtrb"]

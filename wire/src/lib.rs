@@ -5,9 +5,12 @@
 //! to talk to `balbot-controller`, and nothing else: the two samples and
 //! their flags ([`StateSample`], [`TorqueCommand`]), the iceoryx2 service
 //! names and quality of service ([`services`]), the ports of each role
-//! ([`ports`]), CLOCK_MONOTONIC time stamps ([`clock`]) and a wait for the
-//! peer that ends at its deadline ([`wait`]). It depends on iceoryx2 0.10,
-//! and on bytemuck for the samples' plain-byte views.
+//! ([`ports`]), CLOCK_MONOTONIC time stamps ([`clock`]), a wait for the
+//! peer that ends at its deadline and that a flood of notifications cannot
+//! spin ([`wait`]), and the iceoryx2 configuration every peer must share,
+//! with the check of its root directory ([`iceoryx`]). It depends on
+//! iceoryx2 0.10, on bytemuck for the samples' plain-byte views, and on
+//! toml (iceoryx2's own) to name a bad line of the configuration.
 //!
 //! The byte layout, per-tick protocol and behaviour rules are in
 //! `docs/wire.md` and `docs/adapters.md`; `docs/balbot_wire.h` is the C view.
