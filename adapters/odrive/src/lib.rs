@@ -4,10 +4,14 @@
 //! the bus, stuff bits counted exactly ([`bus_timing`]); ODrive's CANSimple
 //! frames for firmware 0.5.x and 0.6.x ([`cansimple`]); the Lawicel/slcan
 //! ASCII protocol of USB–CAN dongles ([`slcan`]); and the bus behind one
-//! trait, SocketCAN or slcan over a serial device ([`transport`]).
+//! trait, SocketCAN or slcan over a serial device ([`transport`]); the IMU
+//! through Linux IIO ([`iio`]), and the IIO tree a test or the simulator
+//! serves ([`iio_fake`]).
 
 pub mod bus_timing;
 pub mod cansimple;
 pub mod frame;
+pub mod iio;
+pub mod iio_fake;
 pub mod slcan;
 pub mod transport;

@@ -1,0 +1,221 @@
+//! The robot's IMU through Linux IIO: the kernel's drivers for the usual
+//! robot IMUs (MPU-6050, BMI088, LSM6DS*, ICM-20948) expose each gyro and
+//! accelerometer channel under `/sys/bus/iio/devices/iio:deviceN/` as
+//! `in_anglvel_{x,y,z}_raw` and `in_accel_{x,y,z}_raw`, with a `_scale`
+//! (rad/s or m/s² per count; shared or per axis) and optionally an
+//! `_offset`: value = (raw + offset) × scale. The device root is
+//! configurable, so a test or the simulator serves a tree it writes itself.
+//! Files are opened once; a read is three `pread`s into a stack buffer.
+
+use serde::{Deserialize, Serialize};
+use std::fs::File;
+use std::os::unix::fs::FileExt;
+use std::path::{Path, PathBuf};
+
+/// Where the kernel puts IIO devices.
+pub const DEFAULT_ROOT: &str = "/sys/bus/iio/devices";
+
+/// What the tilt estimator needs of the IMU, in the body's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuSample {
+    /// Pitch rate [rad/s].
+    pub gyro_pitch_rad_s: f64,
+    /// Specific force along the body's forward and up axes [m/s²].
+    pub accel_forward_m_s2: f64,
+    pub accel_up_m_s2: f64,
+}
+
+/// Why the IMU cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ImuError {
+    #[error("IIO: no device named `{name}` under {root} (found: {found})")]
+    NoDevice { name: String, root: String, found: String },
+    #[error("IIO {file}: {source}")]
+    Io { file: String, source: std::io::Error },
+    #[error("IIO {file}: `{text}` is not a number")]
+    NotNumber { file: String, text: String },
+    #[error("IIO: axis `{0}`: use x, y or z, with an optional leading '-'")]
+    Axis(String),
+}
+
+/// An IMU the adapter reads once per tick.
+pub trait ImuSource {
+    fn read(&mut self) -> Result<ImuSample, ImuError>;
+}
+
+/// Which IIO axis is which body axis, with its sign (`"x"`, `"-y"`, ...).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisMap {
+    pub pitch_gyro: String,
+    pub forward_accel: String,
+    pub up_accel: String,
+}
+
+impl Default for AxisMap {
+    fn default() -> Self {
+        Self { pitch_gyro: "y".into(), forward_accel: "x".into(), up_accel: "z".into() }
+    }
+}
+
+/// `[imu]` of the adapter's configuration.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IioConfig {
+    /// The device's `name` file (e.g. `mpu6050`).
+    pub device: String,
+    /// The IIO devices directory.
+    #[serde(default = "default_root")]
+    pub root: PathBuf,
+    #[serde(default)]
+    pub axes: AxisMap,
+}
+
+fn default_root() -> PathBuf {
+    PathBuf::from(DEFAULT_ROOT)
+}
+
+/// One channel: its raw file and its calibration.
+#[derive(Debug)]
+struct Channel {
+    raw: File,
+    file: String,
+    scale: f64,
+    offset: f64,
+    sign: f64,
+}
+
+impl Channel {
+    fn read(&self) -> Result<f64, ImuError> {
+        let raw = read_number(&self.raw, &self.file)?;
+        Ok(self.sign * (raw + self.offset) * self.scale)
+    }
+}
+
+/// An IIO device read through sysfs.
+#[derive(Debug)]
+pub struct IioImu {
+    pitch: Channel,
+    forward: Channel,
+    up: Channel,
+}
+
+/// A sysfs number, read without allocating.
+fn read_number(file: &File, name: &str) -> Result<f64, ImuError> {
+    let mut buf = [0u8; 64];
+    let n = file.read_at(&mut buf, 0).map_err(|source| ImuError::Io { file: name.to_string(), source })?;
+    let text = std::str::from_utf8(&buf[..n]).unwrap_or("").trim();
+    text.parse::<f64>().map_err(|_| ImuError::NotNumber { file: name.to_string(), text: text.to_string() })
+}
+
+fn open(path: &Path) -> Result<File, ImuError> {
+    File::open(path).map_err(|source| ImuError::Io { file: path.display().to_string(), source })
+}
+
+/// The device directory whose `name` is `name`.
+fn find_device(root: &Path, name: &str) -> Result<PathBuf, ImuError> {
+    let io = |source| ImuError::Io { file: root.display().to_string(), source };
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(root).map_err(io)? {
+        let dir = entry.map_err(io)?.path();
+        let Ok(text) = std::fs::read_to_string(dir.join("name")) else { continue };
+        if text.trim() == name {
+            return Ok(dir);
+        }
+        found.push(text.trim().to_string());
+    }
+    Err(ImuError::NoDevice { name: name.into(), root: root.display().to_string(), found: found.join(", ") })
+}
+
+/// `"-y"` → ('y', −1).
+fn parse_axis(axis: &str) -> Result<(char, f64), ImuError> {
+    let (sign, letter) = match axis.strip_prefix('-') {
+        Some(rest) => (-1.0, rest),
+        None => (1.0, axis.strip_prefix('+').unwrap_or(axis)),
+    };
+    match letter {
+        "x" | "y" | "z" => Ok((letter.chars().next().unwrap_or('x'), sign)),
+        _ => Err(ImuError::Axis(axis.to_string())),
+    }
+}
+
+/// A calibration value: per axis if the driver has it, else shared, else `default`.
+fn calibration(dir: &Path, kind: &str, axis: char, what: &str, default: f64) -> Result<f64, ImuError> {
+    for file in [format!("in_{kind}_{axis}_{what}"), format!("in_{kind}_{what}")] {
+        let path = dir.join(&file);
+        if path.exists() {
+            return read_number(&open(&path)?, &path.display().to_string());
+        }
+    }
+    Ok(default)
+}
+
+fn channel(dir: &Path, kind: &str, axis: &str) -> Result<Channel, ImuError> {
+    let (letter, sign) = parse_axis(axis)?;
+    let path = dir.join(format!("in_{kind}_{letter}_raw"));
+    Ok(Channel {
+        raw: open(&path)?,
+        file: path.display().to_string(),
+        scale: calibration(dir, kind, letter, "scale", 1.0)?,
+        offset: calibration(dir, kind, letter, "offset", 0.0)?,
+        sign,
+    })
+}
+
+impl IioImu {
+    pub fn open(cfg: &IioConfig) -> Result<Self, ImuError> {
+        let dir = find_device(&cfg.root, &cfg.device)?;
+        Ok(Self {
+            pitch: channel(&dir, "anglvel", &cfg.axes.pitch_gyro)?,
+            forward: channel(&dir, "accel", &cfg.axes.forward_accel)?,
+            up: channel(&dir, "accel", &cfg.axes.up_accel)?,
+        })
+    }
+}
+
+impl ImuSource for IioImu {
+    fn read(&mut self) -> Result<ImuSample, ImuError> {
+        Ok(ImuSample {
+            gyro_pitch_rad_s: self.pitch.read()?,
+            accel_forward_m_s2: self.forward.read()?,
+            accel_up_m_s2: self.up.read()?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::iio_fake::FakeIio;
+
+    #[test]
+    fn a_device_is_found_by_name_and_read_with_its_calibration_and_axis_map() {
+        let dir = tempfile::tempdir().unwrap();
+        let fake = FakeIio::create(dir.path(), "bmi088").unwrap();
+        std::fs::create_dir(dir.path().join("iio:device1")).unwrap();
+        std::fs::write(dir.path().join("iio:device1/name"), "other\n").unwrap();
+        // A per-axis offset on z, as some drivers have.
+        std::fs::write(fake.dir().join("in_accel_z_offset"), "10\n").unwrap();
+        fake.write(&ImuSample { gyro_pitch_rad_s: 0.5, accel_forward_m_s2: -1.0, accel_up_m_s2: 9.81 }).unwrap();
+        let cfg = IioConfig {
+            device: "bmi088".into(),
+            root: dir.path().into(),
+            axes: AxisMap { pitch_gyro: "-y".into(), ..AxisMap::default() },
+        };
+        let mut imu = IioImu::open(&cfg).unwrap();
+        let s = imu.read().unwrap();
+        let (gyro_lsb, accel_lsb) = (crate::iio_fake::GYRO_SCALE, crate::iio_fake::ACCEL_SCALE);
+        assert!((s.gyro_pitch_rad_s + 0.5).abs() <= gyro_lsb, "the sign of -y: {s:?}");
+        assert!((s.accel_forward_m_s2 + 1.0).abs() <= accel_lsb, "{s:?}");
+        assert!((s.accel_up_m_s2 - (9.81 + 10.0 * accel_lsb)).abs() <= accel_lsb, "the offset: {s:?}");
+        fake.write(&ImuSample { gyro_pitch_rad_s: -0.25, ..ImuSample::default() }).unwrap();
+        assert!((imu.read().unwrap().gyro_pitch_rad_s - 0.25).abs() <= gyro_lsb, "read anew each time");
+
+        let missing = IioImu::open(&IioConfig { device: "mpu6050".into(), ..cfg.clone() }).unwrap_err().to_string();
+        assert!(missing.contains("mpu6050") && missing.contains("bmi088") && missing.contains("other"), "{missing}");
+        let axis = IioImu::open(&IioConfig { axes: AxisMap { up_accel: "w".into(), ..AxisMap::default() }, ..cfg })
+            .unwrap_err()
+            .to_string();
+        assert!(axis.contains("`w`"), "{axis}");
+    }
+}
