@@ -6,12 +6,14 @@
 //! ASCII protocol of USB–CAN dongles ([`slcan`]); and the bus behind one
 //! trait, SocketCAN or slcan over a serial device ([`transport`]); the IMU
 //! through Linux IIO ([`iio`]), and the IIO tree a test or the simulator
-//! serves ([`iio_fake`]).
+//! serves ([`iio_fake`]); one ODrive axis as the simulator plays it
+//! ([`sim_axis`]).
 
 pub mod bus_timing;
 pub mod cansimple;
 pub mod frame;
 pub mod iio;
 pub mod iio_fake;
+pub mod sim_axis;
 pub mod slcan;
 pub mod transport;
