@@ -7,7 +7,7 @@
 //! trait, SocketCAN or slcan over a serial device ([`transport`]); the IMU
 //! through Linux IIO ([`iio`]), and the IIO tree a test or the simulator
 //! serves ([`iio_fake`]); one ODrive axis as the simulator plays it
-//! ([`sim_axis`]).
+//! ([`sim_axis`]) and the bus with its timing ([`sim_bus`]).
 
 pub mod bus_timing;
 pub mod cansimple;
@@ -15,5 +15,6 @@ pub mod frame;
 pub mod iio;
 pub mod iio_fake;
 pub mod sim_axis;
+pub mod sim_bus;
 pub mod slcan;
 pub mod transport;
