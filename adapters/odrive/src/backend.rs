@@ -1,0 +1,504 @@
+//! Two ODrive axes and an IMU as a balbot plant backend. Configure: the
+//! bus opened, both axes heard from (heartbeat) and refused if either
+//! reports an error — the adapter never arms a drive in error — then set
+//! to torque control. Activate: both axes into closed-loop control,
+//! confirmed by their heartbeats. Each tick: the frames the bus delivered
+//! taken without waiting (encoder estimates arrive cyclically, at the
+//! drives' own rate), the IMU read, tilt estimated, pose integrated; the
+//! torque sent to both axes as `Set_Input_Torque`, which also feeds each
+//! axis's watchdog. A lost heartbeat, an axis error, stale encoders or a
+//! failed bus put the drives' fault in `drive_status` and the torque to
+//! zero, with a message; only `deactivate` (or a restart) arms them again.
+
+use crate::cansimple::{self, axis_state, cmd, Firmware, FromAxis, Message};
+use crate::config::{AdapterConfig, AxisConfig};
+use crate::iio::{ImuSample, ImuSource};
+use crate::transport::CanTransport;
+use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_hardware::nalgebra::Vector2;
+use balbot_hardware::{Applied, Backend, BackendError, RobotState};
+use balbot_model::state::q_index;
+use balbot_model::RobotParams;
+use balbot_wire::clock::monotonic_ns;
+use balbot_wire::drive_status;
+use std::f64::consts::TAU;
+
+const NAME: &str = "odrive";
+/// How long configure and activate wait for the drives [ns].
+const HANDSHAKE_NS: u64 = 1_000_000_000;
+/// Encoder estimates older than this many periods are stale.
+const STALE_ENCODER_PERIODS: u64 = 5;
+/// IMU noise figures for the estimator's gains (an MPU-6050's datasheet class).
+const GYRO_NOISE_RAD_S: f64 = 0.0017;
+const ACCEL_NOISE_M_S2: f64 = 0.04;
+/// Encoder resolution assumed for the estimator [counts per motor turn].
+const ENCODER_CPR: f64 = 8192.0;
+
+/// What the adapter knows of one axis.
+#[derive(Debug, Clone, Copy, Default)]
+struct Axis {
+    node: u8,
+    direction: f64,
+    heartbeat_ns: Option<u64>,
+    axis_error: u32,
+    state: u8,
+    encoder_ns: Option<u64>,
+    pos_turns: f64,
+    vel_turns_s: f64,
+    iq_measured_a: Option<f64>,
+}
+
+impl Axis {
+    fn of(cfg: AxisConfig) -> Self {
+        Self { node: cfg.node_id, direction: f64::from(cfg.direction), ..Self::default() }
+    }
+}
+
+/// Why the drives are in fault (first cause kept for the message).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    pub status: u32,
+    pub reason: String,
+}
+
+/// The backend.
+pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
+    cfg: AdapterConfig,
+    robot: RobotParams,
+    bus: T,
+    imu: I,
+    axes: [Axis; 2],
+    period_ns: u64,
+    estimator: Option<TiltEstimator>,
+    active: bool,
+    fault: Option<Fault>,
+    /// Pose by odometry and the wheel angles it last integrated.
+    pose: (f64, f64, f64),
+    last_phi: Option<[f64; 2]>,
+    last_alpha: f64,
+    last_applied: Applied,
+}
+
+fn err(reason: String) -> BackendError {
+    BackendError { backend: NAME, reason }
+}
+
+impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
+    pub fn new(cfg: AdapterConfig, robot: RobotParams, bus: T, imu: I) -> Self {
+        let axes = [Axis::of(cfg.odrive.right), Axis::of(cfg.odrive.left)];
+        Self {
+            cfg,
+            robot,
+            bus,
+            imu,
+            axes,
+            period_ns: 0,
+            estimator: None,
+            active: false,
+            fault: None,
+            pose: (0.0, 0.0, 0.0),
+            last_phi: None,
+            last_alpha: 0.0,
+            last_applied: Applied::default(),
+        }
+    }
+
+    /// The fault the drives are in, if any.
+    pub fn fault(&self) -> Option<&Fault> {
+        self.fault.as_ref()
+    }
+
+    fn firmware(&self) -> Firmware {
+        self.cfg.odrive.firmware
+    }
+
+    fn trip(&mut self, status: u32, reason: String) {
+        if self.fault.is_none() {
+            eprintln!("balbot-odrive: drives in fault: {reason}");
+            self.fault = Some(Fault { status: status | drive_status::FAULT, reason });
+        }
+    }
+
+    /// One frame from the bus, into what the adapter knows.
+    fn take(&mut self, frame: &crate::frame::CanFrame, now_ns: u64) {
+        let Some(FromAxis { node, message }) = cansimple::decode(frame, self.firmware()) else { return };
+        let Some(axis) = self.axes.iter_mut().find(|a| a.node == node) else { return };
+        match message {
+            Message::Heartbeat { axis_error, axis_state, .. } => {
+                axis.heartbeat_ns = Some(now_ns);
+                (axis.axis_error, axis.state) = (axis_error, axis_state);
+            }
+            Message::EncoderEstimates { pos_turns, vel_turns_s } => {
+                axis.encoder_ns = Some(now_ns);
+                (axis.pos_turns, axis.vel_turns_s) = (f64::from(pos_turns), f64::from(vel_turns_s));
+            }
+            Message::Iq { measured_a, .. } => axis.iq_measured_a = Some(f64::from(measured_a)),
+            Message::Error { .. } => {}
+        }
+    }
+
+    /// Every frame the bus has by `deadline_ns`.
+    fn drain(&mut self, deadline_ns: u64) -> Result<(), crate::transport::TransportError> {
+        while let Some(frame) = self.bus.recv(deadline_ns)? {
+            self.take(&frame, monotonic_ns());
+        }
+        Ok(())
+    }
+
+    /// Listen until `done` holds for both axes, or fail naming who did not answer.
+    fn await_axes(&mut self, what: &str, done: impl Fn(&Axis) -> bool) -> Result<(), BackendError> {
+        let deadline = monotonic_ns() + HANDSHAKE_NS;
+        while !self.axes.iter().all(&done) {
+            if monotonic_ns() >= deadline {
+                let missing: Vec<String> = self.axes.iter().filter(|a| !done(a)).map(|a| a.node.to_string()).collect();
+                return Err(err(format!(
+                    "ODrive node(s) {} did not {what} within {} ms on {} (node_id, bitrate, wiring, termination?)",
+                    missing.join(", "),
+                    HANDSHAKE_NS / 1_000_000,
+                    self.bus.device()
+                )));
+            }
+            let step = (monotonic_ns() + 10_000_000).min(deadline);
+            if let Some(frame) = self.bus.recv(step).map_err(|e| err(e.to_string()))? {
+                self.take(&frame, monotonic_ns());
+            }
+        }
+        Ok(())
+    }
+
+    fn send_all(
+        &mut self,
+        make: impl Fn(u8) -> crate::frame::CanFrame,
+    ) -> Result<(), crate::transport::TransportError> {
+        for i in 0..2 {
+            let frame = make(self.axes[i].node);
+            self.bus.send(&frame)?;
+        }
+        Ok(())
+    }
+
+    /// The checks of one tick: heartbeats, axis errors, encoders, armed state.
+    fn watch(&mut self, now_ns: u64) {
+        let hb_timeout = self.cfg.odrive.heartbeat_timeout_ms * 1_000_000;
+        let stale = STALE_ENCODER_PERIODS * self.period_ns;
+        for i in 0..2 {
+            let a = self.axes[i];
+            if a.heartbeat_ns.is_none_or(|t| now_ns.saturating_sub(t) > hb_timeout) {
+                self.trip(0, format!("no heartbeat from ODrive node {} for {} ms", a.node, hb_timeout / 1_000_000));
+            } else if a.axis_error != 0 {
+                let watchdog = a.axis_error & cansimple::watchdog_error(self.firmware()) != 0;
+                let what = if watchdog { " (its watchdog expired)" } else { "" };
+                self.trip(0, format!("ODrive node {} reports axis error {:#x}{what}", a.node, a.axis_error));
+            } else if self.active && a.state != axis_state::CLOSED_LOOP_CONTROL {
+                self.trip(0, format!("ODrive node {} left closed-loop control (state {})", a.node, a.state));
+            } else if a.encoder_ns.is_none_or(|t| now_ns.saturating_sub(t) > stale) {
+                self.trip(
+                    drive_status::ENCODER_ERROR,
+                    format!("no encoder estimates from ODrive node {} for {STALE_ENCODER_PERIODS} periods", a.node),
+                );
+            }
+        }
+    }
+
+    /// Wheel angle and speed (absolute: the encoder measures the wheel
+    /// against the body, so the body's pitch is added) [rad, rad/s].
+    fn wheel(&self, i: usize, alpha: f64, alpha_dot: f64) -> (f64, f64) {
+        let a = &self.axes[i];
+        let per_turn = a.direction * TAU / self.cfg.odrive.gear_ratio;
+        (a.pos_turns * per_turn + alpha, a.vel_turns_s * per_turn + alpha_dot)
+    }
+}
+
+impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
+        self.period_ns = period_ns;
+        self.await_axes("send a heartbeat", |a| a.heartbeat_ns.is_some())?;
+        if let Some(a) = self.axes.iter().find(|a| a.axis_error != 0) {
+            return Err(err(format!(
+                "ODrive node {} reports axis error {:#x}: clear it (and its cause) before arming; balbot-odrive arms no drive in error",
+                a.node, a.axis_error
+            )));
+        }
+        let bus = |e: crate::transport::TransportError| err(e.to_string());
+        self.send_all(cansimple::set_torque_mode).map_err(bus)?;
+        self.send_all(|n| cansimple::set_input_torque(n, 0.0)).map_err(bus)?;
+        self.await_axes("send encoder estimates", |a| a.encoder_ns.is_some())?;
+        self.estimator = Some(TiltEstimator::new(EstimatorConfig {
+            period_s: period_ns as f64 * 1e-9,
+            g_m_s2: self.robot.g_m_s2,
+            gyro_noise_rad_s: GYRO_NOISE_RAD_S,
+            accel_noise_m_s2: ACCEL_NOISE_M_S2,
+            encoder_step_m: self.robot.r_m * TAU / (ENCODER_CPR * self.cfg.odrive.gear_ratio),
+        }));
+        Ok(())
+    }
+
+    fn activate(&mut self) -> Result<(), BackendError> {
+        let bus = |e: crate::transport::TransportError| err(e.to_string());
+        self.send_all(|n| cansimple::set_axis_state(n, axis_state::CLOSED_LOOP_CONTROL)).map_err(bus)?;
+        self.await_axes("enter closed-loop control", |a| {
+            a.state == axis_state::CLOSED_LOOP_CONTROL && a.heartbeat_ns.is_some()
+        })
+        .map_err(|e| {
+            let errors: Vec<String> = self
+                .axes
+                .iter()
+                .filter(|a| a.axis_error != 0)
+                .map(|a| format!("node {}: {:#x}", a.node, a.axis_error))
+                .collect();
+            if errors.is_empty() {
+                e
+            } else {
+                err(format!("{}; axis errors {}", e.reason, errors.join(", ")))
+            }
+        })?;
+        self.active = true;
+        Ok(())
+    }
+
+    fn read(&mut self, _tick: u64) -> Result<RobotState, BackendError> {
+        let now = monotonic_ns();
+        if let Err(e) = self.drain(now) {
+            self.trip(drive_status::FAULT, format!("the CAN bus failed: {e}"));
+        }
+        self.watch(monotonic_ns());
+        let sample = match self.imu.read() {
+            Ok(s) => s,
+            Err(e) => {
+                self.trip(drive_status::FAULT, format!("the IMU failed: {e}"));
+                ImuSample::default()
+            }
+        };
+        // Ground distance from the wheel angles with the last pitch (one period behind).
+        let (phi_r, _) = self.wheel(0, self.last_alpha, 0.0);
+        let (phi_l, _) = self.wheel(1, self.last_alpha, 0.0);
+        let r = self.robot.r_m;
+        let imu = ImuReading {
+            gyro_rad_s: sample.gyro_pitch_rad_s,
+            accel_x_m_s2: sample.accel_forward_m_s2,
+            accel_z_m_s2: sample.accel_up_m_s2,
+        };
+        let estimate = self
+            .estimator
+            .as_mut()
+            .ok_or_else(|| err("read before configure".into()))?
+            .update(r * (phi_r + phi_l) / 2.0, &imu);
+        self.last_alpha = estimate.alpha_rad;
+        let (phi1, eta1) = self.wheel(0, estimate.alpha_rad, estimate.alpha_dot_rad_s);
+        let (phi2, eta2) = self.wheel(1, estimate.alpha_rad, estimate.alpha_dot_rad_s);
+        // Odometry: forward r(Δφ1+Δφ2)/2 along the heading, yaw r(Δφ1−Δφ2)/(2b).
+        if let Some([p1, p2]) = self.last_phi {
+            let (d1, d2) = (phi1 - p1, phi2 - p2);
+            let (x, y, theta) = self.pose;
+            let ds = r * (d1 + d2) / 2.0;
+            let mid = theta + r * (d1 - d2) / (4.0 * self.robot.b_m);
+            self.pose = (x + ds * mid.cos(), y + ds * mid.sin(), theta + r * (d1 - d2) / (2.0 * self.robot.b_m));
+        }
+        self.last_phi = Some([phi1, phi2]);
+        let mut s = RobotState::default();
+        s.q[q_index::X] = self.pose.0;
+        s.q[q_index::Y] = self.pose.1;
+        s.q[q_index::THETA] = self.pose.2;
+        s.q[q_index::PHI1] = phi1;
+        s.q[q_index::PHI2] = phi2;
+        s.q[q_index::ALPHA] = estimate.alpha_rad;
+        s.eta = Vector2::new(eta1, eta2);
+        s.alpha_dot = estimate.alpha_dot_rad_s;
+        Ok(s)
+    }
+
+    fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
+        let gear = self.cfg.odrive.gear_ratio;
+        let limit = self.robot.drive.and_then(|d| d.max_torque_nm).unwrap_or(f64::INFINITY);
+        let faulted = self.fault.is_some() || !self.active;
+        let mut applied = Applied::default();
+        for i in 0..2 {
+            let wanted = tau_nm[i];
+            let wheel_nm = if faulted { 0.0 } else { wanted.clamp(-limit, limit) };
+            applied.saturated |= wheel_nm != wanted && !faulted;
+            let motor_nm = self.axes[i].direction * wheel_nm / gear;
+            let node = self.axes[i].node;
+            if let Err(e) = self.bus.send(&cansimple::set_input_torque(node, motor_nm as f32)) {
+                self.trip(drive_status::FAULT, format!("the CAN bus failed: {e}"));
+            }
+            // Delivered: the measured current where asked for, else what was sent.
+            let kt = self.cfg.odrive.torque_constant_nm_per_a;
+            applied.tau_nm[i] = match (self.cfg.odrive.request_iq, self.axes[i].iq_measured_a) {
+                (true, Some(iq)) if !faulted => self.axes[i].direction * iq * kt * gear,
+                _ => wheel_nm,
+            };
+            if self.cfg.odrive.request_iq {
+                let _ = self.bus.send(&cansimple::request(node, cmd::GET_IQ));
+            }
+        }
+        self.last_applied = applied;
+        Ok(applied)
+    }
+
+    fn deactivate(&mut self) {
+        let _ = self.send_all(|n| cansimple::set_input_torque(n, 0.0));
+        let _ = self.send_all(|n| cansimple::set_axis_state(n, axis_state::IDLE));
+        self.active = false;
+    }
+
+    fn drive_status(&self) -> u32 {
+        self.fault.as_ref().map_or(0, |f| f.status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::AdapterConfig;
+    use crate::frame::CanFrame;
+    use crate::sim_axis::{SimAxis, SimAxisConfig};
+    use crate::transport::TransportError;
+
+    /// Two simulated axes behind an in-process bus (no wire timing).
+    struct LocalBus {
+        axes: [SimAxis; 2],
+        inbox: std::collections::VecDeque<CanFrame>,
+        /// Axes that stopped talking (a cut cable).
+        silent: [bool; 2],
+    }
+
+    impl LocalBus {
+        fn new(nodes: [u8; 2]) -> Self {
+            let axis = |node| {
+                SimAxis::new(SimAxisConfig {
+                    node,
+                    firmware: Firmware::V06,
+                    torque_limit_nm: 1.0,
+                    watchdog_timeout_ns: 50_000_000,
+                    heartbeat_period_ns: 10_000_000,
+                    encoder_period_ns: 1_000_000,
+                    torque_constant_nm_per_a: 0.1,
+                })
+            };
+            Self { axes: [axis(nodes[0]), axis(nodes[1])], inbox: Default::default(), silent: [false; 2] }
+        }
+
+        fn run_to(&mut self, now: u64) {
+            for (axis, silent) in self.axes.iter_mut().zip(self.silent) {
+                let inbox = &mut self.inbox;
+                axis.poll(now, |f| {
+                    if !silent {
+                        inbox.push_back(f)
+                    }
+                });
+            }
+        }
+    }
+
+    impl CanTransport for LocalBus {
+        fn device(&self) -> &str {
+            "local"
+        }
+        fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
+            let now = monotonic_ns();
+            for axis in &mut self.axes {
+                if let Some(answer) = axis.on_frame(frame, now) {
+                    self.inbox.push_back(answer);
+                }
+            }
+            Ok(())
+        }
+        fn recv(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, TransportError> {
+            loop {
+                self.run_to(monotonic_ns());
+                if let Some(f) = self.inbox.pop_front() {
+                    return Ok(Some(f));
+                }
+                if monotonic_ns() >= deadline_ns {
+                    return Ok(None);
+                }
+                std::thread::sleep(std::time::Duration::from_micros(200));
+            }
+        }
+    }
+
+    struct Level;
+    impl ImuSource for Level {
+        fn read(&mut self) -> Result<ImuSample, crate::iio::ImuError> {
+            Ok(ImuSample { gyro_pitch_rad_s: 0.0, accel_forward_m_s2: 0.0, accel_up_m_s2: 9.81 })
+        }
+    }
+
+    fn backend(bus: LocalBus) -> OdriveBackend<LocalBus, Level> {
+        let text = r#"
+[bus]
+transport = "slcan"
+device = "local"
+bitrate_bps = 1000000
+[odrive]
+firmware = "0.6"
+torque_constant_nm_per_a = 0.1
+gear_ratio = 2.0
+request_iq = true
+right = { node_id = 3, direction = 1 }
+left = { node_id = 4, direction = -1 }
+[imu]
+device = "none"
+"#;
+        let cfg = AdapterConfig::parse(text, "test.toml").unwrap();
+        OdriveBackend::new(cfg, RobotParams::preset("nxtway-gs").unwrap(), bus, Level)
+    }
+
+    #[test]
+    fn torque_reaches_both_axes_scaled_signed_and_reported_as_delivered() {
+        let mut b = backend(LocalBus::new([3, 4]));
+        b.configure(1_000_000).unwrap();
+        b.activate().unwrap();
+        assert!(b.bus.axes.iter().all(|a| a.state == axis_state::CLOSED_LOOP_CONTROL));
+        b.bus.axes[0].set_motion(0.5, 1.0);
+        std::thread::sleep(std::time::Duration::from_millis(3));
+        let s = b.read(0).unwrap();
+        // 0.5 motor turns through a 2:1 gear: a quarter wheel turn (+ the level body's pitch, 0).
+        assert!((s.q[q_index::PHI1] - TAU / 4.0).abs() < 0.01, "{:?}", s.q);
+        let applied = b.write(&Vector2::new(0.2, 0.1)).unwrap();
+        assert_eq!((b.bus.axes[0].torque_nm(), b.bus.axes[1].torque_nm()), (0.1, -0.05), "wheel torque / gear, signed");
+        assert_eq!(applied.tau_nm, Vector2::new(0.2, 0.1), "no Iq yet: what was sent");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        b.read(1).unwrap();
+        let applied = b.write(&Vector2::new(0.2, 0.1)).unwrap();
+        assert!((applied.tau_nm - Vector2::new(0.2, 0.1)).norm() < 1e-6, "from the measured Iq: {applied:?}");
+        assert_eq!(b.drive_status(), 0);
+    }
+
+    #[test]
+    fn a_drive_in_error_is_not_armed_and_a_lost_one_faults_to_zero_torque() {
+        let mut bus = LocalBus::new([3, 4]);
+        bus.axes[1].error = 0x40;
+        let e = backend(bus).configure(1_000_000).unwrap_err().reason;
+        assert!(e.contains("node 4") && e.contains("0x40") && e.contains("arms no drive in error"), "{e}");
+
+        let mut b = backend(LocalBus::new([3, 5]));
+        let e = b.configure(1_000_000).unwrap_err().reason;
+        assert!(e.contains("node(s) 4") && e.contains("heartbeat"), "the missing node is named: {e}");
+
+        let mut b = backend(LocalBus::new([3, 4]));
+        b.configure(1_000_000).unwrap();
+        b.activate().unwrap();
+        b.bus.silent[1] = true;
+        // The loop runs on (feeding node 3's watchdog) while node 4 is silent.
+        let start = monotonic_ns();
+        let mut tick = 0;
+        while b.fault().is_none() && monotonic_ns() - start < 2_000_000_000 {
+            b.read(tick).unwrap();
+            b.write(&Vector2::new(0.2, 0.2)).unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(1));
+            tick += 1;
+        }
+        // Its encoder estimates stop first: stale after STALE_ENCODER_PERIODS.
+        let lost_after_ms = (monotonic_ns() - start) / 1_000_000;
+        assert!(lost_after_ms >= STALE_ENCODER_PERIODS, "not before the encoders are stale: {lost_after_ms} ms");
+        assert_ne!(b.drive_status() & drive_status::FAULT, 0);
+        assert!(b.fault().unwrap().reason.contains("node 4"), "{:?}", b.fault());
+        b.write(&Vector2::new(0.2, 0.2)).unwrap();
+        assert_eq!(b.bus.axes[0].torque_nm(), 0.0, "a fault puts every drive to zero");
+    }
+}
