@@ -39,8 +39,10 @@ pub fn main_with<B: Backend>(
     }
 }
 
-/// A held state slot is worth a retry (status 6); anything else is set-up (2).
-fn exit_code(e: &anyhow::Error) -> u8 {
+/// The exit status for the error that ended a plant process: a held state
+/// slot is worth a retry (status 6); anything else is set-up (2). For an
+/// adapter with its own `main` (its own options around [`PlantArgs`]).
+pub fn exit_code(e: &anyhow::Error) -> u8 {
     use crate::process::PlantError;
     use balbot_wire::ports::{PortError, SETUP_EXIT};
     let port = e.chain().find_map(|c| match c.downcast_ref::<PlantError>() {

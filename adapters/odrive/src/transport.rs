@@ -41,6 +41,22 @@ pub trait CanTransport {
     }
 }
 
+/// A bus chosen at run time (SocketCAN or slcan, by the configuration).
+impl<T: CanTransport + ?Sized> CanTransport for Box<T> {
+    fn device(&self) -> &str {
+        (**self).device()
+    }
+    fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
+        (**self).send(frame)
+    }
+    fn recv(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, TransportError> {
+        (**self).recv(deadline_ns)
+    }
+    fn take_refusals(&mut self) -> u32 {
+        (**self).take_refusals()
+    }
+}
+
 fn io<'a>(device: &'a str, what: &'static str) -> impl FnOnce(std::io::Error) -> TransportError + 'a {
     move |source| TransportError::Io { device: device.to_string(), what, source }
 }
