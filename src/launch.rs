@@ -29,6 +29,22 @@ pub struct LaunchSpec {
     pub respawn: u32,
     /// The safety limits both processes launch with (None: their defaults).
     pub safety: Safety,
+    /// What runs as the plant: balbot's simulator, or a hardware adapter.
+    pub plant_program: PlantProgram,
+}
+
+/// The plant's program: `balbot-plant`, or an adapter binary beside it
+/// that takes the plant's options and its own (`balbot-odrive --config`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlantProgram {
+    pub binary: &'static str,
+    pub extra_args: Vec<String>,
+}
+
+impl Default for PlantProgram {
+    fn default() -> Self {
+        Self { binary: Role::Plant.binary(), extra_args: Vec::new() }
+    }
 }
 
 /// The safety limits `balbot run` hands down: one value each, to every
@@ -98,7 +114,7 @@ fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &P
 /// The child dies with the launcher: the kernel sends it SIGTERM when the
 /// launcher goes (killed with SIGKILL included), so a robot is never left
 /// running unsupervised, and its clean stop disables the drives.
-fn dies_with_launcher(cmd: &mut Command) {
+pub fn dies_with_launcher(cmd: &mut Command) {
     use std::os::unix::process::CommandExt;
     // SAFETY: getpid cannot fail.
     let launcher = unsafe { libc::getpid() };
@@ -120,7 +136,8 @@ fn dies_with_launcher(cmd: &mut Command) {
 
 /// The plant of session `n`, running `duration_s` (None: the scenario's).
 pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Result<Command> {
-    let mut cmd = Command::new(sibling_binary(Role::Plant.binary())?);
+    let mut cmd = Command::new(sibling_binary(spec.plant_program.binary)?);
+    cmd.args(&spec.plant_program.extra_args);
     dies_with_launcher(&mut cmd);
     common_args(spec, &mut cmd, spec.plant_cpu, &session_dir(&spec.out, Role::Plant, n));
     cmd.arg("--deadline-frac").arg(spec.deadline_frac.to_string());

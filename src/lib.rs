@@ -4,6 +4,7 @@
 pub mod check_plant;
 pub mod drive;
 pub mod evaluate;
+pub mod hil;
 pub mod launch;
 pub mod merge;
 pub mod monitor;

@@ -224,6 +224,15 @@ struct RunArgs {
     /// Overwrite the --record file if it exists.
     #[arg(long, requires = "record")]
     force: bool,
+    /// Put hardware in the loop: `odrive` runs balbot-odrive (the real
+    /// adapter) against balbot-odrive-sim (two simulated ODrives on a CAN
+    /// bus with its timing, over slcan on a pty); the trajectory is the
+    /// simulated robot's.
+    #[arg(long)]
+    hil: Option<balbot::hil::HilKind>,
+    /// The simulated CAN bus's bitrate with --hil [bit/s].
+    #[arg(long, default_value_t = 1_000_000, requires = "hil")]
+    bitrate: u32,
     /// When the plant applies the torque answering state k: same-tick (by the
     /// deadline within tick k) or next-tick (at tick k + 1, a fieldbus drive's timing).
     #[arg(long)]
@@ -583,7 +592,13 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
             );
         }
     }
+    let hil = args
+        .hil
+        .map(|kind| balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate))
+        .transpose()
+        .context("--hil")?;
     let spec = LaunchSpec {
+        plant_program: hil.as_ref().map(|h| h.plant_program()).unwrap_or_default(),
         scenario: args.scenario.clone(),
         instance: args.instance,
         rate_hz: args.rate,
@@ -615,6 +630,10 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     }
     let outcome = outcome?;
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;
+    if let Some(hil) = hil {
+        let said = hil.finish(&spec.out.join(balbot_records::files::TRAJECTORY_CSV))?;
+        balbot_runtime::tell!("{}", said.trim_end());
+    }
     let text = report::build(&scenario, &args.out, &outcome, &merged)?;
     std::fs::write(args.out.join(report::REPORT_TXT), &text).context("writing report.txt")?;
     balbot_runtime::say!("{text}");

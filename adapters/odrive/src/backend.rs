@@ -14,7 +14,7 @@ use crate::cansimple::{self, axis_state, cmd, Firmware, FromAxis, Message};
 use crate::config::{AdapterConfig, AxisConfig};
 use crate::iio::{ImuSample, ImuSource};
 use crate::transport::CanTransport;
-use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_hardware::estimator::{accelerometer_tilt_rad, EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_hardware::nalgebra::Vector2;
 use balbot_hardware::{Applied, Backend, BackendError, RobotState};
 use balbot_model::state::q_index;
@@ -26,8 +26,9 @@ use std::f64::consts::TAU;
 const NAME: &str = "odrive";
 /// How long configure and activate wait for the drives [ns].
 const HANDSHAKE_NS: u64 = 1_000_000_000;
-/// Encoder estimates older than this many periods are stale.
-const STALE_ENCODER_PERIODS: u64 = 5;
+/// Encoder estimates older than this are stale [ns]: fifty 1 kHz frames
+/// missed, no longer a busy bus or a late wake-up but a lost encoder.
+const STALE_ENCODER_NS: u64 = 50_000_000;
 /// IMU noise figures for the estimator's gains (an MPU-6050's datasheet class).
 const GYRO_NOISE_RAD_S: f64 = 0.0017;
 const ACCEL_NOISE_M_S2: f64 = 0.04;
@@ -145,7 +146,9 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
         Ok(())
     }
 
-    /// Listen until `done` holds for both axes, or fail naming who did not answer.
+    /// Listen until `done` holds for both axes, or fail naming who did not
+    /// answer. An armed axis is fed a zero torque meanwhile, every 10 ms:
+    /// its watchdog must not trip while the adapter waits for its heartbeat.
     fn await_axes(&mut self, what: &str, done: impl Fn(&Axis) -> bool) -> Result<(), BackendError> {
         let deadline = monotonic_ns() + HANDSHAKE_NS;
         while !self.axes.iter().all(&done) {
@@ -159,9 +162,13 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
                 )));
             }
             let step = (monotonic_ns() + 10_000_000).min(deadline);
-            if let Some(frame) = self.bus.recv(step).map_err(|e| err(e.to_string()))? {
+            while let Some(frame) = self.bus.recv(step).map_err(|e| err(e.to_string()))? {
                 self.take(&frame, monotonic_ns());
+                if self.axes.iter().all(&done) {
+                    return Ok(());
+                }
             }
+            self.send_all(|n| cansimple::set_input_torque(n, 0.0)).map_err(|e| err(e.to_string()))?;
         }
         Ok(())
     }
@@ -180,7 +187,7 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
     /// The checks of one tick: heartbeats, axis errors, encoders, armed state.
     fn watch(&mut self, now_ns: u64) {
         let hb_timeout = self.cfg.odrive.heartbeat_timeout_ms * 1_000_000;
-        let stale = STALE_ENCODER_PERIODS * self.period_ns;
+        let stale = STALE_ENCODER_NS;
         for i in 0..2 {
             let a = self.axes[i];
             if a.heartbeat_ns.is_none_or(|t| now_ns.saturating_sub(t) > hb_timeout) {
@@ -194,7 +201,7 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
             } else if a.encoder_ns.is_none_or(|t| now_ns.saturating_sub(t) > stale) {
                 self.trip(
                     drive_status::ENCODER_ERROR,
-                    format!("no encoder estimates from ODrive node {} for {STALE_ENCODER_PERIODS} periods", a.node),
+                    format!("no encoder estimates from ODrive node {} for {} ms", a.node, STALE_ENCODER_NS / 1_000_000),
                 );
             }
         }
@@ -273,15 +280,22 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
                 ImuSample::default()
             }
         };
-        // Ground distance from the wheel angles with the last pitch (one period behind).
-        let (phi_r, _) = self.wheel(0, self.last_alpha, 0.0);
-        let (phi_l, _) = self.wheel(1, self.last_alpha, 0.0);
-        let r = self.robot.r_m;
         let imu = ImuReading {
             gyro_rad_s: sample.gyro_pitch_rad_s,
             accel_x_m_s2: sample.accel_forward_m_s2,
             accel_z_m_s2: sample.accel_up_m_s2,
         };
+        // The encoders read the wheels against the body: the ground distance
+        // needs the pitch, before it is estimated. Take the last estimate
+        // carried one period on by the gyro (on the first tick, the
+        // accelerometer's tilt: the robot is at rest).
+        let pitch = match self.last_phi {
+            None => accelerometer_tilt_rad(&imu),
+            Some(_) => self.last_alpha + imu.gyro_rad_s * self.period_ns as f64 * 1e-9,
+        };
+        let (phi_r, _) = self.wheel(0, pitch, 0.0);
+        let (phi_l, _) = self.wheel(1, pitch, 0.0);
+        let r = self.robot.r_m;
         let estimate = self
             .estimator
             .as_mut()
@@ -493,9 +507,9 @@ device = "none"
             std::thread::sleep(std::time::Duration::from_millis(1));
             tick += 1;
         }
-        // Its encoder estimates stop first: stale after STALE_ENCODER_PERIODS.
-        let lost_after_ms = (monotonic_ns() - start) / 1_000_000;
-        assert!(lost_after_ms >= STALE_ENCODER_PERIODS, "not before the encoders are stale: {lost_after_ms} ms");
+        // Its encoder estimates stop first: stale after STALE_ENCODER_NS.
+        let lost_after_ns = monotonic_ns() - start;
+        assert!(lost_after_ns >= STALE_ENCODER_NS, "not before the encoders are stale: {lost_after_ns} ns");
         assert_ne!(b.drive_status() & drive_status::FAULT, 0);
         assert!(b.fault().unwrap().reason.contains("node 4"), "{:?}", b.fault());
         b.write(&Vector2::new(0.2, 0.2)).unwrap();

@@ -61,14 +61,11 @@ fn io<'a>(device: &'a str, what: &'static str) -> impl FnOnce(std::io::Error) ->
     move |source| TransportError::Io { device: device.to_string(), what, source }
 }
 
-/// Wait until `fd` has `events` or `deadline_ns` passes; Ok(false) at the deadline.
+/// Wait until `fd` has `events` or `deadline_ns` passes; Ok(false) at the
+/// deadline. A past deadline still asks once (what is there is taken).
 fn poll_until(fd: i32, events: i16, deadline_ns: u64, device: &str) -> Result<bool, TransportError> {
     loop {
-        let now = monotonic_ns();
-        if now >= deadline_ns {
-            return Ok(false);
-        }
-        let left = deadline_ns - now;
+        let left = deadline_ns.saturating_sub(monotonic_ns());
         let timeout = libc::timespec {
             tv_sec: (left / 1_000_000_000) as libc::time_t,
             tv_nsec: (left % 1_000_000_000) as libc::c_long,

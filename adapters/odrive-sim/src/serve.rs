@@ -1,0 +1,143 @@
+//! The simulator's I/O: it plays the dongle on the pty's master end
+//! (answering `Sn`, `O`, `C`, taking frames while open, writing the
+//! drives' frames as slcan lines), runs the rig to the clock, and writes
+//! the IMU's reading into the fake IIO tree after every physics step. Its
+//! waits end at the rig's next event, so each frame reaches the other side
+//! when its last bit would have passed on a real bus.
+
+use crate::rig::Rig;
+use balbot_odrive::frame::CanFrame;
+use balbot_odrive::iio_fake::FakeIio;
+use balbot_odrive::slcan::{self, Line};
+use balbot_wire::clock::monotonic_ns;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The longest the loop sleeps without an event: the axes' cyclic
+/// messages (1 ms at the fastest) are polled at least this often [ns].
+const MAX_SLEEP_NS: u64 = 100_000;
+
+/// What the dongle side counted.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ServeStats {
+    pub frames_from_host: u64,
+    pub frames_to_host: u64,
+    /// Lines that were not slcan, and frames sent while the channel was closed.
+    pub refused: u64,
+    pub physics_steps: u64,
+}
+
+/// The dongle's end of the pty.
+pub struct Dongle {
+    fd: i32,
+    decoder: slcan::Decoder,
+    open: bool,
+    bitrate_code: u8,
+    pub stats: ServeStats,
+}
+
+impl Dongle {
+    /// The master end `fd` (kept open by its owner), at the bus's `bitrate_code`.
+    pub fn new(fd: i32, bitrate_code: u8) -> Self {
+        Self { fd, decoder: slcan::Decoder::default(), open: false, bitrate_code, stats: ServeStats::default() }
+    }
+
+    fn write(&self, bytes: &[u8]) {
+        let mut rest = bytes;
+        while !rest.is_empty() {
+            // SAFETY: `rest` is valid for its length; the descriptor is open.
+            let n = unsafe { libc::write(self.fd, rest.as_ptr().cast(), rest.len()) };
+            if n <= 0 {
+                return; // the host is gone or not reading: the frame is lost, as on a bus
+            }
+            rest = &rest[n as usize..];
+        }
+    }
+
+    /// A frame for the host, if the channel is open.
+    pub fn to_host(&mut self, frame: &CanFrame) {
+        if self.open {
+            let mut line = [0u8; slcan::MAX_LINE];
+            let n = slcan::encode_frame(frame, &mut line);
+            self.write(&line[..n]);
+            self.stats.frames_to_host += 1;
+        }
+    }
+
+    /// Read what the host wrote; its frames go to `frame`.
+    pub fn from_host(&mut self, mut frame: impl FnMut(CanFrame)) {
+        let mut buf = [0u8; 512];
+        loop {
+            // SAFETY: `buf` is ours; the descriptor is open and non-blocking.
+            let n = unsafe { libc::read(self.fd, buf.as_mut_ptr().cast(), buf.len()) };
+            if n <= 0 {
+                return;
+            }
+            for &b in &buf[..n as usize] {
+                match self.decoder.push(b) {
+                    Some(Ok(Line::Bitrate(code))) if !self.open && code == self.bitrate_code => self.write(b"\r"),
+                    Some(Ok(Line::Open)) => {
+                        self.open = true;
+                        self.write(b"\r");
+                    }
+                    Some(Ok(Line::Close)) => {
+                        self.open = false;
+                        self.write(b"\r");
+                    }
+                    Some(Ok(Line::Frame(f))) if self.open => {
+                        self.stats.frames_from_host += 1;
+                        frame(f);
+                        self.write(b"z\r");
+                    }
+                    Some(Ok(Line::Other | Line::Ok)) => self.write(b"\r"),
+                    Some(_) => {
+                        self.stats.refused += 1;
+                        self.write(b"\x07");
+                    }
+                    None => {}
+                }
+            }
+        }
+    }
+}
+
+/// Serve until `stop`: the rig to the clock, the dongle, the IMU.
+pub fn serve(rig: &mut Rig, dongle: &mut Dongle, imu: &FakeIio, stop: &AtomicBool) -> std::io::Result<ServeStats> {
+    set_nonblocking(dongle.fd)?;
+    while !stop.load(Ordering::Relaxed) {
+        let now = monotonic_ns();
+        dongle.from_host(|f| rig.host_frame(f, now));
+        let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
+        if stepped {
+            dongle.stats.physics_steps += 1;
+            imu.write(&rig.imu())?;
+        }
+        let wake = rig.next_event_ns().min(monotonic_ns() + MAX_SLEEP_NS);
+        wait_readable(dongle.fd, wake);
+    }
+    Ok(dongle.stats)
+}
+
+fn set_nonblocking(fd: i32) -> std::io::Result<()> {
+    // SAFETY: fcntl on a descriptor the caller keeps open.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    // SAFETY: as above.
+    if flags < 0 || unsafe { libc::fcntl(fd, libc::F_SETFL, flags | libc::O_NONBLOCK) } < 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// Until `fd` is readable or CLOCK_MONOTONIC reaches `deadline_ns`.
+fn wait_readable(fd: i32, deadline_ns: u64) {
+    let left = deadline_ns.saturating_sub(monotonic_ns());
+    if left == 0 {
+        return;
+    }
+    let timeout = libc::timespec {
+        tv_sec: (left / 1_000_000_000) as libc::time_t,
+        tv_nsec: (left % 1_000_000_000) as libc::c_long,
+    };
+    let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+    // SAFETY: one valid pollfd and timespec.
+    unsafe { libc::ppoll(&mut p, 1, &timeout, std::ptr::null()) };
+}

@@ -1,0 +1,137 @@
+//! The adapter's backend on the simulated rig, in one process: the state
+//! it reports (wheel angles and speeds through the gear, the encoders'
+//! body-relative reading and the body's pitch put back together, the tilt
+//! estimated from the IIO IMU) against the simulated robot's true state,
+//! and the torque it commands arriving at the wheels with its sign.
+
+use balbot_hardware::nalgebra::Vector2;
+use balbot_hardware::Backend;
+use balbot_model::state::q_index;
+use balbot_model::Scenario;
+use balbot_odrive::backend::OdriveBackend;
+use balbot_odrive::cansimple::Firmware;
+use balbot_odrive::config::AdapterConfig;
+use balbot_odrive::frame::CanFrame;
+use balbot_odrive::iio::{IioConfig, IioImu};
+use balbot_odrive::iio_fake::FakeIio;
+use balbot_odrive::transport::{CanTransport, TransportError};
+use balbot_odrive_sim::rig::{Rig, RigConfig};
+use balbot_plant::simulator::Simulator;
+use balbot_wire::clock::monotonic_ns;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// The rig as the adapter's bus, in process; the IMU tree written after each step.
+struct RigBus {
+    rig: Rc<RefCell<Rig>>,
+    imu: Rc<FakeIio>,
+    inbox: std::collections::VecDeque<CanFrame>,
+}
+
+impl RigBus {
+    fn run(&mut self) {
+        let mut rig = self.rig.borrow_mut();
+        let inbox = &mut self.inbox;
+        if rig.run_to(monotonic_ns(), |f| inbox.push_back(f)) {
+            self.imu.write(&rig.imu()).unwrap();
+        }
+    }
+}
+
+impl CanTransport for RigBus {
+    fn device(&self) -> &str {
+        "rig"
+    }
+    fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
+        self.rig.borrow_mut().host_frame(*frame, monotonic_ns());
+        Ok(())
+    }
+    fn recv(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, TransportError> {
+        loop {
+            self.run();
+            if let Some(f) = self.inbox.pop_front() {
+                return Ok(Some(f));
+            }
+            if monotonic_ns() >= deadline_ns {
+                return Ok(None);
+            }
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+    }
+}
+
+const CONFIG: &str = r#"
+[bus]
+transport = "slcan"
+device = "rig"
+bitrate_bps = 1000000
+[odrive]
+firmware = "0.6"
+torque_constant_nm_per_a = 0.083
+right = { node_id = 0, direction = 1 }
+left = { node_id = 1, direction = -1 }
+[imu]
+device = "balbot-sim-imu"
+"#;
+
+#[test]
+fn the_adapter_reports_the_simulated_robots_state_and_drives_its_wheels() {
+    let scenario = Scenario::load("hold-position-real").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let imu = Rc::new(FakeIio::create(dir.path(), "balbot-sim-imu").unwrap());
+    let rig_cfg = RigConfig {
+        firmware: Firmware::V06,
+        bitrate_bps: 1_000_000,
+        nodes: [0, 1],
+        directions: [1, -1],
+        gear_ratio: 1.0,
+        torque_constant_nm_per_a: 0.083,
+        torque_limit_nm: 10.0,
+        watchdog_timeout_ns: 20_000_000,
+        heartbeat_period_ns: 100_000_000,
+        encoder_period_ns: 1_000_000,
+    };
+    let rig = Rc::new(RefCell::new(Rig::new(rig_cfg, Simulator::for_scenario(&scenario), monotonic_ns())));
+    imu.write(&rig.borrow().imu()).unwrap();
+    let bus = RigBus { rig: Rc::clone(&rig), imu: Rc::clone(&imu), inbox: Default::default() };
+    let mut cfg = AdapterConfig::parse(CONFIG, "test.toml").unwrap();
+    cfg.imu = IioConfig { root: dir.path().into(), ..cfg.imu };
+    let iio = IioImu::open(&cfg.imu).unwrap();
+    let mut backend = OdriveBackend::new(cfg, scenario.robot, bus, iio);
+    backend.configure(scenario.period_ns()).unwrap();
+    backend.activate().unwrap();
+    // A torque the robot falls under (no controller): its state moves fast
+    // enough that a wrong sign or scale shows within 60 ticks.
+    let tau = Vector2::new(0.02, 0.01);
+    let mut worst = [0.0f64; 4];
+    for tick in 0..60 {
+        let start = monotonic_ns();
+        let s = backend.read(tick).unwrap();
+        let truth = *rig.borrow().state();
+        if tick > 5 {
+            worst[0] = worst[0].max((s.q[q_index::ALPHA] - truth.q[q_index::ALPHA]).abs());
+            worst[1] = worst[1].max((s.q[q_index::PHI1] - truth.q[q_index::PHI1]).abs());
+            worst[2] = worst[2].max((s.eta[1] - truth.eta[1]).abs());
+            worst[3] = worst[3].max((s.q[q_index::THETA] - truth.q[q_index::THETA]).abs());
+        }
+        if tick % 20 == 0 {
+            println!(
+                "tick {tick}: adapter α {:+.4} φ1 {:+.4} η {:+.3} {:+.3}; true α {:+.4} φ1 {:+.4} η {:+.3} {:+.3}",
+                s.q[5], s.q[3], s.eta[0], s.eta[1], truth.q[5], truth.q[3], truth.eta[0], truth.eta[1]
+            );
+        }
+        backend.write(&tau).unwrap();
+        while monotonic_ns() < start + scenario.period_ns() {
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+    }
+    let axes = rig.borrow().axes().clone();
+    println!("worst |Δα| {:.4}, |Δφ1| {:.4}, |Δη2| {:.4}, |Δθ| {:.4}", worst[0], worst[1], worst[2], worst[3]);
+    assert_eq!((axes[0].torque_nm(), axes[1].torque_nm()), (0.02, -0.01), "wheel torques through the directions");
+    // The estimate lags a fast fall (its distance uses the last α: the encoders
+    // read the wheels against the body); a wrong sign or scale is ~0.1 rad off.
+    assert!(worst[0] < 0.04, "the tilt estimate follows the true α: {worst:?}");
+    assert!(worst[1] < 0.03 && worst[2] < 0.5, "wheel angles and speeds: {worst:?}");
+    assert!(worst[3] < 0.01, "heading by odometry: {worst:?}");
+    assert_eq!(backend.drive_status(), 0, "{:?}", backend.fault());
+}

@@ -1,0 +1,106 @@
+//! `balbot run --hil odrive`: the loop with a real drive protocol in it.
+//! The launcher starts `balbot-odrive-sim` (the robot behind two simulated
+//! ODrives, on a pty speaking slcan, its IMU a fake IIO tree), writes the
+//! adapter's configuration for it, and runs `balbot-odrive` as the plant;
+//! at the end it stops the simulator and takes its trajectory — the
+//! simulated robot's truth — as the run's.
+
+use crate::launch::{dies_with_launcher, sibling_binary, PlantProgram};
+use anyhow::{bail, Context, Result};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The hardware a run can put in the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum HilKind {
+    /// Two ODrive axes over CAN (CANSimple), through an slcan dongle.
+    Odrive,
+}
+
+/// How long the simulator may take to offer its pty and IMU.
+const READY_TIMEOUT: Duration = Duration::from_secs(10);
+/// The IIO device the simulator serves (its `IMU_NAME`).
+const SIM_IMU: &str = "balbot-sim-imu";
+
+/// A running simulator and what the adapter needs to reach it.
+pub struct Hil {
+    child: Child,
+    dir: PathBuf,
+    config: PathBuf,
+    trajectory: PathBuf,
+}
+
+impl Hil {
+    /// Start the simulator of `scenario` under `out/hil` at `bitrate_bps`.
+    pub fn start(kind: HilKind, scenario: &str, out: &Path, bitrate_bps: u32) -> Result<Self> {
+        let HilKind::Odrive = kind;
+        let dir = out.join("hil");
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let (link, iio, trajectory) = (dir.join("bus"), dir.join("iio"), dir.join("robot-trajectory.csv"));
+        let _ = std::fs::remove_file(&link);
+        let _ = std::fs::remove_dir_all(&iio);
+        let mut cmd = Command::new(sibling_binary("balbot-odrive-sim")?);
+        cmd.arg(scenario)
+            .arg("--link")
+            .arg(&link)
+            .arg("--iio-root")
+            .arg(&iio)
+            .arg("--bitrate")
+            .arg(bitrate_bps.to_string())
+            .arg("--trajectory")
+            .arg(&trajectory)
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(dir.join("sim.log")).context("creating hil/sim.log")?);
+        dies_with_launcher(&mut cmd);
+        let mut child = cmd.spawn().context("starting balbot-odrive-sim")?;
+        let started = Instant::now();
+        while !(link.exists() && iio.join("iio:device0/name").exists()) {
+            if let Some(status) = child.try_wait()? {
+                let log = std::fs::read_to_string(dir.join("sim.log")).unwrap_or_default();
+                bail!("balbot-odrive-sim exited ({status}) before it was ready: {}", log.trim());
+            }
+            if started.elapsed() > READY_TIMEOUT {
+                let _ = child.kill();
+                bail!("balbot-odrive-sim offered no pty within {} s", READY_TIMEOUT.as_secs());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let config = dir.join("odrive.toml");
+        std::fs::write(&config, adapter_config(&link, &iio, bitrate_bps)).context("writing hil/odrive.toml")?;
+        Ok(Self { child, dir, config, trajectory })
+    }
+
+    /// What runs as the plant: the adapter, on the simulator's bus.
+    pub fn plant_program(&self) -> PlantProgram {
+        PlantProgram { binary: "balbot-odrive", extra_args: vec!["--config".into(), self.config.display().to_string()] }
+    }
+
+    /// Stop the simulator; put the simulated robot's trajectory at `target`;
+    /// returns its closing lines (the bus's and the robot's figures).
+    pub fn finish(mut self, target: &Path) -> Result<String> {
+        balbot_harness::child::signal(&self.child, libc::SIGTERM);
+        let _ = balbot_harness::child::wait_for(&mut self.child, Duration::from_secs(10))?;
+        let log = std::fs::read_to_string(self.dir.join("sim.log")).unwrap_or_default();
+        if self.trajectory.exists() {
+            let _ = std::fs::remove_file(target);
+            std::fs::copy(&self.trajectory, target)
+                .with_context(|| format!("copying {}", self.trajectory.display()))?;
+        }
+        Ok(log)
+    }
+}
+
+/// The adapter's configuration for the simulator's rig (its defaults:
+/// firmware 0.6, right node 0, left node 1, directions +1 and −1).
+fn adapter_config(link: &Path, iio: &Path, bitrate_bps: u32) -> String {
+    format!(
+        "# Written by `balbot run --hil odrive` for balbot-odrive-sim.\n\
+         [bus]\ntransport = \"slcan\"\ndevice = \"{}\"\nbitrate_bps = {bitrate_bps}\n\n\
+         [odrive]\nfirmware = \"0.6\"\ntorque_constant_nm_per_a = 0.083\nrequest_iq = true\n\
+         right = {{ node_id = 0, direction = 1 }}\nleft = {{ node_id = 1, direction = -1 }}\n\n\
+         [imu]\ndevice = \"{SIM_IMU}\"\nroot = \"{}\"\n",
+        link.display(),
+        iio.display()
+    )
+}

@@ -1,0 +1,76 @@
+//! Hardware in the loop: `balbot run --hil odrive` runs the real adapter
+//! (`balbot-odrive`: CANSimple over slcan on a serial device, the IMU
+//! through IIO) against `balbot-odrive-sim` (the robot behind two
+//! simulated ODrives on a CAN bus with its timing). The robot, tilted
+//! 0.05 rad at the start and pushed with 1 N for 0.1 s at 3 s, must stand
+//! and hold its place within 5 cm by the end, at 1 kHz and at 500 Hz — as
+//! it does on the simulator's own backend. The verdict is the simulated
+//! robot's true trajectory, not the adapter's estimate.
+
+mod common;
+
+use std::process::Command;
+
+fn scenario(dir: &std::path::Path) -> std::path::PathBuf {
+    let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/model/scenarios/hold-position-real.toml"))
+        .unwrap();
+    let text = base
+        .lines()
+        .map(|l| {
+            if l.starts_with("push = ") {
+                "push = { at_s = 3.0, duration_s = 0.1, force_n = 1.0 }\ninitial = { alpha_rad = 0.05 }"
+            } else {
+                l
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(text.contains("initial = { alpha_rad = 0.05 }"), "the scenario has its push line");
+    let path = dir.join("hold-tilted.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = scenario(dir.path());
+    for rate in ["1000", "500"] {
+        let out = dir.path().join(format!("run-{rate}"));
+        let inst = common::unique_instance(&format!("hil{rate}"));
+        let o = Command::new(common::binary("balbot"))
+            .args([
+                "run",
+                file.to_str().unwrap(),
+                "--hil",
+                "odrive",
+                "--rate",
+                rate,
+                "--duration",
+                "6",
+                "--instance",
+                &inst,
+            ])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let said = common::stderr(&o);
+        println!("--- {rate} Hz ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
+        common::assert_success(&format!("balbot run --hil odrive at {rate} Hz"), &o);
+        assert!(said.contains("balbot-odrive-sim: the robot:"), "the simulator reported the robot: {said}");
+        let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+        assert!(rows.len() > 5000, "the simulated robot's trajectory: {} rows", rows.len());
+        let last = rows.last().unwrap();
+        let drift_m = last.x.hypot(last.y);
+        let max_alpha = rows.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
+        println!(
+            "{rate} Hz: final drift {drift_m:.4} m, max |alpha| {max_alpha:.4} rad, final alpha {:.4}",
+            last.alpha
+        );
+        assert!(max_alpha < 0.3, "{rate} Hz: it stood (max |alpha| {max_alpha} rad)");
+        assert!(drift_m < 0.05, "{rate} Hz: it holds within 5 cm: {drift_m} m");
+        let pushed = rows.iter().filter(|r| r.t > 3.0 && r.t < 4.0).map(|r| r.x.abs()).fold(0.0, f64::max);
+        assert!(pushed > 0.001, "{rate} Hz: the push moved it ({pushed} m)");
+    }
+}
