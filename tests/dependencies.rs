@@ -39,30 +39,30 @@ fn balbot_wire_depends_on_iceoryx2_and_what_the_types_need_only() {
 /// noise draws: the loopback adapter is one.
 #[test]
 fn an_adapter_on_balbot_hardware_links_no_simulator_csv_or_rand() {
-    let tree = cargo_tree("balbot-loopback", &[]);
-    let mut crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
-    crates.sort();
-    crates.dedup();
-    for forbidden in ["balbot-plant", "balbot-records", "csv", "rand", "rand_chacha", "rand_distr", "plotters"] {
-        assert!(!crates.contains(&forbidden), "balbot-loopback pulls in {forbidden}:\n{tree}");
+    let mut sizes = Vec::new();
+    for adapter in ["balbot-loopback", "balbot-odrive"] {
+        let tree = cargo_tree(adapter, &[]);
+        let mut crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+        crates.sort();
+        crates.dedup();
+        for forbidden in ["balbot-plant", "balbot-records", "csv", "rand", "rand_chacha", "rand_distr", "plotters"] {
+            assert!(!crates.contains(&forbidden), "{adapter} pulls in {forbidden}:\n{tree}");
+        }
+        assert!(crates.contains(&"balbot-hardware") && crates.contains(&"balbot-wire"), "{crates:?}");
+        sizes.push((adapter, crates.len()));
     }
-    assert!(crates.contains(&"balbot-hardware") && crates.contains(&"balbot-wire"), "{crates:?}");
     let plant = cargo_tree("balbot-plant", &[]);
     let mut with_sim: Vec<&str> = plant.lines().filter_map(|l| l.split_whitespace().next()).collect();
     with_sim.sort();
     with_sim.dedup();
     assert!(with_sim.contains(&"csv") && with_sim.contains(&"rand"), "the check would not see them: {with_sim:?}");
-    println!(
-        "balbot-loopback: {} crates in its normal tree; balbot-plant (the simulator): {}",
-        crates.len(),
-        with_sim.len()
-    );
+    println!("crates in each normal tree: {sizes:?}; balbot-plant (the simulator): {}", with_sim.len());
 }
 
 /// The real-time binaries never link the network stack (Zenoh lives in the bridge).
 #[test]
 fn the_real_time_binaries_do_not_link_zenoh() {
-    for package in ["balbot-plant", "balbot-controller", "balbot-loopback"] {
+    for package in ["balbot-plant", "balbot-controller", "balbot-loopback", "balbot-odrive"] {
         let tree = cargo_tree(package, &[]);
         assert!(!tree.lines().any(|l| l.starts_with("zenoh")), "{package} links Zenoh");
     }

@@ -13,8 +13,9 @@ use std::path::{Path, PathBuf};
 /// Why the bus failed.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
-    #[error("{device}: {what}: {source}")]
-    Io { device: String, what: &'static str, source: std::io::Error },
+    /// (The OS error is in the message, not a source: said once.)
+    #[error("{device}: {what}: {cause}")]
+    Io { device: String, what: &'static str, cause: std::io::Error },
     #[error("{device}: the device is gone (unplugged, or its other end closed)")]
     Gone { device: String },
     #[error("{device}: {0}", device = .1)]
@@ -58,7 +59,7 @@ impl<T: CanTransport + ?Sized> CanTransport for Box<T> {
 }
 
 fn io<'a>(device: &'a str, what: &'static str) -> impl FnOnce(std::io::Error) -> TransportError + 'a {
-    move |source| TransportError::Io { device: device.to_string(), what, source }
+    move |cause| TransportError::Io { device: device.to_string(), what, cause }
 }
 
 /// Wait until `fd` has `events` or `deadline_ns` passes; Ok(false) at the
