@@ -85,6 +85,14 @@ impl Supervisor<'_> {
 
     /// `role` exited with `status` while the run was on: restart it if the
     /// budget allows. Returns the new child, or None when the run must end.
+    /// The program `role` runs (the plant's may be a hardware adapter).
+    fn program(&self, role: Role) -> &'static str {
+        match role {
+            Role::Plant => self.spec.plant_program.binary,
+            Role::Controller => role.binary(),
+        }
+    }
+
     fn on_death(&mut self, role: Role, status: ExitStatus, duration_left_s: Option<f64>) -> Result<Option<Child>> {
         let snap = self.observer.snapshot();
         let session = self.started[index(role)] - 1;
@@ -96,24 +104,24 @@ impl Supervisor<'_> {
                 snap.last_torque_seq.map_or("-".into(), |s| s.to_string())
             ),
         };
-        self.note(format!("{} (session {session}) died {at}: {}", role.binary(), describe(&status)));
+        self.note(format!("{} (session {session}) died {at}: {}", self.program(role), describe(&status)));
         if status.code() == Some(balbot_harness::exit::SLOT_HELD) {
             self.note(format!(
                 "{}'s publisher slot is held by another process (its message above names it): \
                  retrying with back-off while the respawn budget lasts",
-                role.binary()
+                self.program(role)
             ));
         }
         if status.code() == Some(CONFIG_ERROR) {
             self.failure =
-                Some((format!("{} refused its configuration (exit 2); see its message above", role.binary()), 2));
+                Some((format!("{} refused its configuration (exit 2); see its message above", self.program(role)), 2));
             return Ok(None);
         }
         if self.restarts >= self.spec.respawn {
             self.failure = Some((
                 format!(
                     "{} died ({}) and the respawn budget ({} restart(s), --respawn) is spent",
-                    role.binary(),
+                    self.program(role),
                     describe(&status),
                     self.spec.respawn
                 ),
@@ -127,7 +135,7 @@ impl Supervisor<'_> {
         let child = self.start(role, duration_left_s)?;
         self.note(format!(
             "restarted {} as session {} after {} ms (restart {} of {})",
-            role.binary(),
+            self.program(role),
             self.started[index(role)] - 1,
             backoff.as_millis(),
             self.restarts,

@@ -74,3 +74,50 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
         assert!(pushed > 0.001, "{rate} Hz: the push moved it ({pushed} m)");
     }
 }
+
+/// The adapter killed with SIGKILL mid-run: nothing on the host can stop
+/// the wheels now; the drives' own watchdog (20 ms in the simulator) does.
+/// The restarted adapter finds the axes in error and refuses to arm them,
+/// so the run ends as a configuration error, naming the drive.
+#[test]
+fn a_killed_adapter_is_stopped_by_the_drives_own_watchdog_and_not_rearmed() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let inst = common::unique_instance("hilkill");
+    let run = common::spawn(
+        "balbot",
+        &[
+            "run",
+            "hold-position-real",
+            "--hil",
+            "odrive",
+            "--duration",
+            "0",
+            "--instance",
+            &inst,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        common::Tick::attach(&inst).wait_for(1000, std::time::Duration::from_secs(60)),
+        "the HIL run never reached tick 1000"
+    );
+    let pid = common::pid_of("balbot-odrive", &inst).expect("the adapter runs");
+    // SAFETY: signalling the adapter of this test's run, alive (it serves tick 1000).
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let o = common::finish(run, std::time::Duration::from_secs(60));
+    let said = common::stderr(&o);
+    let sim = std::fs::read_to_string(out.join("hil/sim.log")).unwrap();
+    println!("{said}\n--- sim ---\n{sim}");
+    let trip = sim.lines().find(|l| l.contains("watchdog expired")).expect("the drives' watchdog tripped");
+    let silent_ms: f64 = trip.split("silent for ").nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
+    println!("the watchdog tripped after {silent_ms} ms of silence (its timeout: 20 ms)");
+    assert!(silent_ms >= 20.0, "not before its timeout: {trip}");
+    assert!(said.contains("arms no drive in error"), "the restarted adapter refused to arm: {said}");
+    assert_eq!(o.status.code(), Some(2), "the run ends as a configuration error");
+    // After the trip the wheels get no torque: the simulated robot's rows.
+    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let tail: Vec<_> = rows.iter().rev().take(50).collect();
+    assert!(tail.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "torque after the trip");
+}

@@ -50,6 +50,8 @@ pub struct Rig {
     /// (the run's trajectory: the simulated robot's, not the adapter's
     /// estimate of it).
     pub rows: Vec<balbot_records::TrajectoryRow>,
+    /// Each axis's error as last reported by [`Rig::new_errors`].
+    reported_errors: [u32; 2],
 }
 
 /// Answers an axis may give within one bus delivery round.
@@ -78,6 +80,7 @@ impl Rig {
             steps: 0,
             max_abs_alpha_rad: 0.0,
             rows: Vec::new(),
+            reported_errors: [0; 2],
         };
         rig.update_encoders();
         rig
@@ -185,6 +188,10 @@ impl Rig {
         ImuSample { gyro_pitch_rad_s: r.gyro_rad_s, accel_forward_m_s2: r.accel_x_m_s2, accel_up_m_s2: r.accel_z_m_s2 }
     }
 
+    pub fn firmware(&self) -> balbot_odrive::cansimple::Firmware {
+        self.cfg.firmware
+    }
+
     /// The simulated robot's true state.
     pub fn state(&self) -> &RobotState {
         self.sim.state()
@@ -194,6 +201,19 @@ impl Rig {
     /// step (the caller also wakes for the axes' cyclic messages).
     pub fn next_event_ns(&self) -> u64 {
         self.bus.next_event_ns().unwrap_or(u64::MAX).min(self.next_physics_ns())
+    }
+
+    /// Axes whose error changed since the last call: (node, error, its
+    /// silence when it tripped [ns]) — what the simulator reports.
+    pub fn new_errors(&mut self, now_ns: u64) -> [Option<(u8, u32, u64)>; 2] {
+        let mut out = [None; 2];
+        for (i, axis) in self.axes.iter().enumerate() {
+            if axis.error != self.reported_errors[i] {
+                self.reported_errors[i] = axis.error;
+                out[i] = Some((axis.cfg.node, axis.error, axis.silent_ns(now_ns)));
+            }
+        }
+        out
     }
 
     /// The bus's figures: time it carried frames, frames it dropped.

@@ -107,6 +107,14 @@ pub fn serve(rig: &mut Rig, dongle: &mut Dongle, imu: &FakeIio, stop: &AtomicBoo
         let now = monotonic_ns();
         dongle.from_host(|f| rig.host_frame(f, now));
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
+        for (node, error, silent_ns) in rig.new_errors(monotonic_ns()).into_iter().flatten().filter(|e| e.1 != 0) {
+            let watchdog = error & balbot_odrive::cansimple::watchdog_error(rig.firmware()) != 0;
+            let what = if watchdog { ": watchdog expired, the host silent for" } else { ", host silent for" };
+            balbot_runtime::tell!(
+                "balbot-odrive-sim: node {node}: axis error {error:#x}{what} {:.1} ms; its wheel gets no torque",
+                silent_ns as f64 / 1e6
+            );
+        }
         if stepped {
             dongle.stats.physics_steps += 1;
             imu.write(&rig.imu())?;

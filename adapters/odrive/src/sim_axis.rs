@@ -69,6 +69,11 @@ impl SimAxis {
         }
     }
 
+    /// How long the host has been silent to this axis at `now_ns` [ns].
+    pub fn silent_ns(&self, now_ns: u64) -> u64 {
+        now_ns.saturating_sub(self.last_feed_ns)
+    }
+
     /// The motor's position [turns] and speed [turns/s], from the physics.
     pub fn set_motion(&mut self, pos_turns: f32, vel_turns_s: f32) {
         (self.pos_turns, self.vel_turns_s) = (pos_turns, vel_turns_s);
