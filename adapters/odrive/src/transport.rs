@@ -18,6 +18,8 @@ pub enum TransportError {
     Io { device: String, what: &'static str, cause: std::io::Error },
     #[error("{device}: the device is gone (unplugged, or its other end closed)")]
     Gone { device: String },
+    #[error("{device}: another process has it open (a second adapter?): it is locked for one user at a time")]
+    InUse { device: String },
     #[error("{device}: {0}", device = .1)]
     Slcan(slcan::SlcanError, String),
     #[error("{device}: the dongle did not answer `{command}` within {waited_ms} ms")]
@@ -133,6 +135,16 @@ impl SlcanSerial {
             return Err(io(&device, "open")(std::io::Error::last_os_error()));
         }
         let fd = Fd(fd);
+        // One user at a time: a second adapter's `C` would close the first's
+        // channel. The lock goes with the descriptor (and with a killed process).
+        // SAFETY: flock on a descriptor we own.
+        if unsafe { libc::flock(fd.0, libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let e = std::io::Error::last_os_error();
+            if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+                return Err(TransportError::InUse { device });
+            }
+            return Err(io(&device, "locking the device")(e));
+        }
         make_raw(fd.0).map_err(io(&device, "setting the line raw (termios)"))?;
         let mut bus = Self {
             fd,
@@ -520,6 +532,8 @@ mod tests {
             seen
         });
         let mut bus = SlcanSerial::open(&pty.path, 1_000_000).unwrap();
+        let second = SlcanSerial::open(&pty.path, 1_000_000).unwrap_err();
+        assert!(matches!(second, TransportError::InUse { .. }), "a second user is refused before it writes: {second}");
         bus.send(&crate::cansimple::set_input_torque(1, 1.0)).unwrap();
         let got = bus.recv(monotonic_ns() + 2_000_000_000).unwrap();
         assert_eq!(got, Some(CanFrame::new(0x021, &[0, 0, 0, 0x80]).unwrap()));
