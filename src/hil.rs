@@ -32,8 +32,9 @@ pub struct Hil {
 }
 
 impl Hil {
-    /// Start the simulator of `scenario` under `out/hil` at `bitrate_bps`.
-    pub fn start(kind: HilKind, scenario: &str, out: &Path, bitrate_bps: u32) -> Result<Self> {
+    /// Start the simulator of `scenario` under `out/hil` at `bitrate_bps`,
+    /// with `faults` to inject (its `--fault`).
+    pub fn start(kind: HilKind, scenario: &str, out: &Path, bitrate_bps: u32, faults: &[String]) -> Result<Self> {
         let HilKind::Odrive = kind;
         let dir = out.join("hil");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -50,6 +51,7 @@ impl Hil {
             .arg(bitrate_bps.to_string())
             .arg("--trajectory")
             .arg(&trajectory)
+            .args(faults.iter().flat_map(|f| ["--fault", f.as_str()]))
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(dir.join("sim.log")).context("creating hil/sim.log")?);
         dies_with_launcher(&mut cmd);

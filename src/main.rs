@@ -233,6 +233,10 @@ struct RunArgs {
     /// The simulated CAN bus's bitrate with --hil [bit/s].
     #[arg(long, default_value_t = 1_000_000, requires = "hil")]
     bitrate: u32,
+    /// A fault the simulated hardware injects (`axis-error@S`, `cut@S`,
+    /// `close-link@S`; see balbot-odrive-sim --help). Repeatable.
+    #[arg(long, requires = "hil")]
+    hil_fault: Vec<String>,
     /// When the plant applies the torque answering state k: same-tick (by the
     /// deadline within tick k) or next-tick (at tick k + 1, a fieldbus drive's timing).
     #[arg(long)]
@@ -594,7 +598,7 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     }
     let hil = args
         .hil
-        .map(|kind| balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate))
+        .map(|kind| balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate, &args.hil_fault))
         .transpose()
         .context("--hil")?;
     let spec = LaunchSpec {

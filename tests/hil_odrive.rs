@@ -76,7 +76,7 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
 }
 
 /// The adapter killed with SIGKILL mid-run: nothing on the host can stop
-/// the wheels now; the drives' own watchdog (20 ms in the simulator) does.
+/// the wheels now; the drives' own watchdog (50 ms in the simulator) does.
 /// The restarted adapter finds the axes in error and refuses to arm them,
 /// so the run ends as a configuration error, naming the drive.
 #[test]
@@ -112,12 +112,54 @@ fn a_killed_adapter_is_stopped_by_the_drives_own_watchdog_and_not_rearmed() {
     println!("{said}\n--- sim ---\n{sim}");
     let trip = sim.lines().find(|l| l.contains("watchdog expired")).expect("the drives' watchdog tripped");
     let silent_ms: f64 = trip.split("silent for ").nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
-    println!("the watchdog tripped after {silent_ms} ms of silence (its timeout: 20 ms)");
-    assert!(silent_ms >= 20.0, "not before its timeout: {trip}");
+    println!("the watchdog tripped after {silent_ms} ms of silence (its timeout: 50 ms)");
+    assert!(silent_ms >= 50.0, "not before its timeout: {trip}");
     assert!(said.contains("arms no drive in error"), "the restarted adapter refused to arm: {said}");
     assert_eq!(o.status.code(), Some(2), "the run ends as a configuration error");
     // After the trip the wheels get no torque: the simulated robot's rows.
     let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     let tail: Vec<_> = rows.iter().rev().take(50).collect();
     assert!(tail.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "torque after the trip");
+}
+
+/// Faults injected in the simulated hardware 1.5 s after arming: each is
+/// reported by the adapter with its cause, and from 0.1 s after it on the
+/// wheels get no torque (the adapter commands zero, or the drive is down).
+#[test]
+fn injected_drive_faults_are_named_and_stop_the_wheels() {
+    let cases = [
+        ("axis-error@1.5", "ODrive node 0 reports axis error 0x200"),
+        ("cut@1.5", "no encoder estimates from ODrive node 1"),
+        ("close-link@1.5", "the device is gone"),
+    ];
+    for (fault, expected) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run");
+        let inst = common::unique_instance("hilfault");
+        let o = Command::new(common::binary("balbot"))
+            .args([
+                "run",
+                "hold-position-real",
+                "--hil",
+                "odrive",
+                "--hil-fault",
+                fault,
+                "--duration",
+                "3",
+                "--instance",
+                &inst,
+            ])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let said = common::stderr(&o);
+        println!("--- {fault} ---\n{said}");
+        assert!(balbot_harness::exit::run_completed(&o.status), "{fault}: the run went to its end: {said}");
+        assert!(said.contains("drives in fault") && said.contains(expected), "{fault}: must say `{expected}`: {said}");
+        let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+        let after: Vec<_> = rows.iter().filter(|r| r.t > 1.6).collect();
+        assert!(after.len() > 500, "{fault}: {} rows after the fault", after.len());
+        assert!(after.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "{fault}: a wheel got torque after the fault");
+    }
 }

@@ -10,7 +10,7 @@ use balbot_odrive::iio_fake::FakeIio;
 use balbot_odrive::slcan;
 use balbot_odrive::transport::Pty;
 use balbot_odrive_sim::rig::{Rig, RigConfig};
-use balbot_odrive_sim::serve::{serve, Dongle};
+use balbot_odrive_sim::serve::{run_detached, serve, Dongle, Served};
 use balbot_plant::simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
 use clap::Parser;
@@ -43,8 +43,10 @@ struct Args {
     right_node: u8,
     #[arg(long, default_value_t = 1)]
     left_node: u8,
-    /// The axes' watchdog [ms] (0: none).
-    #[arg(long, default_value_t = 20)]
+    /// The axes' watchdog [ms] (0: none). 50 here: a loop that is not
+    /// real-time on a busy machine can stall 20 ms; on a robot, set it near
+    /// a few periods (docs/odrive.md).
+    #[arg(long, default_value_t = 50)]
     watchdog_ms: u64,
     /// Cyclic encoder estimates [ms].
     #[arg(long, default_value_t = 1)]
@@ -56,6 +58,11 @@ struct Args {
     /// Write the simulated robot's trajectory here at the end (CSV).
     #[arg(long)]
     trajectory: Option<PathBuf>,
+    /// Inject a fault: `axis-error@S` (the right axis disarms in error),
+    /// `cut@S` (the left axis off the bus), `close-link@S` (the dongle
+    /// unplugged); S seconds after the drives were armed. Repeatable.
+    #[arg(long)]
+    fault: Vec<balbot_odrive_sim::serve::Fault>,
 }
 
 fn main() -> std::process::ExitCode {
@@ -108,7 +115,12 @@ fn run(args: Args) -> Result<()> {
         args.bitrate,
         args.iio_root.display()
     );
-    let stats = serve(&mut rig, &mut dongle, &imu, &stop)?;
+    if serve(&mut rig, &mut dongle, &imu, &stop, &args.fault)? == Served::LinkClosed {
+        drop(pty);
+        balbot_runtime::tell!("balbot-odrive-sim: the serial link is closed (the dongle unplugged)");
+        run_detached(&mut rig, &imu, &stop)?;
+    }
+    let stats = dongle.stats;
     let (busy_ns, dropped) = rig.bus_load();
     balbot_runtime::tell!(
         "balbot-odrive-sim: {} frames from the host, {} to it, {} refused; {} physics steps; bus busy {:.1} ms, {dropped} frames dropped",

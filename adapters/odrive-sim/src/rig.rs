@@ -52,7 +52,12 @@ pub struct Rig {
     pub rows: Vec<balbot_records::TrajectoryRow>,
     /// Each axis's error as last reported by [`Rig::new_errors`].
     reported_errors: [u32; 2],
+    /// Axes cut off the bus (an injected fault): they neither hear nor speak.
+    cut: [bool; 2],
 }
+
+/// The motor fault the simulator injects (`--fault axis-error@S`).
+pub const INJECTED_AXIS_ERROR: u32 = 0x200;
 
 /// Answers an axis may give within one bus delivery round.
 const ANSWERS: usize = 16;
@@ -81,6 +86,7 @@ impl Rig {
             max_abs_alpha_rad: 0.0,
             rows: Vec::new(),
             reported_errors: [0; 2],
+            cut: [false; 2],
         };
         rig.update_encoders();
         rig
@@ -106,9 +112,13 @@ impl Rig {
             self.step_physics();
             stepped = true;
         }
-        for axis in &mut self.axes {
+        for (axis, cut) in self.axes.iter_mut().zip(self.cut) {
             let bus = &mut self.bus;
-            axis.poll(now_ns, |f| bus.submit(f, Side::Drives, now_ns));
+            axis.poll(now_ns, |f| {
+                if !cut {
+                    bus.submit(f, Side::Drives, now_ns)
+                }
+            });
         }
         self.deliver(now_ns, &mut to_host);
         stepped
@@ -128,10 +138,10 @@ impl Rig {
         loop {
             let mut answers = [None; ANSWERS];
             let mut n = 0;
-            let axes = &mut self.axes;
+            let (axes, cut) = (&mut self.axes, self.cut);
             self.bus.advance(at_ns, |from, frame, done_ns| match from {
                 Side::Host => {
-                    for axis in axes.iter_mut() {
+                    for (axis, _) in axes.iter_mut().zip(cut).filter(|(_, cut)| !cut) {
                         if let Some(a) = axis.on_frame(&frame, done_ns) {
                             if n < ANSWERS {
                                 answers[n] = Some((a, done_ns));
@@ -186,6 +196,22 @@ impl Rig {
     pub fn imu(&self) -> ImuSample {
         let r = self.sim.ideal_imu();
         ImuSample { gyro_pitch_rad_s: r.gyro_rad_s, accel_forward_m_s2: r.accel_x_m_s2, accel_up_m_s2: r.accel_z_m_s2 }
+    }
+
+    /// Inject a motor fault on axis `i`: it disarms with [`INJECTED_AXIS_ERROR`].
+    pub fn inject_axis_error(&mut self, i: usize) {
+        self.axes[i].error |= INJECTED_AXIS_ERROR;
+        self.axes[i].state = balbot_odrive::cansimple::axis_state::IDLE;
+    }
+
+    /// Cut axis `i` off the bus (a broken cable).
+    pub fn cut(&mut self, i: usize) {
+        self.cut[i] = true;
+    }
+
+    /// Simulated time since the drives were first armed [s].
+    pub fn t_s(&self) -> f64 {
+        self.sim.t_s()
     }
 
     pub fn firmware(&self) -> balbot_odrive::cansimple::Firmware {

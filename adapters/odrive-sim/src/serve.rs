@@ -100,10 +100,69 @@ impl Dongle {
     }
 }
 
-/// Serve until `stop`: the rig to the clock, the dongle, the IMU.
-pub fn serve(rig: &mut Rig, dongle: &mut Dongle, imu: &FakeIio, stop: &AtomicBool) -> std::io::Result<ServeStats> {
+/// A fault the simulator injects, at a time after the drives were armed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// The right axis reports a motor fault and disarms.
+    AxisError,
+    /// The left axis is cut off the bus (a broken cable): no heartbeat, no encoder.
+    Cut,
+    /// The serial link closes (the dongle unplugged).
+    CloseLink,
+}
+
+/// `KIND@SECONDS`, e.g. `axis-error@2.5`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    pub at_s: f64,
+}
+
+impl std::str::FromStr for Fault {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (kind, at) = s.split_once('@').ok_or_else(|| format!("`{s}`: KIND@SECONDS"))?;
+        let kind = match kind {
+            "axis-error" => FaultKind::AxisError,
+            "cut" => FaultKind::Cut,
+            "close-link" => FaultKind::CloseLink,
+            other => return Err(format!("`{other}`: axis-error, cut or close-link")),
+        };
+        let at_s =
+            at.parse::<f64>().ok().filter(|t| t.is_finite() && *t >= 0.0).ok_or_else(|| format!("`{at}`: seconds"))?;
+        Ok(Self { kind, at_s })
+    }
+}
+
+/// How serving ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Served {
+    Stopped,
+    /// A `close-link` fault: the caller closes the pty, then [`run_detached`].
+    LinkClosed,
+}
+
+/// Serve until `stop` (or a `close-link` fault): the rig to the clock, the
+/// dongle, the IMU, the faults at their times.
+pub fn serve(
+    rig: &mut Rig,
+    dongle: &mut Dongle,
+    imu: &FakeIio,
+    stop: &AtomicBool,
+    faults: &[Fault],
+) -> std::io::Result<Served> {
     set_nonblocking(dongle.fd)?;
+    let mut pending: Vec<Fault> = faults.to_vec();
     while !stop.load(Ordering::Relaxed) {
+        if let Some(i) = pending.iter().position(|f| rig.t_s() >= f.at_s && rig.t_s() > 0.0) {
+            let fault = pending.remove(i);
+            balbot_runtime::tell!("balbot-odrive-sim: injecting {:?} at t = {:.3} s", fault.kind, rig.t_s());
+            match fault.kind {
+                FaultKind::AxisError => rig.inject_axis_error(0),
+                FaultKind::Cut => rig.cut(1),
+                FaultKind::CloseLink => return Ok(Served::LinkClosed),
+            }
+        }
         let now = monotonic_ns();
         dongle.from_host(|f| rig.host_frame(f, now));
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
@@ -122,7 +181,24 @@ pub fn serve(rig: &mut Rig, dongle: &mut Dongle, imu: &FakeIio, stop: &AtomicBoo
         let wake = rig.next_event_ns().min(monotonic_ns() + MAX_SLEEP_NS);
         wait_readable(dongle.fd, wake);
     }
-    Ok(dongle.stats)
+    Ok(Served::Stopped)
+}
+
+/// The rig with no host (the link closed) until `stop`: the drives' watchdogs trip, the robot runs on.
+pub fn run_detached(rig: &mut Rig, imu: &FakeIio, stop: &AtomicBool) -> std::io::Result<()> {
+    while !stop.load(Ordering::Relaxed) {
+        if rig.run_to(monotonic_ns(), |_| {}) {
+            imu.write(&rig.imu())?;
+        }
+        for (node, error, silent_ns) in rig.new_errors(monotonic_ns()).into_iter().flatten().filter(|e| e.1 != 0) {
+            balbot_runtime::tell!(
+                "balbot-odrive-sim: node {node}: axis error {error:#x}: watchdog expired, the host silent for {:.1} ms; its wheel gets no torque",
+                silent_ns as f64 / 1e6
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_nanos(MAX_SLEEP_NS));
+    }
+    Ok(())
 }
 
 fn set_nonblocking(fd: i32) -> std::io::Result<()> {
