@@ -163,3 +163,24 @@ fn injected_drive_faults_are_named_and_stop_the_wheels() {
         assert!(after.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "{fault}: a wheel got torque after the fault");
     }
 }
+
+/// A bus saturated beyond a tick (2 kHz on 500 kbit/s: each tick's frames
+/// need more than its period on the wire): the dongle refuses frames, and
+/// the adapter faults the drives, saying why and what to change.
+#[test]
+fn a_saturated_bus_is_a_fault_that_names_its_remedy() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let inst = common::unique_instance("hilsat");
+    let o = Command::new(common::binary("balbot"))
+        .args(["run", "hold-position-real", "--hil", "odrive", "--rate", "2000", "--bitrate", "500000"])
+        .args(["--duration", "2", "--instance", &inst, "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let said = common::stderr(&o);
+    println!("{said}");
+    assert!(balbot_harness::exit::run_completed(&o.status), "the run went to its end: {said}");
+    assert!(said.contains("the CAN bus is saturated") && said.contains("request_iq = false"), "{said}");
+    let sim = std::fs::read_to_string(out.join("hil/sim.log")).unwrap();
+    assert!(!sim.contains(" 0 refused"), "the dongle refused frames: {sim}");
+}

@@ -92,9 +92,10 @@ impl Rig {
         rig
     }
 
-    /// The host put `frame` on the bus at `now_ns`.
-    pub fn host_frame(&mut self, frame: CanFrame, now_ns: u64) {
-        self.bus.submit(frame, Side::Host, now_ns);
+    /// The host put `frame` on the bus at `now_ns`; false when the bus's
+    /// queue had no room (the dongle refuses it).
+    pub fn host_frame(&mut self, frame: CanFrame, now_ns: u64) -> bool {
+        self.bus.submit(frame, Side::Host, now_ns)
     }
 
     /// Run everything to `now_ns`; frames for the host go to `to_host`.
@@ -116,7 +117,7 @@ impl Rig {
             let bus = &mut self.bus;
             axis.poll(now_ns, |f| {
                 if !cut {
-                    bus.submit(f, Side::Drives, now_ns)
+                    bus.submit(f, Side::Drives, now_ns);
                 }
             });
         }
@@ -156,7 +157,7 @@ impl Rig {
                 return;
             }
             for (frame, t) in answers.into_iter().flatten() {
-                self.bus.submit(frame, Side::Drives, t);
+                let _ = self.bus.submit(frame, Side::Drives, t);
             }
         }
     }

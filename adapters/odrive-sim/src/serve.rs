@@ -63,8 +63,10 @@ impl Dongle {
         }
     }
 
-    /// Read what the host wrote; its frames go to `frame`.
-    pub fn from_host(&mut self, mut frame: impl FnMut(CanFrame)) {
+    /// Read what the host wrote; its frames go to `frame`, which says
+    /// whether the bus took it (a refusal is answered with BEL, as a dongle
+    /// whose transmit queue is full does).
+    pub fn from_host(&mut self, mut frame: impl FnMut(CanFrame) -> bool) {
         let mut buf = [0u8; 512];
         loop {
             // SAFETY: `buf` is ours; the descriptor is open and non-blocking.
@@ -85,8 +87,12 @@ impl Dongle {
                     }
                     Some(Ok(Line::Frame(f))) if self.open => {
                         self.stats.frames_from_host += 1;
-                        frame(f);
-                        self.write(b"z\r");
+                        if frame(f) {
+                            self.write(b"z\r");
+                        } else {
+                            self.stats.refused += 1;
+                            self.write(b"\x07");
+                        }
                     }
                     Some(Ok(Line::Other | Line::Ok)) => self.write(b"\r"),
                     Some(_) => {

@@ -29,6 +29,10 @@ const HANDSHAKE_NS: u64 = 1_000_000_000;
 /// Encoder estimates older than this are stale [ns]: fifty 1 kHz frames
 /// missed, no longer a busy bus or a late wake-up but a lost encoder.
 const STALE_ENCODER_NS: u64 = 50_000_000;
+/// A dongle that refuses more frames than this within [`SATURATION_WINDOW_NS`]
+/// sits on a saturated bus: commands are being lost, not delayed.
+const SATURATION_REFUSALS: u32 = 10;
+const SATURATION_WINDOW_NS: u64 = 100_000_000;
 /// IMU noise figures for the estimator's gains (an MPU-6050's datasheet class).
 const GYRO_NOISE_RAD_S: f64 = 0.0017;
 const ACCEL_NOISE_M_S2: f64 = 0.04;
@@ -78,6 +82,8 @@ pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
     last_phi: Option<[f64; 2]>,
     last_alpha: f64,
     last_applied: Applied,
+    /// Frames the dongle refused in the current window, and when it began.
+    refusals: (u32, u64),
 }
 
 fn err(reason: String) -> BackendError {
@@ -101,6 +107,7 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
             last_phi: None,
             last_alpha: 0.0,
             last_applied: Applied::default(),
+            refusals: (0, 0),
         }
     }
 
@@ -184,8 +191,27 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
         Ok(())
     }
 
-    /// The checks of one tick: heartbeats, axis errors, encoders, armed state.
+    /// The checks of one tick: a saturated bus, heartbeats, axis errors,
+    /// encoders, armed state.
     fn watch(&mut self, now_ns: u64) {
+        let refused = self.bus.take_refusals();
+        let (count, since) = &mut self.refusals;
+        if now_ns.saturating_sub(*since) > SATURATION_WINDOW_NS {
+            (*count, *since) = (0, now_ns);
+        }
+        *count += refused;
+        if *count > SATURATION_REFUSALS {
+            let n = *count;
+            self.trip(
+                drive_status::FAULT,
+                format!(
+                    "the CAN bus is saturated: {} refused {n} frames within {} ms (fewer frames per tick: \
+                     request_iq = false, a slower encoder rate; or a higher bitrate)",
+                    self.bus.device(),
+                    SATURATION_WINDOW_NS / 1_000_000
+                ),
+            );
+        }
         let hb_timeout = self.cfg.odrive.heartbeat_timeout_ms * 1_000_000;
         let stale = STALE_ENCODER_NS;
         for i in 0..2 {

@@ -47,11 +47,18 @@ impl SimBus {
         Self { bitrate_bps, waiting: [None; QUEUE], on_wire: None, free_at_ns: 0, dropped: 0, busy_ns: 0 }
     }
 
-    /// `from` queues `frame` at `now_ns`.
-    pub fn submit(&mut self, frame: CanFrame, from: Side, now_ns: u64) {
+    /// `from` queues `frame` at `now_ns`; false when every slot is taken
+    /// (the frame is dropped: a dongle answers that with an error).
+    pub fn submit(&mut self, frame: CanFrame, from: Side, now_ns: u64) -> bool {
         match self.waiting.iter_mut().find(|w| w.is_none()) {
-            Some(slot) => *slot = Some(Waiting { frame, from, since_ns: now_ns }),
-            None => self.dropped += 1,
+            Some(slot) => {
+                *slot = Some(Waiting { frame, from, since_ns: now_ns });
+                true
+            }
+            None => {
+                self.dropped += 1;
+                false
+            }
         }
     }
 
@@ -124,9 +131,7 @@ mod tests {
         assert!(got.is_empty() && bus.next_event_ns() == Some(done));
         bus.advance(done, |s, f, at| got.push((s, f, at)));
         assert_eq!(got, vec![(Side::Host, t, done)]);
-        for _ in 0..QUEUE + 3 {
-            bus.submit(t, Side::Host, done);
-        }
-        assert_eq!(bus.dropped, 3);
+        let accepted = (0..QUEUE + 3).filter(|_| bus.submit(t, Side::Host, done)).count();
+        assert_eq!((accepted, bus.dropped), (QUEUE, 3));
     }
 }
