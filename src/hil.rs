@@ -78,6 +78,15 @@ impl Hil {
         PlantProgram { binary: "balbot-odrive", extra_args: vec!["--config".into(), self.config.display().to_string()] }
     }
 
+    /// The adapter's whole command line on the simulator (for `check-plant`):
+    /// `scenario`, until stopped.
+    pub fn command(&self, scenario: &str) -> Result<Vec<String>> {
+        let binary = sibling_binary(self.plant_program().binary)?;
+        let mut command = vec![binary.display().to_string(), scenario.to_string(), "--duration".into(), "0".into()];
+        command.extend(self.plant_program().extra_args);
+        Ok(command)
+    }
+
     /// Stop the simulator; put the simulated robot's trajectory at `target`;
     /// returns its closing lines (the bus's and the robot's figures).
     pub fn finish(mut self, target: &Path) -> Result<String> {

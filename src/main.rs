@@ -178,8 +178,13 @@ enum Command {
         /// Where to write the plant's log.
         #[arg(long, default_value = "out/check-plant.log")]
         log: PathBuf,
+        /// Check balbot's own adapter for this hardware, against its
+        /// simulator (`odrive`: balbot-odrive on balbot-odrive-sim), instead
+        /// of a command.
+        #[arg(long, conflicts_with = "command")]
+        hil: Option<balbot::hil::HilKind>,
         /// The plant command and its arguments (after --).
-        #[arg(last = true, required = true)]
+        #[arg(last = true, required_unless_present = "hil")]
         command: Vec<String>,
     },
     /// The latency benchmark: balbot beside its floors, written to DIR/report.md.
@@ -371,6 +376,7 @@ fn run(cli: Cli) -> Result<()> {
             fall_limit,
             peak_torque,
             log,
+            hil,
             command,
         } => {
             if duration < 0.5 {
@@ -379,6 +385,18 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(dir) = log.parent() {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             }
+            // With --hil, the adapter on its simulator (stopped when this ends).
+            let hil = hil
+                .map(|kind| {
+                    let dir = log.with_extension("hil");
+                    balbot::hil::Hil::start(kind, &scenario, &dir, 1_000_000, &[])
+                })
+                .transpose()
+                .context("--hil")?;
+            let command = match &hil {
+                Some(h) => h.command(&scenario)?,
+                None => command,
+            };
             let spec = balbot::check_plant::CheckSpec {
                 instance,
                 scenario,
@@ -391,6 +409,9 @@ fn run(cli: Cli) -> Result<()> {
                 command,
             };
             let checks = balbot::check_plant::check_plant(&spec)?;
+            if let Some(h) = hil {
+                let _ = h.finish(&spec.log.with_extension("robot.csv"));
+            }
             balbot_runtime::say_raw!("{}", balbot::check_plant::render(&checks));
             if checks.iter().any(|c| !c.passed) {
                 anyhow::bail!("the plant does not conform (its log: {})", spec.log.display());

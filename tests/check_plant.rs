@@ -133,3 +133,26 @@ fn a_plant_that_never_enters_safe_mode_fails() {
     let o = check_with("broken", &[], plant("balbot-plant", &["--watchdog-periods", "1000000"]));
     assert_fails_on("no watchdog", &o, "enters safe mode when the controller goes away", "no SAFE_MODE within 500 ms");
 }
+
+/// balbot's ODrive adapter, against its hardware-in-the-loop simulator
+/// (`--hil odrive`: CANSimple over slcan on a pty, IIO IMU), keeps the
+/// contract like any plant: rate, flags, torques applied and clamped with
+/// SATURATED, safe mode and recovery, a second copy refused, a clean stop.
+#[test]
+fn the_odrive_adapter_on_its_simulator_conforms() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("plant.log");
+    let o = Command::new(env!("CARGO_BIN_EXE_balbot"))
+        .args(["check-plant", "--hil", "odrive", "--scenario", "hold-position-real"])
+        .args(["--instance", &unique_instance("odrive"), "--log", log.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let out = Outcome {
+        code: o.status.code(),
+        out: String::from_utf8_lossy(&o.stdout).into_owned(),
+        err: String::from_utf8_lossy(&o.stderr).into_owned(),
+        took: Duration::ZERO,
+    };
+    println!("{}", out.out);
+    assert_passes("balbot-odrive on balbot-odrive-sim", &out);
+}

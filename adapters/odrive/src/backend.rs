@@ -367,8 +367,10 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
             }
             // Delivered: the measured current where asked for, else what was sent.
             let kt = self.cfg.odrive.torque_constant_nm_per_a;
+            // (The measurement is an f32 on the wire: rounding must not report
+            // more than the peak the command was clamped to.)
             applied.tau_nm[i] = match (self.cfg.odrive.request_iq, self.axes[i].iq_measured_a) {
-                (true, Some(iq)) if !faulted => self.axes[i].direction * iq * kt * gear,
+                (true, Some(iq)) if !faulted => (self.axes[i].direction * iq * kt * gear).clamp(-limit, limit),
                 _ => wheel_nm,
             };
             if self.cfg.odrive.request_iq {
