@@ -154,9 +154,10 @@ enum Command {
     },
     /// Check that a plant-replacing process (a hardware adapter) keeps the contract.
     CheckPlant {
-        /// Private robot instance for the check (passed to the plant as BALBOT_INSTANCE).
-        #[arg(long, default_value = "check")]
-        instance: String,
+        /// Private robot instance for the check (passed to the plant as
+        /// BALBOT_INSTANCE); default `check-<pid>`, so checks run side by side.
+        #[arg(long)]
+        instance: Option<String>,
         /// The controller's scenario.
         #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
         scenario: String,
@@ -398,7 +399,7 @@ fn run(cli: Cli) -> Result<()> {
                 None => command,
             };
             let spec = balbot::check_plant::CheckSpec {
-                instance,
+                instance: instance.unwrap_or_else(|| format!("check-{}", std::process::id())),
                 scenario,
                 duration_s: duration,
                 watchdog_periods,

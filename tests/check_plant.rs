@@ -156,3 +156,31 @@ fn the_odrive_adapter_on_its_simulator_conforms() {
     println!("{}", out.out);
     assert_passes("balbot-odrive on balbot-odrive-sim", &out);
 }
+
+/// Two checks at once, neither naming an instance: each gets its own
+/// (`check-<pid>`), so they do not collide.
+#[test]
+fn concurrent_checks_do_not_collide_on_a_default_instance() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = |n: usize| {
+        let log = dir.path().join(format!("plant-{n}.log"));
+        Command::new(env!("CARGO_BIN_EXE_balbot"))
+            .args(["check-plant", "--log", log.to_str().unwrap(), "--"])
+            .args(plant("balbot-loopback", &[]))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (start(0), start(1));
+    for (n, child) in [a, b].into_iter().enumerate() {
+        let o = child.wait_with_output().unwrap();
+        let out = Outcome {
+            code: o.status.code(),
+            out: String::from_utf8_lossy(&o.stdout).into_owned(),
+            err: String::from_utf8_lossy(&o.stderr).into_owned(),
+            took: Duration::ZERO,
+        };
+        assert_passes(&format!("check {n} of two at once"), &out);
+    }
+}

@@ -192,8 +192,9 @@ fn second_copy(spec: &CheckSpec, standin: &mut StandIn, plant: &mut PlantProcess
     standin.serve(plant, Duration::from_millis(300), &Answer::Law, |_| false)?;
     let kept = standin.seen.len() - before;
     let one_plant = standin.plants() == 1;
-    let first_line =
-        |e: &peer::Exit| e.log_tail.lines().find(|l| !l.trim().is_empty()).unwrap_or("(no output)").to_string();
+    // The last line says why it stopped (the first may be a banner or a warning).
+    let last_line =
+        |e: &peer::Exit| e.log_tail.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("(no output)").to_string();
     Ok(match exit {
         Some(e) if !e.status.success() => check(
             "refuses a second copy of itself on the same robot",
@@ -203,7 +204,7 @@ fn second_copy(spec: &CheckSpec, standin: &mut StandIn, plant: &mut PlantProcess
                 balbot_harness::child::describe(&e.status),
                 t0.elapsed().as_secs_f64(),
                 REFUSAL_LIMIT.as_secs(),
-                first_line(&e)
+                last_line(&e)
             ),
         ),
         Some(e) => check(
