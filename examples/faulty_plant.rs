@@ -8,7 +8,9 @@
 //! - `silent-clamp`: clamps commands beyond the peak torque itself and never
 //!   says SATURATED;
 //! - `stays-when-refused`: a second copy on the same robot does not exit
-//!   when its state publisher is refused, it hangs on.
+//!   when its state publisher is refused, it hangs on;
+//! - `nan-state`: every 500th state has a NaN wheel speed (a driver that
+//!   publishes a failed read as it is).
 
 use anyhow::{bail, Result};
 use balbot_hardware::backend::{Backend, BackendError};
@@ -24,6 +26,7 @@ enum Fault {
     IgnoreTorques,
     SilentClamp,
     StaysWhenRefused,
+    NanState,
 }
 
 struct Faulty {
@@ -42,14 +45,18 @@ impl Backend for Faulty {
     fn activate(&mut self) -> Result<(), BackendError> {
         Ok(())
     }
-    fn read(&mut self, _tick: u64) -> Result<RobotState, BackendError> {
-        Ok(RobotState::default())
+    fn read(&mut self, tick: u64) -> Result<RobotState, BackendError> {
+        let mut s = RobotState::default();
+        if self.fault == Fault::NanState && tick % 500 == 499 {
+            s.eta[0] = f64::NAN;
+        }
+        Ok(s)
     }
     fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
         let tau_nm = match self.fault {
             Fault::IgnoreTorques => Vector2::zeros(),
             Fault::SilentClamp => tau_nm.map(|t| t.clamp(-self.limit_nm, self.limit_nm)),
-            Fault::StaysWhenRefused => *tau_nm,
+            Fault::StaysWhenRefused | Fault::NanState => *tau_nm,
         };
         Ok(Applied { tau_nm, saturated: false })
     }
@@ -59,12 +66,13 @@ impl Backend for Faulty {
 fn run() -> Result<()> {
     let mut argv: Vec<String> = std::env::args().collect();
     if argv.len() < 2 {
-        bail!("usage: faulty_plant ignore-torques|silent-clamp|stays-when-refused SCENARIO [plant options]");
+        bail!("usage: faulty_plant ignore-torques|silent-clamp|stays-when-refused|nan-state SCENARIO [plant options]");
     }
     let fault = match argv.remove(1).as_str() {
         "ignore-torques" => Fault::IgnoreTorques,
         "silent-clamp" => Fault::SilentClamp,
         "stays-when-refused" => Fault::StaysWhenRefused,
+        "nan-state" => Fault::NanState,
         other => bail!("unknown fault `{other}`"),
     };
     let args = PlantArgs::parse_from(argv);

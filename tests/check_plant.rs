@@ -114,6 +114,12 @@ fn a_plant_that_never_says_saturated_fails() {
 }
 
 #[test]
+fn a_plant_that_publishes_non_finite_states_fails() {
+    let o = check_with("nan", &[], faulty("nan-state"));
+    assert_fails_on("nan-state", &o, "flags as specified while served", "non-finite states");
+}
+
+#[test]
 fn a_plant_that_does_not_refuse_a_second_instance_fails() {
     let o = check_with("stays", &[], faulty("stays-when-refused"));
     assert_fails_on("stays-when-refused", &o, "refuses a second copy", "still running after 5 s");

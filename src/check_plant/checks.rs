@@ -246,7 +246,8 @@ pub fn saturates(phase: &[Seen], huge_seqs: &[u64], peak_nm: f64) -> Check {
 
 /// Flags as the contract defines them while served: SAFE_MODE only after
 /// `watchdog` misses, no LOCKSTEP, FALLEN exactly when |α| > the fall
-/// limit, reserved bits zero.
+/// limit, reserved bits zero, and every state finite (a NaN is a failed
+/// read the plant must not publish as a state).
 pub fn flags(seen: &[Seen], watchdog_periods: u64, fall_limit_rad: f64) -> Check {
     let (mut unjustified, mut misses_in_row, mut was_safe) = (0, 0u64, false);
     for s in seen {
@@ -267,6 +268,7 @@ pub fn flags(seen: &[Seen], watchdog_periods: u64, fall_limit_rad: f64) -> Check
     let reserved = seen
         .iter()
         .all(|s| s.sample.flags & !state_flags::DEFINED == 0 && s.sample.drive_status & !drive_status::DEFINED == 0);
+    let nonfinite = seen.iter().filter(|s| !s.sample.is_finite()).count();
     let fallen_figure = match fallen_wrong.first() {
         None => format!("FALLEN exactly when |alpha| > {fall_limit_rad:.4} rad (max |alpha| {max_alpha:.4} rad)"),
         Some(s) => format!(
@@ -278,10 +280,10 @@ pub fn flags(seen: &[Seen], watchdog_periods: u64, fall_limit_rad: f64) -> Check
     };
     check(
         "flags as specified while served",
-        unjustified == 0 && !lockstep && fallen_wrong.is_empty() && reserved,
+        unjustified == 0 && !lockstep && fallen_wrong.is_empty() && reserved && nonfinite == 0,
         format!(
             "SAFE_MODE entries without {watchdog_periods} misses before them: {unjustified} (0 allowed); \
-             LOCKSTEP {lockstep}; {fallen_figure}; reserved bits zero {reserved}"
+             LOCKSTEP {lockstep}; {fallen_figure}; reserved bits zero {reserved}; non-finite states {nonfinite} (0 allowed)"
         ),
     )
 }
