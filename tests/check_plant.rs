@@ -28,14 +28,20 @@ fn check_with(tag: &str, checker_args: &[&str], plant: Vec<String>) -> Outcome {
         .args(plant)
         .output()
         .unwrap();
-    let out = Outcome {
-        code: o.status.code(),
-        out: String::from_utf8_lossy(&o.stdout).into_owned(),
-        err: String::from_utf8_lossy(&o.stderr).into_owned(),
-        took: t0.elapsed(),
-    };
+    let out = Outcome::of(&o, t0.elapsed());
     println!("{}", out.out);
     out
+}
+
+impl Outcome {
+    fn of(o: &std::process::Output, took: Duration) -> Self {
+        Self {
+            code: o.status.code(),
+            out: String::from_utf8_lossy(&o.stdout).into_owned(),
+            err: String::from_utf8_lossy(&o.stderr).into_owned(),
+            took,
+        }
+    }
 }
 
 /// A balbot binary as a plant command, with the scenario and a long duration.
@@ -153,12 +159,7 @@ fn the_odrive_adapter_on_its_simulator_conforms() {
         .args(["--instance", &unique_instance("odrive"), "--log", log.to_str().unwrap()])
         .output()
         .unwrap();
-    let out = Outcome {
-        code: o.status.code(),
-        out: String::from_utf8_lossy(&o.stdout).into_owned(),
-        err: String::from_utf8_lossy(&o.stderr).into_owned(),
-        took: Duration::ZERO,
-    };
+    let out = Outcome::of(&o, Duration::ZERO);
     println!("{}", out.out);
     assert_passes("balbot-odrive on balbot-odrive-sim", &out);
 }
@@ -180,13 +181,7 @@ fn concurrent_checks_do_not_collide_on_a_default_instance() {
     };
     let (a, b) = (start(0), start(1));
     for (n, child) in [a, b].into_iter().enumerate() {
-        let o = child.wait_with_output().unwrap();
-        let out = Outcome {
-            code: o.status.code(),
-            out: String::from_utf8_lossy(&o.stdout).into_owned(),
-            err: String::from_utf8_lossy(&o.stderr).into_owned(),
-            took: Duration::ZERO,
-        };
+        let out = Outcome::of(&child.wait_with_output().unwrap(), Duration::ZERO);
         assert_passes(&format!("check {n} of two at once"), &out);
     }
 }

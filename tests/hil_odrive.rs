@@ -31,30 +31,26 @@ fn scenario(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
+/// `balbot run SCENARIO --hil odrive EXTRA…` on an instance of its own, into `out`.
+fn hil_run(scenario: &str, extra: &[&str], tag: &str, out: &std::path::Path) -> std::process::Output {
+    let inst = common::unique_instance(tag);
+    Command::new(common::binary("balbot"))
+        .args(["run", scenario, "--hil", "odrive"])
+        .args(extra)
+        .args(["--instance", &inst])
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
     let dir = tempfile::tempdir().unwrap();
     let file = scenario(dir.path());
     for rate in ["1000", "500"] {
         let out = dir.path().join(format!("run-{rate}"));
-        let inst = common::unique_instance(&format!("hil{rate}"));
-        let o = Command::new(common::binary("balbot"))
-            .args([
-                "run",
-                file.to_str().unwrap(),
-                "--hil",
-                "odrive",
-                "--rate",
-                rate,
-                "--duration",
-                "6",
-                "--instance",
-                &inst,
-            ])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let o = hil_run(file.to_str().unwrap(), &["--rate", rate, "--duration", "6"], &format!("hil{rate}"), &out);
         let said = common::stderr(&o);
         println!("--- {rate} Hz ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
         common::assert_success(&format!("balbot run --hil odrive at {rate} Hz"), &o);
@@ -135,24 +131,7 @@ fn injected_drive_faults_are_named_and_stop_the_wheels() {
     for (fault, expected) in cases {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("run");
-        let inst = common::unique_instance("hilfault");
-        let o = Command::new(common::binary("balbot"))
-            .args([
-                "run",
-                "hold-position-real",
-                "--hil",
-                "odrive",
-                "--hil-fault",
-                fault,
-                "--duration",
-                "3",
-                "--instance",
-                &inst,
-            ])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let o = hil_run("hold-position-real", &["--hil-fault", fault, "--duration", "3"], "hilfault", &out);
         let said = common::stderr(&o);
         println!("--- {fault} ---\n{said}");
         assert!(balbot_harness::exit::run_completed(&o.status), "{fault}: the run went to its end: {said}");
@@ -171,12 +150,8 @@ fn injected_drive_faults_are_named_and_stop_the_wheels() {
 fn a_saturated_bus_is_a_fault_that_names_its_remedy() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let inst = common::unique_instance("hilsat");
-    let o = Command::new(common::binary("balbot"))
-        .args(["run", "hold-position-real", "--hil", "odrive", "--rate", "2000", "--bitrate", "500000"])
-        .args(["--duration", "2", "--instance", &inst, "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let o =
+        hil_run("hold-position-real", &["--rate", "2000", "--bitrate", "500000", "--duration", "2"], "hilsat", &out);
     let said = common::stderr(&o);
     println!("{said}");
     assert!(balbot_harness::exit::run_completed(&o.status), "the run went to its end: {said}");

@@ -58,7 +58,8 @@ impl FaultTiming {
     }
 }
 
-fn balbot_run(dir: &Path, instance: &str, duration_s: f64) -> Result<std::process::Child> {
+/// `balbot run SCENARIO` into `dir`, quiet, no restarts (the flood measurement runs it too).
+pub(crate) fn balbot_run(dir: &Path, instance: &str, duration_s: f64) -> Result<std::process::Child> {
     Command::new(crate::suite::sibling("balbot")?)
         .args(["run", SCENARIO, "--instance", instance, "--respawn", "0", "--duration"])
         .arg(duration_s.to_string())

@@ -14,13 +14,12 @@ use balbot_harness::probe::Probe;
 use balbot_wire::services::{self, ServiceNames};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// The scenario of the three runs (1 kHz).
-pub const SCENARIO: &str = "paper-fig3";
+/// The scenario of the three runs (1 kHz): the fault measurement's, run the same way.
+pub const SCENARIO: &str = crate::faults::SCENARIO;
 /// The flooded run may cost this many times the busy one.
 pub const FACTOR: f64 = 2.0;
 /// Misses are compared against at least this many for the busy run
@@ -100,18 +99,6 @@ enum Load {
     Flood,
 }
 
-fn balbot_run(dir: &Path, instance: &str, duration_s: f64) -> Result<Child> {
-    Command::new(crate::suite::sibling("balbot")?)
-        .args(["run", SCENARIO, "--instance", instance, "--respawn", "0", "--duration"])
-        .arg(duration_s.to_string())
-        .arg("--out")
-        .arg(dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .context("starting balbot run")
-}
-
 fn state_ready(n: &ServiceNames) -> &str {
     &n.state_ready
 }
@@ -157,7 +144,7 @@ fn spin(
 /// One run into `dir` with `load` beside it from tick 100 on; returns its
 /// figures, and the notifications sent and for how long [s].
 fn run_beside(dir: &Path, instance: &str, duration_s: f64, load: Load) -> Result<(RunFigures, u64, f64)> {
-    let mut run = balbot_run(dir, instance, duration_s)?;
+    let mut run = crate::faults::balbot_run(dir, instance, duration_s)?;
     // Both peers hold their notifiers before the flood takes the free slot.
     let mut probe = Probe::attach(instance)?;
     if !probe.wait_for(100, Duration::from_secs(60)) {

@@ -172,14 +172,7 @@ pub fn serve(
         let now = monotonic_ns();
         dongle.from_host(|f| rig.host_frame(f, now));
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
-        for (node, error, silent_ns) in rig.new_errors(monotonic_ns()).into_iter().flatten().filter(|e| e.1 != 0) {
-            let watchdog = error & balbot_odrive::cansimple::watchdog_error(rig.firmware()) != 0;
-            let what = if watchdog { ": watchdog expired, the host silent for" } else { ", host silent for" };
-            balbot_runtime::tell!(
-                "balbot-odrive-sim: node {node}: axis error {error:#x}{what} {:.1} ms; its wheel gets no torque",
-                silent_ns as f64 / 1e6
-            );
-        }
+        tell_new_errors(rig);
         if stepped {
             dongle.stats.physics_steps += 1;
             imu.write(&rig.imu())?;
@@ -196,15 +189,22 @@ pub fn run_detached(rig: &mut Rig, imu: &FakeIio, stop: &AtomicBool) -> std::io:
         if rig.run_to(monotonic_ns(), |_| {}) {
             imu.write(&rig.imu())?;
         }
-        for (node, error, silent_ns) in rig.new_errors(monotonic_ns()).into_iter().flatten().filter(|e| e.1 != 0) {
-            balbot_runtime::tell!(
-                "balbot-odrive-sim: node {node}: axis error {error:#x}: watchdog expired, the host silent for {:.1} ms; its wheel gets no torque",
-                silent_ns as f64 / 1e6
-            );
-        }
+        tell_new_errors(rig);
         std::thread::sleep(std::time::Duration::from_nanos(MAX_SLEEP_NS));
     }
     Ok(())
+}
+
+/// Say which axes went into error since the last call, and why.
+fn tell_new_errors(rig: &mut Rig) {
+    for (node, error, silent_ns) in rig.new_errors(monotonic_ns()).into_iter().flatten().filter(|e| e.1 != 0) {
+        let watchdog = error & balbot_odrive::cansimple::watchdog_error(rig.firmware()) != 0;
+        let what = if watchdog { ": watchdog expired, the host silent for" } else { ", host silent for" };
+        balbot_runtime::tell!(
+            "balbot-odrive-sim: node {node}: axis error {error:#x}{what} {:.1} ms; its wheel gets no torque",
+            silent_ns as f64 / 1e6
+        );
+    }
 }
 
 fn set_nonblocking(fd: i32) -> std::io::Result<()> {

@@ -74,6 +74,14 @@ fn frame(node: u8, command: u8, data: &[u8]) -> CanFrame {
     f
 }
 
+/// Two little-endian words side by side, the layout of every 8-byte CANSimple message.
+fn two_words(node: u8, command: u8, low: [u8; 4], high: [u8; 4]) -> CanFrame {
+    let mut data = [0u8; 8];
+    data[..4].copy_from_slice(&low);
+    data[4..].copy_from_slice(&high);
+    frame(node, command, &data)
+}
+
 /// `Set_Input_Torque`: the motor torque setpoint [N·m].
 pub fn set_input_torque(node: u8, torque_nm: f32) -> CanFrame {
     frame(node, cmd::SET_INPUT_TORQUE, &torque_nm.to_le_bytes())
@@ -86,10 +94,7 @@ pub fn set_axis_state(node: u8, state: u8) -> CanFrame {
 
 /// `Set_Controller_Mode`: torque control, inputs passed through.
 pub fn set_torque_mode(node: u8) -> CanFrame {
-    let mut data = [0u8; 8];
-    data[..4].copy_from_slice(&TORQUE_CONTROL.to_le_bytes());
-    data[4..].copy_from_slice(&PASSTHROUGH.to_le_bytes());
-    frame(node, cmd::SET_CONTROLLER_MODE, &data)
+    two_words(node, cmd::SET_CONTROLLER_MODE, TORQUE_CONTROL.to_le_bytes(), PASSTHROUGH.to_le_bytes())
 }
 
 /// `Estop`: the axis disarms at once.
@@ -218,26 +223,17 @@ pub fn heartbeat(node: u8, axis_error: u32, axis_state: u8, procedure_result: u8
 
 /// `Get_Encoder_Estimates` as an axis sends it.
 pub fn encoder_estimates(node: u8, pos_turns: f32, vel_turns_s: f32) -> CanFrame {
-    let mut data = [0u8; 8];
-    data[..4].copy_from_slice(&pos_turns.to_le_bytes());
-    data[4..].copy_from_slice(&vel_turns_s.to_le_bytes());
-    frame(node, cmd::GET_ENCODER_ESTIMATES, &data)
+    two_words(node, cmd::GET_ENCODER_ESTIMATES, pos_turns.to_le_bytes(), vel_turns_s.to_le_bytes())
 }
 
 /// `Get_Iq` as an axis answers it.
 pub fn iq(node: u8, setpoint_a: f32, measured_a: f32) -> CanFrame {
-    let mut data = [0u8; 8];
-    data[..4].copy_from_slice(&setpoint_a.to_le_bytes());
-    data[4..].copy_from_slice(&measured_a.to_le_bytes());
-    frame(node, cmd::GET_IQ, &data)
+    two_words(node, cmd::GET_IQ, setpoint_a.to_le_bytes(), measured_a.to_le_bytes())
 }
 
 /// `Get_Error` as an axis answers it (0.6 layout; 0.5 reads the low word).
 pub fn error(node: u8, active: u32, disarm_reason: u32) -> CanFrame {
-    let mut data = [0u8; 8];
-    data[..4].copy_from_slice(&active.to_le_bytes());
-    data[4..].copy_from_slice(&disarm_reason.to_le_bytes());
-    frame(node, cmd::GET_ERROR, &data)
+    two_words(node, cmd::GET_ERROR, active.to_le_bytes(), disarm_reason.to_le_bytes())
 }
 
 #[cfg(test)]
