@@ -7,6 +7,9 @@
 //! - `ignore-torques`: the drives deliver nothing, whatever they are sent;
 //! - `silent-clamp`: clamps commands beyond the peak torque itself and never
 //!   says SATURATED;
+//! - `saturated-sometimes`: clamps commands beyond the peak torque itself
+//!   and says SATURATED for only every third of them (a driver that reads
+//!   its drive's limit flag from a slower status message);
 //! - `stays-when-refused`: a second copy on the same robot does not exit
 //!   when its state publisher is refused, it hangs on;
 //! - `nan-state`: every 500th state has a NaN wheel speed (a driver that
@@ -25,14 +28,17 @@ use clap::Parser;
 enum Fault {
     IgnoreTorques,
     SilentClamp,
+    SaturatedSometimes,
     StaysWhenRefused,
     NanState,
 }
 
 struct Faulty {
     fault: Fault,
-    /// `silent-clamp`: the drive's own limit [N·m].
+    /// `silent-clamp`, `saturated-sometimes`: the drive's own limit [N·m].
     limit_nm: f64,
+    /// `saturated-sometimes`: clamped commands so far.
+    clamped: u64,
 }
 
 impl Backend for Faulty {
@@ -55,10 +61,15 @@ impl Backend for Faulty {
     fn write(&mut self, tau_nm: &Vector2<f64>) -> Result<Applied, BackendError> {
         let tau_nm = match self.fault {
             Fault::IgnoreTorques => Vector2::zeros(),
-            Fault::SilentClamp => tau_nm.map(|t| t.clamp(-self.limit_nm, self.limit_nm)),
+            Fault::SilentClamp | Fault::SaturatedSometimes => tau_nm.map(|t| t.clamp(-self.limit_nm, self.limit_nm)),
             Fault::StaysWhenRefused | Fault::NanState => *tau_nm,
         };
-        Ok(Applied { tau_nm, saturated: false })
+        let mut saturated = false;
+        if self.fault == Fault::SaturatedSometimes && tau_nm.iter().any(|t| t.abs() >= self.limit_nm) {
+            self.clamped += 1;
+            saturated = self.clamped % 3 == 1;
+        }
+        Ok(Applied { tau_nm, saturated })
     }
     fn deactivate(&mut self) {}
 }
@@ -66,11 +77,12 @@ impl Backend for Faulty {
 fn run() -> Result<()> {
     let mut argv: Vec<String> = std::env::args().collect();
     if argv.len() < 2 {
-        bail!("usage: faulty_plant ignore-torques|silent-clamp|stays-when-refused|nan-state SCENARIO [plant options]");
+        bail!("usage: faulty_plant ignore-torques|silent-clamp|saturated-sometimes|stays-when-refused|nan-state SCENARIO [plant options]");
     }
     let fault = match argv.remove(1).as_str() {
         "ignore-torques" => Fault::IgnoreTorques,
         "silent-clamp" => Fault::SilentClamp,
+        "saturated-sometimes" => Fault::SaturatedSometimes,
         "stays-when-refused" => Fault::StaysWhenRefused,
         "nan-state" => Fault::NanState,
         other => bail!("unknown fault `{other}`"),
@@ -78,12 +90,18 @@ fn run() -> Result<()> {
     let args = PlantArgs::parse_from(argv);
     let (scenario, mut cfg) = app::setup(&args)?;
     let limit_nm = cfg.tick.command_limit_nm.unwrap_or(1.0);
-    if fault == Fault::SilentClamp {
+    if matches!(fault, Fault::SilentClamp | Fault::SaturatedSometimes) {
         // The loop would clamp and flag it; this plant leaves it to a drive that says nothing.
         cfg.tick.command_limit_nm = None;
     }
-    match app::run_with("faulty_plant", &args, &scenario, cfg, &balbot_records::CsvRecorder, Faulty { fault, limit_nm })
-    {
+    match app::run_with(
+        "faulty_plant",
+        &args,
+        &scenario,
+        cfg,
+        &balbot_records::CsvRecorder,
+        Faulty { fault, limit_nm, clamped: 0 },
+    ) {
         Err(e) if fault == Fault::StaysWhenRefused && is_refusal(&e) => loop {
             // Refused, and it does not say so by exiting.
             std::thread::sleep(std::time::Duration::from_secs(1));

@@ -116,7 +116,14 @@ fn a_plant_that_ignores_torques_fails() {
 #[test]
 fn a_plant_that_never_says_saturated_fails() {
     let o = check_with("silent", &[], faulty("silent-clamp"));
-    assert_fails_on("silent-clamp", &o, "clamps a command beyond its peak torque", "SATURATED false");
+    assert_fails_on("silent-clamp", &o, "clamps every command beyond its peak torque", "SATURATED false");
+}
+
+/// Two in three clamped commands unflagged: each one is judged, not just one.
+#[test]
+fn a_plant_that_says_saturated_only_sometimes_fails() {
+    let o = check_with("sometimes", &[], faulty("saturated-sometimes"));
+    assert_fails_on("saturated-sometimes", &o, "clamps every command beyond its peak torque", "SATURATED false");
 }
 
 #[test]

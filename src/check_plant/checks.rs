@@ -215,31 +215,40 @@ pub fn applies_chosen(phase: &[Seen], plateaus: &[(u64, u64)]) -> Check {
     )
 }
 
-/// Commands beyond the peak torque come back clamped and SATURATED.
-pub fn saturates(phase: &[Seen], huge_seqs: &[u64], peak_nm: f64) -> Check {
-    let mut reports = 0;
+/// Every command beyond the peak torque comes back clamped and SATURATED:
+/// each over-limit command a state reports applying (in time) is judged,
+/// and at least `required` of them must be reported.
+pub fn saturates(phase: &[Seen], huge_seqs: &[u64], peak_nm: f64, required: usize) -> Check {
+    let mut flagged = 0;
     let mut bad = Vec::new();
     for &seq in huge_seqs {
-        let Some(s) = phase.iter().find(|s| s.sample.seq > seq && s.sample.applied_seq == seq) else { continue };
-        reports += 1;
+        let Some(s) = phase
+            .iter()
+            .find(|s| s.sample.seq > seq && s.sample.applied_seq == seq && !s.sample.has(state_flags::DEADLINE_MISSED))
+        else {
+            continue;
+        };
         let over = s.sample.delivered_tau_nm.iter().any(|t| t.abs() > peak_nm * (1.0 + 1e-9) + 1e-12);
-        if !s.sample.has(state_flags::SATURATED) || over {
-            bad.push(format!(
-                "tick {seq}: delivered {:?} N m, SATURATED {}",
-                s.sample.delivered_tau_nm,
-                s.sample.has(state_flags::SATURATED)
-            ));
+        let saturated = s.sample.has(state_flags::SATURATED);
+        if saturated && !over {
+            flagged += 1;
+        } else {
+            bad.push(format!("tick {seq}: delivered {:?} N m, SATURATED {saturated}", s.sample.delivered_tau_nm));
         }
     }
+    let reports = flagged + bad.len();
     check(
-        "clamps a command beyond its peak torque and says SATURATED",
-        reports > 0 && bad.is_empty(),
-        if reports == 0 {
-            format!("no state reported applying the {} over-limit commands", huge_seqs.len())
+        "clamps every command beyond its peak torque and says SATURATED",
+        reports >= required && bad.is_empty(),
+        if reports < required {
+            format!(
+                "only {reports} of {} over-limit commands were reported applied in time (at least {required} needed)",
+                huge_seqs.len()
+            )
         } else if bad.is_empty() {
-            format!("{reports} over-limit commands delivered within ±{peak_nm} N m, each flagged SATURATED")
+            format!("{flagged} of {reports} over-limit commands delivered within ±{peak_nm} N m and flagged SATURATED")
         } else {
-            format!("{} (peak {peak_nm} N m)", bad.join("; "))
+            format!("{flagged} of {reports} flagged and clamped; {} (peak {peak_nm} N m)", bad.join("; "))
         },
     )
 }
@@ -403,10 +412,38 @@ mod tests {
     fn a_clamped_command_without_saturated_fails() {
         let mut s: Vec<Seen> = (0..5).map(|k| seen(k, 0, k.wrapping_sub(1))).collect();
         s[3].sample.delivered_tau_nm = [0.38, 0.38];
-        assert!(!saturates(&s, &[2], 0.38).passed);
+        assert!(!saturates(&s, &[2], 0.38, 1).passed);
         s[3].sample.flags = state_flags::SATURATED;
-        assert!(saturates(&s, &[2], 0.38).passed);
+        assert!(saturates(&s, &[2], 0.38, 1).passed);
         s[3].sample.delivered_tau_nm = [1000.0, 0.38];
-        assert!(!saturates(&s, &[2], 0.38).passed, "delivered beyond the peak");
+        assert!(!saturates(&s, &[2], 0.38, 1).passed, "delivered beyond the peak");
+    }
+
+    #[test]
+    fn two_of_five_saturated_fails_and_five_of_five_passes() {
+        let mut s: Vec<Seen> = (0..12).map(|k| seen(k, 0, k.wrapping_sub(1))).collect();
+        for st in &mut s[3..8] {
+            st.sample.delivered_tau_nm = [0.38, -0.38];
+        }
+        s[3].sample.flags = state_flags::SATURATED;
+        s[5].sample.flags = state_flags::SATURATED;
+        let c = saturates(&s, &[2, 3, 4, 5, 6], 0.38, 5);
+        assert!(!c.passed && c.figure.starts_with("2 of 5 flagged"), "{}", c.figure);
+        for st in &mut s[3..8] {
+            st.sample.flags = state_flags::SATURATED;
+        }
+        assert!(saturates(&s, &[2, 3, 4, 5, 6], 0.38, 5).passed);
+    }
+
+    #[test]
+    fn over_limit_commands_never_reported_fail() {
+        let mut s: Vec<Seen> = (0..12).map(|k| seen(k, 0, k.wrapping_sub(1))).collect();
+        for st in &mut s[3..8] {
+            st.sample.delivered_tau_nm = [0.38, -0.38];
+            st.sample.flags = state_flags::SATURATED | state_flags::DEADLINE_MISSED;
+        }
+        s[3].sample.flags = state_flags::SATURATED;
+        let c = saturates(&s, &[2, 3, 4, 5, 6], 0.38, 5);
+        assert!(!c.passed && c.figure.starts_with("only 1 of 5"), "{}", c.figure);
     }
 }

@@ -14,7 +14,7 @@ use anyhow::{Context, Result};
 use balbot_controller::Controller;
 use balbot_model::Scenario;
 use balbot_wire::services::ServiceNames;
-use balbot_wire::state_flags;
+use balbot_wire::{state_flags, NO_COMMAND};
 use checks::{check, Check};
 use peer::{Answer, PlantProcess, StandIn};
 use std::path::PathBuf;
@@ -156,11 +156,13 @@ fn run_phases(
 
 /// C: plateaus of known torque the delivered torque must reach, then
 /// commands beyond the peak that must come back clamped and SATURATED.
+/// Over-limit commands go on until `OVER_LIMIT_TICKS` of them are reported
+/// applied in time (a busy host may make some miss), so that each one is
+/// judged and none passes unseen.
 fn chosen_torques(peak: f64, standin: &mut StandIn, plant: &mut PlantProcess, checks: &mut Vec<Check>) -> Result<()> {
     let base = standin.seen.last().map_or(0, |s| s.sample.seq) + 1;
     let level = PLATEAU_SHARE * peak;
     let huge_from = base + 2 * PLATEAU_TICKS;
-    let end = huge_from + OVER_LIMIT_TICKS;
     let choose = move |s: &balbot_wire::StateSample| -> [f64; 2] {
         let off = s.seq.saturating_sub(base);
         if off < PLATEAU_TICKS {
@@ -172,14 +174,21 @@ fn chosen_torques(peak: f64, standin: &mut StandIn, plant: &mut PlantProcess, ch
         }
     };
     let from = standin.seen.len();
-    standin.serve(plant, Duration::from_secs(5), &Answer::Chosen(&choose), |s| s.seq + 1 >= end)?;
+    let mut reported = 0;
+    standin.serve(plant, Duration::from_secs(5), &Answer::Chosen(&choose), |s| {
+        reported += u64::from(
+            s.applied_seq != NO_COMMAND && s.applied_seq >= huge_from && !s.has(state_flags::DEADLINE_MISSED),
+        );
+        reported >= OVER_LIMIT_TICKS
+    })?;
+    let end = standin.seen.last().map_or(huge_from, |s| s.sample.seq + 1).max(huge_from);
     // The answers to the last chosen states are applied at the next ticks.
     standin.serve(plant, Duration::from_millis(20), &Answer::Law, |_| false)?;
     let phase = &standin.seen[from..];
     let plateaus = [(base, base + PLATEAU_TICKS - 1), (base + PLATEAU_TICKS, base + 2 * PLATEAU_TICKS - 1)];
     checks.push(checks::applies_chosen(phase, &plateaus));
     let huge: Vec<u64> = (huge_from..end).collect();
-    checks.push(checks::saturates(phase, &huge, peak));
+    checks.push(checks::saturates(phase, &huge, peak, OVER_LIMIT_TICKS as usize));
     Ok(())
 }
 
