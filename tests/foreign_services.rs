@@ -304,3 +304,68 @@ fn a_held_torque_slot_is_retried_until_the_holder_is_gone() {
     let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
     assert_eq!(plant.stats.repairs, 1, "the plant paired with the controller that finally started");
 }
+
+/// A peer of another wire version: a Python-kit plant whose state type is
+/// `balbot::StateSample::v2` and whose kit says wire version 2.
+const OLD_PLANT: &str = r#"
+import sys, ctypes
+sys.path.insert(0, sys.argv[1])
+import balbot_wire as bw
+class OldState(ctypes.Structure):
+    _fields_ = [("seq", ctypes.c_uint64)]
+    @staticmethod
+    def type_name():
+        return "balbot::StateSample::v2"
+bw.WIRE_VERSION = 2
+names = bw.ServiceNames(sys.argv[2])
+node = bw.create_node("plant", names)
+try:
+    bw._sample_service(node, names.state, OldState)
+except Exception as e:
+    print("refused:", type(e).__name__)
+    sys.exit(2)
+print("opened")
+"#;
+
+/// A controller started first, then a plant of another wire version: the
+/// plant is refused (iceoryx2: another payload type) and exits; the
+/// controller, instead of waiting silently, says which version was turned
+/// away from which service — and keeps serving the instance.
+#[test]
+fn a_controller_says_so_when_a_peer_of_another_wire_version_is_refused() {
+    use iceoryx2::service::port_factory::PortFactory as _;
+    use std::io::BufRead;
+    let inst = common::unique_instance("old-wire");
+    let names = ServiceNames::new(&inst).unwrap();
+    let mut controller = common::spawn("balbot-controller", &["balance-body", "--instance", &inst]);
+    let node = balbot_wire::services::create_node("test", &names).unwrap();
+    let torque = balbot_wire::services::torque_service(&node, &names).unwrap();
+    assert!(
+        common::wait_until(Duration::from_secs(30), || torque.dynamic_config().number_of_publishers() > 0),
+        "the controller never opened its torque publisher"
+    );
+    let (tx, lines) = std::sync::mpsc::channel();
+    let pipe = controller.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let kit = concat!(env!("CARGO_MANIFEST_DIR"), "/python");
+    let old = std::process::Command::new("python3").args(["-c", OLD_PLANT, kit, &inst]).output().expect("python3 runs");
+    let said = String::from_utf8_lossy(&old.stdout);
+    assert_eq!(old.status.code(), Some(2), "the old plant is refused: {said}{}", String::from_utf8_lossy(&old.stderr));
+    let told = (0..)
+        .map_while(|_| lines.recv_timeout(Duration::from_secs(30)).ok())
+        .find(|l| l.contains("was refused"))
+        .expect("the controller says a peer was refused");
+    println!("controller: {told}");
+    assert!(told.contains("wire version 2") && told.contains("`state` service"), "{told}");
+    assert!(told.contains("another payload type"), "{told}");
+    assert!(told.contains(&format!("speaks wire version {}", balbot_wire::WIRE_VERSION)), "{told}");
+    assert!(controller.try_wait().unwrap().is_none(), "the controller keeps serving the instance");
+    common::sigterm(&controller);
+    let status = controller.wait().unwrap();
+    let _ = reader.join();
+    assert!(status.success(), "the controller stops cleanly: {status}");
+}

@@ -43,6 +43,8 @@ const MAX_EVENT_WAIT_NS: u64 = 100_000_000;
 /// must not make its slices zero or a day).
 const DEFAULT_PERIOD_NS: u64 = 1_000_000;
 const MIN_PERIOD_NS: u64 = 10_000;
+/// How often the loop looks for refused peers while it waits [ns].
+const REFUSAL_CHECK_NS: u64 = 100_000_000;
 /// Events the ring holds.
 pub const EVENT_RING_CAPACITY: usize = 256;
 
@@ -174,6 +176,8 @@ pub struct ControllerLoop {
     stop_flag: Option<std::sync::Arc<AtomicBool>>,
     /// The commander that drove when the operator stopped: no longer obeyed.
     revoked: Option<u128>,
+    /// When the loop next looks for refused peers (CLOCK_MONOTONIC) [ns].
+    next_refusal_check_ns: u64,
 }
 
 /// A commander already connected gets to hand over what it has (a
@@ -271,6 +275,7 @@ impl ControllerLoop {
             _stop_service: stop_service,
             stop_flag: None,
             revoked: None,
+            next_refusal_check_ns: 0,
         })
     }
 
@@ -303,8 +308,10 @@ impl ControllerLoop {
         if let Some(served) = self.serve_next()? {
             return Ok(Step::Served(served));
         }
-        self.core.on_silence(monotonic_ns());
+        let now_ns = monotonic_ns();
+        self.core.on_silence(now_ns);
         self.forward_events();
+        self.take_refusals(now_ns);
         self.wait_for_state();
         Ok(Step::Waited)
     }
@@ -434,6 +441,20 @@ impl ControllerLoop {
             let commander = self.commands.as_ref().and_then(|c| balbot_wire::ports::first_publisher(&c._service));
             self.revoked = commander.map(|p| p.id).or(self.revoked);
         }
+    }
+
+    /// Peers a service refused, told (a few times a second at most: one
+    /// non-blocking IPC call, only when no state is waiting).
+    fn take_refusals(&mut self, now_ns: u64) {
+        if now_ns < self.next_refusal_check_ns {
+            return;
+        }
+        self.next_refusal_check_ns = now_ns + REFUSAL_CHECK_NS;
+        let Some(refused) = &self.ports.refused else { return };
+        let events = &mut self.events;
+        refused.take(|r| {
+            events.push(ControllerEvent::PeerRefused(r));
+        });
     }
 
     /// A flag (set by SIGUSR2): the operator's stop when no notifier is free.

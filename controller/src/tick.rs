@@ -80,6 +80,10 @@ pub enum ControllerEvent {
     /// States from a publisher the controller is not paired with (its
     /// process `pid`, 0 unknown): never answered. Told once per intrusion.
     Intruder { pid: i32 },
+    /// A peer was refused by one of the instance's services and said so
+    /// (`balbot_wire::refusal`): without this line the controller would
+    /// just wait.
+    PeerRefused(balbot_wire::refusal::Refusal),
 }
 
 impl ControllerEvent {
@@ -117,6 +121,14 @@ impl ControllerEvent {
             ControllerEvent::Intruder { pid } => {
                 Some(format!("states from a publisher this controller is not paired with (pid {pid}): not answered"))
             }
+            ControllerEvent::PeerRefused(r) => Some(format!(
+                "a peer of wire version {} was refused by the `{}` service ({}); this controller speaks wire \
+                 version {}: start a plant built against the same balbot version",
+                r.wire_version,
+                r.service.name(),
+                r.reason.describe(),
+                balbot_wire::WIRE_VERSION
+            )),
         }
     }
 }

@@ -290,6 +290,55 @@ class ForeignService(RuntimeError):
     """A service that exists, but not as balbot creates it (see docs/security.md)."""
 
 
+#: The refusal event (``balbot_wire::refusal``): its name and settings never
+#: change with the wire version, so a refused peer of any version reaches
+#: the controller that created the service.
+REFUSED_EVENT_ID_MAX = 0xFFF
+REFUSED_MAX_NOTIFIERS = 16
+REFUSED_MAX_LISTENERS = 4
+REFUSED_MAX_NODES = 24
+#: Why a peer was refused (the event id's low two bits).
+REFUSED_TYPES, REFUSED_ATTRIBUTES, REFUSED_PUBLISHERS = 0, 1, 2
+_REFUSED_SERVICES = {"state": 0, "torque": 1, "command": 2, "stats": 3}
+
+
+def refusal_event_id(wire_version: int, service_name: str, reason: int):
+    """The refusal's event id, ``version << 4 | service << 2 | reason`` (None:
+    not a sample service)."""
+    parts = service_name.split("/", 2)
+    if len(parts) < 3:
+        return None
+    service = _REFUSED_SERVICES.get(parts[2].split("/")[0])
+    if service is None:
+        return None
+    return min(wire_version, 255) << 4 | service << 2 | reason
+
+
+def announce_refusal(node, service_name: str, reason: int) -> None:
+    """Tell the instance's controller this process was refused by a service
+    (best effort: the caller raises the refusal either way)."""
+    event_id = refusal_event_id(WIRE_VERSION, service_name, reason)
+    if event_id is None:
+        return
+    root, instance = service_name.split("/", 2)[:2]
+    try:
+        event = (
+            node.service_builder(iox2.ServiceName.new(f"{root}/{instance}/refused"))
+            .event()
+            .event_id_max_value(REFUSED_EVENT_ID_MAX)
+            .max_notifiers(REFUSED_MAX_NOTIFIERS)
+            .max_listeners(REFUSED_MAX_LISTENERS)
+            .max_nodes(REFUSED_MAX_NODES)
+            .disable_notifier_created_event()
+            .disable_notifier_dropped_event()
+            .disable_notifier_dead_event()
+            .open_or_create()
+        )
+        event.notifier_builder().create().notify_with_custom_event_id(iox2.EventId.new(event_id))
+    except Exception:  # noqa: BLE001 - best effort, the refusal itself is raised
+        pass
+
+
 def _sample_service(node, name: str, payload, history: int = HISTORY_SIZE, buffer: int = SUBSCRIBER_BUFFER):
     """Open or create a sample service with balbot's QoS and attribute; refuse
     one someone else created (no attribute) or with a second publisher slot."""
@@ -309,7 +358,10 @@ def _sample_service(node, name: str, payload, history: int = HISTORY_SIZE, buffe
             .open_or_create_with_attributes(verifier)
         )
     except Exception as e:  # iceoryx2 raises its own error types
+        if "IncompatibleTypes" in repr(e):
+            announce_refusal(node, name, REFUSED_TYPES)
         if "IncompatibleAttributes" in repr(e):
+            announce_refusal(node, name, REFUSED_ATTRIBUTES)
             raise ForeignService(
                 f"service `{name}` exists without balbot's attribute {WIRE_ATTRIBUTE_KEY} = {WIRE_ATTRIBUTE_VALUE}: "
                 "another process created it"
@@ -317,6 +369,7 @@ def _sample_service(node, name: str, payload, history: int = HISTORY_SIZE, buffe
         raise
     found = service.static_config.max_publishers
     if found != MAX_PUBLISHERS:
+        announce_refusal(node, name, REFUSED_PUBLISHERS)
         raise ForeignService(
             f"service `{name}` exists with max_publishers = {found}, not balbot's {MAX_PUBLISHERS}: "
             "another process created it"

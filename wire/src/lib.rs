@@ -8,7 +8,9 @@
 //! ([`ports`]), CLOCK_MONOTONIC time stamps ([`clock`]), a wait for the
 //! peer that ends at its deadline and that a flood of notifications cannot
 //! spin ([`wait`]), and the iceoryx2 configuration every peer must share,
-//! with the check of its root directory ([`iceoryx`]). It depends on
+//! with the check of its root directory ([`iceoryx`]), and the one event
+//! that never changes with the wire version, by which a refused peer says
+//! so ([`refusal`]). It depends on
 //! iceoryx2 0.10, on bytemuck for the samples' plain-byte views, and on
 //! toml (iceoryx2's own) to name a bad line of the configuration.
 //!
@@ -72,6 +74,7 @@ pub mod clock;
 mod command;
 pub mod iceoryx;
 pub mod ports;
+pub mod refusal;
 mod samples;
 pub mod services;
 mod stats;

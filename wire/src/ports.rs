@@ -238,6 +238,9 @@ pub struct ControllerPorts {
     pub state_ready: Listener<ipc::Service>,
     /// Wakes the plant after an answer.
     pub torque_ready: Notifier<ipc::Service>,
+    /// Peers the instance's services refused (another wire version) say so
+    /// here: a plant that cannot open the state service is not silence.
+    pub refused: Option<crate::refusal::RefusalListener>,
     /// The services behind the ports.
     pub services: Services,
 }
@@ -252,6 +255,7 @@ impl ControllerPorts {
         let state = services.state.subscriber_builder().create().map_err(port("state subscriber"))?;
         let state_ready = services.state_ready.listener_builder().create().map_err(port("state listener"))?;
         let torque_ready = services.torque_ready.notifier_builder().create().map_err(port("torque notifier"))?;
+        let refused = crate::refusal::RefusalListener::open(&services.node, names);
         let torque = services.torque.publisher_builder().create().map_err(|e| match e {
             PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondController {
                 instance: names.instance.clone(),
@@ -259,7 +263,7 @@ impl ControllerPorts {
             },
             other => PortError::Port { what: "torque publisher", detail: format!("{other:?}") },
         })?;
-        Ok(Self { state, torque, state_ready, torque_ready, services })
+        Ok(Self { state, torque, state_ready, torque_ready, refused, services })
     }
 }
 

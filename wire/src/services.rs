@@ -6,6 +6,7 @@
 //! a loop starts.
 
 use crate::command::{MotionCommand, COMMAND_TYPE_NAME};
+use crate::refusal::{self, RefusalReason};
 use crate::samples::{StateSample, TorqueCommand, STATE_TYPE_NAME, TORQUE_TYPE_NAME};
 use crate::stats::{StatsSample, STATS_TYPE_NAME};
 use iceoryx2::node::Node;
@@ -164,6 +165,9 @@ pub struct ServiceNames {
     pub stats_plant: String,
     /// `balbot/<instance>/stats/controller`: the controller's.
     pub stats_controller: String,
+    /// `balbot/<instance>/refused`: a peer a sample service refused says
+    /// so here ([`crate::refusal`]).
+    pub refused: String,
 }
 
 impl ServiceNames {
@@ -186,6 +190,7 @@ impl ServiceNames {
             stop: format!("{base}/stop"),
             stats_plant: format!("{base}/stats/plant"),
             stats_controller: format!("{base}/stats/controller"),
+            refused: format!("{base}/{}", refusal::REFUSED_SUFFIX),
         })
     }
 }
@@ -253,9 +258,18 @@ fn sample_service<S: iceoryx2::service::Service, T: core::fmt::Debug + ZeroCopyS
         .enable_safe_overflow(true)
         .max_nodes(MAX_NODES)
         .open_or_create_with_attributes(&wire_attribute(name)?)
-        .map_err(|e| pubsub_error(name, type_name, e))?;
+        .map_err(|e| {
+            let error = pubsub_error(name, type_name, e);
+            match &error {
+                ServiceError::WireMismatch { .. } => refusal::announce(node, name, RefusalReason::Types),
+                ServiceError::Foreign { .. } => refusal::announce(node, name, RefusalReason::Attributes),
+                _ => {}
+            }
+            error
+        })?;
     let publishers = service.static_config().max_publishers();
     if publishers != MAX_PUBLISHERS {
+        refusal::announce(node, name, RefusalReason::Publishers);
         return Err(ServiceError::Foreign {
             service: name.to_string(),
             setting: "max_publishers",
@@ -355,5 +369,35 @@ mod tests {
         assert_eq!(n.torque_ready, "balbot/lab-3/torque/ready");
         assert!(ServiceNames::new("a/b").is_err());
         assert!(ServiceNames::new("").is_err());
+        assert_eq!(Some(n.refused), refusal::event_name_for(&n.state));
+    }
+
+    /// A state service of another wire version exists: opening it is refused
+    /// with WireMismatch, and the refusal reaches the instance's listener.
+    #[test]
+    fn a_refused_peer_announces_itself() {
+        #[derive(Debug, Clone, Copy, ZeroCopySend)]
+        #[type_name("balbot::StateSample::v2")]
+        #[repr(C)]
+        struct OldState {
+            seq: u64,
+        }
+        let names = ServiceNames::new(&format!("refusal-{}", std::process::id())).unwrap();
+        let node = create_node("old-plant", &names).unwrap();
+        let listener = refusal::RefusalListener::open(&node, &names).unwrap();
+        let _old = sample_service::<_, OldState>(&node, &names.state, "balbot::StateSample::v2", 1, 8).unwrap();
+        let Err(err) = state_service(&node, &names) else { panic!("another payload type is refused") };
+        assert!(matches!(err, ServiceError::WireMismatch { .. }), "{err}");
+        assert!(err.to_string().contains("balbot::StateSample::v2"), "{err}");
+        let mut heard = Vec::new();
+        listener.take(|r| heard.push(r));
+        assert_eq!(
+            heard,
+            [refusal::Refusal {
+                wire_version: crate::WIRE_VERSION,
+                service: refusal::RefusedService::State,
+                reason: RefusalReason::Types
+            }]
+        );
     }
 }
