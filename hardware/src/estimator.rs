@@ -9,11 +9,17 @@
 //!
 //! ```text
 //! ṗ = v,  v̇ = (f_x + g sin α) / cos α,  α̇ = ω_gyro − b,  ḃ = 0 (+ walk),
-//! measured: p = r (φ1 + φ2) / 2,
+//! measured: p = r (φ1 + φ2) / 2            (wheels against the ground), or
+//!           p − r α = r (ψ1 + ψ2) / 2      (wheels against the body),
 //! ```
 //!
 //! separates them: a lean shows as an acceleration the encoders do not
-//! see. The gain is the steady-state one of the model linearised about
+//! see. A motor's encoder turns with the body, so it reads ψ = φ − α, the
+//! wheel against the body: [`TiltEstimator::against_body`] takes that
+//! reading as it is (H = [1, 0, −r, 0]) rather than forming a ground
+//! distance from a pitch not yet estimated — in a fast fall the pitch
+//! moves the encoders by r·Δα each period, which is information, not an
+//! error to be carried on by the gyro. The gain is the steady-state one of the model linearised about
 //! upright, computed once at set-up (Riccati iteration), so an update is
 //! a few multiply-adds with no allocation. What is left: the
 //! accelerometer's own bias b_a reads as a tilt of b_a/g (not separable
@@ -62,6 +68,8 @@ pub struct TiltEstimate {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TiltEstimator {
     cfg: EstimatorConfig,
+    /// What the encoders measure of (p, v, α, b).
+    h: RowVector4<f64>,
     gain: Vector4<f64>,
     /// (p, v, α, b).
     x: Option<Vector4<f64>>,
@@ -82,8 +90,21 @@ pub fn accelerometer_tilt_rad(r: &ImuReading) -> f64 {
 }
 
 impl TiltEstimator {
+    /// Encoders that read the wheels against the ground: `update` takes
+    /// the distance driven, r (φ1 + φ2) / 2.
     pub fn new(cfg: EstimatorConfig) -> Self {
-        Self { gain: steady_state_gain(&cfg), cfg, x: None, last: ImuReading::default() }
+        Self::measuring(cfg, RowVector4::new(1.0, 0.0, 0.0, 0.0))
+    }
+
+    /// Encoders that turn with the body (a motor's): `update` takes
+    /// r (ψ1 + ψ2) / 2, ψ = φ − α the wheel's angle against the body, and
+    /// the wheel radius is `r_m`.
+    pub fn against_body(cfg: EstimatorConfig, r_m: f64) -> Self {
+        Self::measuring(cfg, RowVector4::new(1.0, 0.0, -r_m, 0.0))
+    }
+
+    fn measuring(cfg: EstimatorConfig, h: RowVector4<f64>) -> Self {
+        Self { gain: steady_state_gain(&cfg, &h), h, cfg, x: None, last: ImuReading::default() }
     }
 
     /// The Kalman gain on the distance innovation, for (p, v, α, b).
@@ -91,13 +112,18 @@ impl TiltEstimator {
         self.gain
     }
 
-    /// One period: the encoders' distance `distance_m` and this period's IMU reading.
-    pub fn update(&mut self, distance_m: f64, imu: &ImuReading) -> TiltEstimate {
+    /// One period: the encoders' reading `encoders_m` (a distance: see the
+    /// constructors) and this period's IMU reading. The first one starts
+    /// from the accelerometer's tilt (the robot at rest).
+    pub fn update(&mut self, encoders_m: f64, imu: &ImuReading) -> TiltEstimate {
         let x = match self.x {
-            None => Vector4::new(distance_m, 0.0, accelerometer_tilt_rad(imu), 0.0),
+            None => {
+                let alpha = accelerometer_tilt_rad(imu);
+                Vector4::new(encoders_m - self.h[2] * alpha, 0.0, alpha, 0.0)
+            }
             Some(x) => {
-                let predicted = self.predict(&x, &self.last);
-                predicted + self.gain * (distance_m - predicted[0])
+                let predicted = self.predict(&x, &self.last, imu);
+                predicted + self.gain * (encoders_m - (self.h * predicted)[0])
             }
         };
         self.x = Some(x);
@@ -105,17 +131,24 @@ impl TiltEstimator {
         TiltEstimate { alpha_rad: x[2], alpha_dot_rad_s: imu.gyro_rad_s - x[3], gyro_bias_rad_s: x[3], speed_m_s: x[1] }
     }
 
-    /// The model over one period with the previous period's readings held.
-    fn predict(&self, x: &Vector4<f64>, imu: &ImuReading) -> Vector4<f64> {
+    /// The model over one period, the readings taken as linear between
+    /// the previous period's and this one's (a zero-order hold of the
+    /// previous gyro reading lags a fast fall by ½·Δα̇·dt: 2.4 mrad over
+    /// a 0.3 s fall from 0.05 rad).
+    fn predict(&self, x: &Vector4<f64>, before: &ImuReading, now: &ImuReading) -> Vector4<f64> {
         let dt = self.cfg.period_s;
-        let (s, c) = x[2].sin_cos();
-        let a = (imu.accel_x_m_s2 + self.cfg.g_m_s2 * s) / c.max(0.1);
-        Vector4::new(x[0] + x[1] * dt + 0.5 * a * dt * dt, x[1] + a * dt, x[2] + (imu.gyro_rad_s - x[3]) * dt, x[3])
+        let accel = |imu: &ImuReading, alpha: f64| {
+            let (s, c) = alpha.sin_cos();
+            (imu.accel_x_m_s2 + self.cfg.g_m_s2 * s) / c.max(0.1)
+        };
+        let alpha = x[2] + (0.5 * (before.gyro_rad_s + now.gyro_rad_s) - x[3]) * dt;
+        let (a0, a1) = (accel(before, x[2]), accel(now, alpha));
+        Vector4::new(x[0] + x[1] * dt + (2.0 * a0 + a1) * dt * dt / 6.0, x[1] + 0.5 * (a0 + a1) * dt, alpha, x[3])
     }
 }
 
-/// The steady-state gain of the model linearised about upright.
-fn steady_state_gain(cfg: &EstimatorConfig) -> Vector4<f64> {
+/// The steady-state gain of the model linearised about upright, measured by `h`.
+fn steady_state_gain(cfg: &EstimatorConfig, h: &RowVector4<f64>) -> Vector4<f64> {
     let dt = cfg.period_s;
     let g = cfg.g_m_s2;
     let f = Matrix4::new(
@@ -142,12 +175,11 @@ fn steady_state_gain(cfg: &EstimatorConfig) -> Vector4<f64> {
     q[(3, 3)] = BIAS_WALK_RAD_S_PER_SQRT_S.powi(2) * dt;
     // Quantisation: uniform over one count.
     let r = cfg.encoder_step_m.max(1e-9).powi(2) / 12.0;
-    let h = RowVector4::new(1.0, 0.0, 0.0, 0.0);
     let mut p = Matrix4::from_diagonal(&Vector4::new(r, 1.0, 0.1, 0.05 * 0.05));
     let mut gain = Vector4::zeros();
     for _ in 0..RICCATI_ITERATIONS {
         let prior = f * p * f.transpose() + q;
-        let next = prior.column(0) / (prior[(0, 0)] + r);
+        let next = prior * h.transpose() / ((h * prior * h.transpose())[0] + r);
         p = (Matrix4::identity() - next * h) * prior;
         let converged = (next - gain).amax() < 1e-12;
         gain = next;
@@ -195,6 +227,55 @@ mod tests {
         assert!((last.gyro_bias_rad_s - bias).abs() < 2e-3, "{last:?}");
         assert!(last.alpha_dot_rad_s.abs() < 2e-3, "{last:?}");
         assert!((accel_only - alpha).abs() > 0.04, "the accelerometer alone reads {accel_only}");
+    }
+
+    /// Held at 0.05 rad for 5 s (the filter settles, finds the gyro's
+    /// bias), then let go: α = α0 cosh(t/τ), τ = 0.1 s, 0.5 rad in 0.3 s,
+    /// the wheels held on the ground, so encoders on the motors read
+    /// ψ = −α (one count is 17 mrad). The filter keeps up with the fall:
+    /// 0.7 mrad at worst (with the gyro held over each period, 2.4 mrad).
+    #[test]
+    fn encoders_against_the_body_keep_up_with_a_fast_fall() {
+        let cfg = config();
+        let r = 0.04;
+        let step = cfg.encoder_step_m / r; // one count [rad]
+        let (alpha0, tau, bias) = (0.05f64, 0.1f64, 0.02);
+        let mut est = TiltEstimator::against_body(cfg, r);
+        let mut worst: f64 = 0.0;
+        let held: u32 = 5000;
+        for k in 0..=held + 300 {
+            let t = k.saturating_sub(held) as f64 * cfg.period_s;
+            let (alpha, alpha_dot) = (alpha0 * (t / tau).cosh(), alpha0 / tau * (t / tau).sinh());
+            // Held wheels: the axle does not move; the IMU at the axle feels gravity only.
+            let (fx, fz) = specific_force_m_s2(alpha, 0.0, cfg.g_m_s2);
+            let imu = ImuReading { gyro_rad_s: alpha_dot + bias, accel_x_m_s2: fx, accel_z_m_s2: fz };
+            let e = est.update(r * (-alpha / step).round() * step, &imu);
+            if k > held {
+                worst = worst.max((e.alpha_rad - alpha).abs());
+            }
+        }
+        println!("worst pitch error in the fall: {worst:.2e} rad");
+        assert!(worst < 1e-3, "{worst} rad off in the fall");
+    }
+
+    /// The same lean while accelerating, read by encoders on the motors.
+    #[test]
+    fn against_the_body_finds_the_lean_while_accelerating() {
+        let cfg = config();
+        let r = 0.04;
+        let mut est = TiltEstimator::against_body(cfg, r);
+        let (alpha, accel, bias) = (0.1f64, 0.5, 0.02);
+        let step = cfg.encoder_step_m;
+        let mut last = TiltEstimate::default();
+        for k in 0..20_000 {
+            let t = k as f64 * cfg.period_s;
+            let psi_m = 0.5 * accel * t * t - r * alpha;
+            let (fx, fz) = specific_force_m_s2(alpha, accel, cfg.g_m_s2);
+            let imu = ImuReading { gyro_rad_s: bias, accel_x_m_s2: fx, accel_z_m_s2: fz };
+            last = est.update((psi_m / step).round() * step, &imu);
+        }
+        assert!((last.alpha_rad - alpha).abs() < 1e-3, "{last:?}");
+        assert!((last.gyro_bias_rad_s - bias).abs() < 2e-3, "{last:?}");
     }
 
     #[test]

@@ -76,8 +76,9 @@ impl Sensors {
         }
     }
 
-    /// The raw IMU's reading of the true state (None without a raw IMU).
-    fn imu_reading(&mut self, truth: &RobotState, accel: &BodyAccel) -> Option<ImuReading> {
+    /// The raw IMU's reading of the true state, with its noise and bias
+    /// (None without a raw IMU): what a stand-in device serves an adapter.
+    pub fn imu_reading(&mut self, truth: &RobotState, accel: &BodyAccel) -> Option<ImuReading> {
         let imu = self.model?.imu?;
         let (fx, fz) = specific_force_m_s2(truth.alpha(), accel.forward_m_s2, self.g_m_s2);
         Some(ImuReading {

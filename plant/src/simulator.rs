@@ -143,6 +143,14 @@ impl Simulator {
         ImuReading { gyro_rad_s: self.state.alpha_dot, accel_x_m_s2: fx, accel_z_m_s2: fz }
     }
 
+    /// What the robot's raw IMU reads now — its noise and bias when the
+    /// scenario is realistic and the robot has one, else the ideal reading
+    /// (advances the noise): what a stand-in device hands to an adapter.
+    pub fn imu(&mut self) -> ImuReading {
+        let accel = self.body_accel();
+        self.sensors.imu_reading(&self.state, &accel).unwrap_or_else(|| self.ideal_imu())
+    }
+
     /// What the drives would deliver for `command` now, without advancing them.
     pub fn preview(&self, command: &Vector2<f64>) -> Applied {
         self.drive.preview(&self.state, command)

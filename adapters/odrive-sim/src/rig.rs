@@ -193,9 +193,10 @@ impl Rig {
         }
     }
 
-    /// What the IMU reads now (ideal, at the axle).
-    pub fn imu(&self) -> ImuSample {
-        let r = self.sim.ideal_imu();
+    /// What the IMU at the axle reads now (the robot's own noise and bias
+    /// in a realistic scenario).
+    pub fn imu(&mut self) -> ImuSample {
+        let r = self.sim.imu();
         ImuSample { gyro_pitch_rad_s: r.gyro_rad_s, accel_forward_m_s2: r.accel_x_m_s2, accel_up_m_s2: r.accel_z_m_s2 }
     }
 
@@ -243,9 +244,9 @@ impl Rig {
         out
     }
 
-    /// The bus's figures: time it carried frames, frames it dropped.
-    pub fn bus_load(&self) -> (u64, u64) {
-        (self.bus.busy_ns, self.bus.dropped)
+    /// The bus's figures so far.
+    pub fn bus(&self) -> &SimBus {
+        &self.bus
     }
 
     /// The axes (for the tests).

@@ -92,7 +92,7 @@ fn the_adapter_reports_the_simulated_robots_state_and_drives_its_wheels() {
         encoder_period_ns: 1_000_000,
     };
     let rig = Rc::new(RefCell::new(Rig::new(rig_cfg, Simulator::for_scenario(&scenario), monotonic_ns())));
-    imu.write(&rig.borrow().imu()).unwrap();
+    imu.write(&rig.borrow_mut().imu()).unwrap();
     let bus = RigBus { rig: Rc::clone(&rig), imu: Rc::clone(&imu), inbox: Default::default() };
     let mut cfg = AdapterConfig::parse(CONFIG, "test.toml").unwrap();
     cfg.imu = IioConfig { root: dir.path().into(), ..cfg.imu };
@@ -128,9 +128,10 @@ fn the_adapter_reports_the_simulated_robots_state_and_drives_its_wheels() {
     let axes = rig.borrow().axes().clone();
     println!("worst |Δα| {:.4}, |Δφ1| {:.4}, |Δη2| {:.4}, |Δθ| {:.4}", worst[0], worst[1], worst[2], worst[3]);
     assert_eq!((axes[0].torque_nm(), axes[1].torque_nm()), (0.02, -0.01), "wheel torques through the directions");
-    // The estimate lags a fast fall (its distance uses the last α: the encoders
-    // read the wheels against the body); a wrong sign or scale is ~0.1 rad off.
-    assert!(worst[0] < 0.04, "the tilt estimate follows the true α: {worst:?}");
+    // In this fall from rest the estimate trails by 20 mrad at worst (30 when
+    // the filter took a ground distance formed from its last pitch, and held
+    // the gyro over each period); a wrong sign or scale is ~0.1 rad off.
+    assert!(worst[0] < 0.03, "the tilt estimate follows the true α: {worst:?}");
     assert!(worst[1] < 0.03 && worst[2] < 0.5, "wheel angles and speeds: {worst:?}");
     assert!(worst[3] < 0.01, "heading by odometry: {worst:?}");
     assert_eq!(backend.drive_status(), 0, "{:?}", backend.fault());

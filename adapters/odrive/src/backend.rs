@@ -14,7 +14,7 @@ use crate::cansimple::{self, axis_state, cmd, Firmware, FromAxis, Message};
 use crate::config::{AdapterConfig, AxisConfig};
 use crate::iio::{ImuSample, ImuSource};
 use crate::transport::CanTransport;
-use balbot_hardware::estimator::{accelerometer_tilt_rad, EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_hardware::nalgebra::Vector2;
 use balbot_hardware::{Applied, Backend, BackendError, RobotState};
 use balbot_model::state::q_index;
@@ -80,7 +80,6 @@ pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
     /// Pose by odometry and the wheel angles it last integrated.
     pose: (f64, f64, f64),
     last_phi: Option<[f64; 2]>,
-    last_alpha: f64,
     last_applied: Applied,
     /// Frames the dongle refused in the current window, and when it began.
     refusals: (u32, u64),
@@ -105,7 +104,6 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
             fault: None,
             pose: (0.0, 0.0, 0.0),
             last_phi: None,
-            last_alpha: 0.0,
             last_applied: Applied::default(),
             refusals: (0, 0),
         }
@@ -260,13 +258,16 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
         self.send_all(cansimple::set_torque_mode).map_err(bus)?;
         self.send_all(|n| cansimple::set_input_torque(n, 0.0)).map_err(bus)?;
         self.await_axes("send encoder estimates", |a| a.encoder_ns.is_some())?;
-        self.estimator = Some(TiltEstimator::new(EstimatorConfig {
+        // The motors' encoders turn with the body: the filter takes their
+        // reading against it as it is.
+        let cfg = EstimatorConfig {
             period_s: period_ns as f64 * 1e-9,
             g_m_s2: self.robot.g_m_s2,
             gyro_noise_rad_s: GYRO_NOISE_RAD_S,
             accel_noise_m_s2: ACCEL_NOISE_M_S2,
             encoder_step_m: self.robot.r_m * TAU / (ENCODER_CPR * self.cfg.odrive.gear_ratio),
-        }));
+        };
+        self.estimator = Some(TiltEstimator::against_body(cfg, self.robot.r_m));
         Ok(())
     }
 
@@ -311,23 +312,16 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
             accel_x_m_s2: sample.accel_forward_m_s2,
             accel_z_m_s2: sample.accel_up_m_s2,
         };
-        // The encoders read the wheels against the body: the ground distance
-        // needs the pitch, before it is estimated. Take the last estimate
-        // carried one period on by the gyro (on the first tick, the
-        // accelerometer's tilt: the robot is at rest).
-        let pitch = match self.last_phi {
-            None => accelerometer_tilt_rad(&imu),
-            Some(_) => self.last_alpha + imu.gyro_rad_s * self.period_ns as f64 * 1e-9,
-        };
-        let (phi_r, _) = self.wheel(0, pitch, 0.0);
-        let (phi_l, _) = self.wheel(1, pitch, 0.0);
+        // The encoders read the wheels against the body, ψ = φ − α: the
+        // filter measures r (ψ1 + ψ2) / 2 = p − r α.
+        let (psi_r, _) = self.wheel(0, 0.0, 0.0);
+        let (psi_l, _) = self.wheel(1, 0.0, 0.0);
         let r = self.robot.r_m;
         let estimate = self
             .estimator
             .as_mut()
             .ok_or_else(|| err("read before configure".into()))?
-            .update(r * (phi_r + phi_l) / 2.0, &imu);
-        self.last_alpha = estimate.alpha_rad;
+            .update(r * (psi_r + psi_l) / 2.0, &imu);
         let (phi1, eta1) = self.wheel(0, estimate.alpha_rad, estimate.alpha_dot_rad_s);
         let (phi2, eta2) = self.wheel(1, estimate.alpha_rad, estimate.alpha_dot_rad_s);
         // Odometry: forward r(Δφ1+Δφ2)/2 along the heading, yaw r(Δφ1−Δφ2)/(2b).
