@@ -51,6 +51,8 @@ impl Hil {
             .arg(bitrate_bps.to_string())
             .arg("--trajectory")
             .arg(&trajectory)
+            .arg("--summary")
+            .arg(dir.join(balbot_odrive_sim::summary::SUMMARY_FILE))
             .args(faults.iter().flat_map(|f| ["--fault", f.as_str()]))
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(dir.join("sim.log")).context("creating hil/sim.log")?);

@@ -86,6 +86,15 @@ enum Command {
         #[arg(long, default_value = "out/bench-flood")]
         out: PathBuf,
     },
+    /// The CAN bus budget: the ODrive adapter on its simulated bus at 250 Hz to
+    /// 2 kHz, 1 Mbit/s and 500 kbit/s (frames per tick, bus load, on time, round trip).
+    BenchBus {
+        /// Length of each cell [s].
+        #[arg(long, default_value_t = 5.0, value_parser = balbot_runtime::arg::seconds)]
+        duration: f64,
+        #[arg(long, default_value = "out/bench-bus")]
+        out: PathBuf,
+    },
     /// The operator's stop: the robot stops (shaped) and holds, whoever
     /// commands it; the commander that drove is no longer obeyed.
     Stop {
@@ -353,6 +362,12 @@ fn run(cli: Cli) -> Result<()> {
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let result = balbot_bench::flood::measure(&out, &format!("flood{}", std::process::id()), duration)?;
             balbot_runtime::say!("{}", balbot_bench::flood::render(&result));
+            Ok(())
+        }
+        Command::BenchBus { duration, out } => {
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let result = balbot_bench::bus::measure(&out, &format!("bus{}", std::process::id()), duration)?;
+            balbot_runtime::say!("{}", balbot_bench::bus::render(&result));
             Ok(())
         }
         Command::Bench { quick, full: _, duration, out } => {

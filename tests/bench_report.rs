@@ -105,4 +105,22 @@ fn quick_bench_report_is_complete() {
     assert!(flood.flooded.flooded_waits_controller > 0, "the controller's guard saw the flood: {flood:?}");
     assert_eq!(flood.quiet.flooded_waits_controller + flood.quiet.flooded_waits_plant, 0, "no flood, no guard");
     assert!(report.contains("## The loop under a notification flood"), "report lacks the flood section");
+    let bus: balbot_bench::bus::BusBudget =
+        toml::from_str(&std::fs::read_to_string(dir.join("bus-budget/bus-budget.toml")).unwrap()).unwrap();
+    let cells = balbot_bench::bus::RATES_HZ.len() * balbot_bench::bus::BITRATES_BPS.len();
+    assert_eq!(bus.cells.len(), cells, "every rate at every bitrate: {bus:?}");
+    for c in &bus.cells {
+        let window_ms = c.bus.window_ns as f64 / 1e6;
+        assert!(c.ticks > 100 && window_ms > 500.0, "{c:?}");
+        // The drives' cyclic frames run on the simulator's clock: two
+        // encoder estimates a millisecond, whatever the host does.
+        assert!(c.bus.frames_to_host as f64 >= 1.5 * window_ms, "{c:?}");
+        assert!(c.bus.frames_from_host * 10 >= 18 * c.ticks, "two torque commands a tick: {c:?}");
+        assert!(c.bus.load() > 0.0 && c.bus.load() <= 1.0 + 1e-9, "{c:?}");
+    }
+    for rate in balbot_bench::bus::RATES_HZ {
+        let at = |bps| bus.cells.iter().find(|c| c.rate_hz == rate && c.bitrate_bps == bps).unwrap();
+        assert!(at(500_000).bus.load() > at(1_000_000).bus.load(), "half the bitrate, more of the bus: {rate} Hz");
+    }
+    assert!(report.contains("## The CAN bus budget"), "report lacks the bus budget");
 }

@@ -189,6 +189,7 @@ pub fn render(
     floor: &ComputeFloor,
     fault: &FaultTiming,
     flood: &crate::flood::FloodResult,
+    bus: &crate::bus::BusBudget,
 ) -> Result<String> {
     let results: Vec<CellResult> =
         cells.iter().map(|c| CellResult::read(*c, &spec.out.join("cells").join(c.tag()))).collect::<Result<_>>()?;
@@ -227,6 +228,7 @@ pub fn render(
     budget_section(&mut out, &results);
     fault_section(&mut out, fault);
     out.push_str(&crate::flood::render(flood));
+    out.push_str(&crate::bus::render(bus));
     targets_section(&mut out, floor, &results, fault);
     misses_section(&mut out, &results);
     Ok(out)

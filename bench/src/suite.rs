@@ -3,7 +3,7 @@
 //! run — transport floor, Unix-socket loop, OS timer floor (and cyclictest
 //! where installed); once per run the compute floor, the waiting mechanisms
 //! side by side, the clock under a frozen controller and the loop under a
-//! notification flood. Results: one
+//! notification flood, and the CAN bus budget of the ODrive adapter. Results: one
 //! folder per cell and per measurement, report.md.
 
 use crate::compute_floor;
@@ -37,16 +37,34 @@ pub struct SuiteSpec {
     pub fault_run_s: f64,
     /// Length of each run of the notification-flood measurement [s].
     pub flood_run_s: f64,
+    /// Length of each cell of the CAN bus budget [s].
+    pub bus_run_s: f64,
     pub quick: bool,
 }
 
 impl SuiteSpec {
     pub fn quick(out: PathBuf) -> Self {
-        Self { out, duration_s: 0.4, compute_iterations: 50_000, fault_run_s: 2.0, flood_run_s: 2.0, quick: true }
+        Self {
+            out,
+            duration_s: 0.4,
+            compute_iterations: 50_000,
+            fault_run_s: 2.0,
+            flood_run_s: 2.0,
+            bus_run_s: 1.5,
+            quick: true,
+        }
     }
 
     pub fn full(out: PathBuf) -> Self {
-        Self { out, duration_s: 10.0, compute_iterations: 1_000_000, fault_run_s: 8.0, flood_run_s: 8.0, quick: false }
+        Self {
+            out,
+            duration_s: 10.0,
+            compute_iterations: 1_000_000,
+            fault_run_s: 8.0,
+            flood_run_s: 8.0,
+            bus_run_s: 10.0,
+            quick: false,
+        }
     }
 }
 
@@ -243,7 +261,7 @@ fn run_mechanisms(spec: &SuiteSpec, bar: &ProgressBar) -> Result<()> {
 pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let cells = cells();
-    let steps = cells.len() as u64 * STEPS_PER_CELL + (MECHANISM_RATES_HZ.len() * WakeMechanism::ALL.len()) as u64 + 2;
+    let steps = cells.len() as u64 * STEPS_PER_CELL + (MECHANISM_RATES_HZ.len() * WakeMechanism::ALL.len()) as u64 + 3;
     let bar = ProgressBar::new(steps);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}, ETA {eta}] {msg}")
@@ -277,9 +295,14 @@ pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
     )
     .context("loop under a notification flood")?;
     bar.inc(1);
+    bar.set_message("CAN bus budget (ODrive, hardware in the loop)");
+    let bus =
+        crate::bus::measure(&spec.out.join("bus-budget"), &format!("bench{}-bus", std::process::id()), spec.bus_run_s)
+            .context("CAN bus budget")?;
+    bar.inc(1);
     bar.finish_with_message("done");
     let path = spec.out.join("report.md");
-    let text = report::render(spec, &cells, &floor, &fault, &flood)?;
+    let text = report::render(spec, &cells, &floor, &fault, &flood, &bus)?;
     std::fs::write(&path, text)?;
     Ok(path)
 }

@@ -8,3 +8,4 @@
 
 pub mod rig;
 pub mod serve;
+pub mod summary;

@@ -11,6 +11,7 @@ use balbot_odrive::slcan;
 use balbot_odrive::transport::Pty;
 use balbot_odrive_sim::rig::{Rig, RigConfig};
 use balbot_odrive_sim::serve::{run_detached, serve, Dongle, Served};
+use balbot_odrive_sim::summary::{BusSummary, RobotSummary};
 use balbot_plant::simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
 use clap::Parser;
@@ -58,6 +59,10 @@ struct Args {
     /// Write the simulated robot's trajectory here at the end (CSV).
     #[arg(long)]
     trajectory: Option<PathBuf>,
+    /// Write what the bus carried here at the end (TOML: frames, busy
+    /// time, longest wait; `balbot bench`'s bus budget reads it).
+    #[arg(long)]
+    summary: Option<PathBuf>,
     /// Inject a fault: `axis-error@S` (the right axis disarms in error),
     /// `cut@S` (the left axis off the bus), `close-link@S` (the dongle
     /// unplugged); S seconds after the drives were armed. Repeatable.
@@ -121,15 +126,23 @@ fn run(args: Args) -> Result<()> {
         run_detached(&mut rig, &imu, &stop)?;
     }
     let stats = dongle.stats;
-    let (busy_ns, dropped) = rig.bus_load();
+    let mut summary = BusSummary::of(args.bitrate, &stats, &rig.bus().counts, monotonic_ns());
+    summary.robot = RobotSummary::of(&rig.rows, stats.physics_steps, rig.max_abs_alpha_rad);
     balbot_runtime::tell!(
-        "balbot-odrive-sim: {} frames from the host, {} to it, {} refused; {} physics steps; bus busy {:.1} ms, {dropped} frames dropped",
+        "balbot-odrive-sim: {} frames from the host, {} to it, {} refused; {} physics steps; bus busy {:.1} ms \
+         ({:.1} % of the time driven), longest wait for the bus {:.0} us, {} frames dropped",
         stats.frames_from_host,
         stats.frames_to_host,
         stats.refused,
         stats.physics_steps,
-        busy_ns as f64 / 1e6
+        summary.busy_ns as f64 / 1e6,
+        summary.load() * 100.0,
+        summary.max_wait_ns as f64 / 1e3,
+        summary.dropped
     );
+    if let Some(path) = &args.summary {
+        std::fs::write(path, toml::to_string(&summary)?).with_context(|| format!("writing {}", path.display()))?;
+    }
     let s = rig.state();
     balbot_runtime::tell!(
         "balbot-odrive-sim: the robot: max |alpha| {:.4} rad, final alpha {:.4} rad, x {:.3} m, y {:.3} m",

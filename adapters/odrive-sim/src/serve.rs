@@ -8,6 +8,7 @@
 use crate::rig::Rig;
 use balbot_odrive::frame::CanFrame;
 use balbot_odrive::iio_fake::FakeIio;
+use balbot_odrive::sim_bus::BusCounts;
 use balbot_odrive::slcan::{self, Line};
 use balbot_wire::clock::monotonic_ns;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,6 +25,18 @@ pub struct ServeStats {
     /// Lines that were not slcan, and frames sent while the channel was closed.
     pub refused: u64,
     pub physics_steps: u64,
+    /// When the host's first frame arrived, and what had been carried by then.
+    pub first_from_host: Option<HostStart>,
+}
+
+/// The moment the host started driving the bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HostStart {
+    /// CLOCK_MONOTONIC [ns].
+    pub at_ns: u64,
+    /// The bus's counts, and the frames sent to the host, before it.
+    pub bus: BusCounts,
+    pub frames_to_host: u64,
 }
 
 /// The dongle's end of the pty.
@@ -170,7 +183,17 @@ pub fn serve(
             }
         }
         let now = monotonic_ns();
-        dongle.from_host(|f| rig.host_frame(f, now));
+        if dongle.stats.first_from_host.is_none() && dongle.stats.frames_from_host == 0 {
+            // Taken before every read until the first frame: the bus's
+            // counts then are what the host's traffic is measured from.
+            let before = HostStart { at_ns: now, bus: rig.bus().counts, frames_to_host: dongle.stats.frames_to_host };
+            dongle.from_host(|f| rig.host_frame(f, now));
+            if dongle.stats.frames_from_host > 0 {
+                dongle.stats.first_from_host = Some(before);
+            }
+        } else {
+            dongle.from_host(|f| rig.host_frame(f, now));
+        }
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
         tell_new_errors(rig);
         if stepped {

@@ -36,15 +36,68 @@ pub struct SimBus {
     on_wire: Option<(Waiting, u64)>,
     /// When the bus is free again [ns].
     free_at_ns: u64,
+    /// What the bus has carried so far.
+    pub counts: BusCounts,
+}
+
+/// What a bus carried: sums since it started, and the longest waits.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BusCounts {
     /// Frames dropped because every queue slot was taken.
     pub dropped: u64,
     /// Time the bus carried frames [ns] (for its load).
     pub busy_ns: u64,
+    /// Frames carried.
+    pub carried: u64,
+    /// The longest a frame waited for the bus, queued to its first bit [ns].
+    pub max_wait_ns: u64,
+    /// Queued to delivered, the host's frames ([0]) and the drives' ([1]).
+    pub delivery: [Delivery; 2],
+}
+
+impl BusCounts {
+    /// What was carried after `earlier` (the longest waits are kept: the
+    /// bus is quiet before the host starts).
+    pub fn since(&self, earlier: &BusCounts) -> BusCounts {
+        let d = |now: Delivery, then: Delivery| Delivery {
+            frames: now.frames - then.frames,
+            total_ns: now.total_ns - then.total_ns,
+            max_ns: now.max_ns,
+        };
+        BusCounts {
+            dropped: self.dropped - earlier.dropped,
+            busy_ns: self.busy_ns - earlier.busy_ns,
+            carried: self.carried - earlier.carried,
+            max_wait_ns: self.max_wait_ns,
+            delivery: [d(self.delivery[0], earlier.delivery[0]), d(self.delivery[1], earlier.delivery[1])],
+        }
+    }
+}
+
+/// How long one side's frames took, queued to delivered.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Delivery {
+    pub frames: u64,
+    pub total_ns: u64,
+    pub max_ns: u64,
+}
+
+impl Delivery {
+    fn record(&mut self, ns: u64) {
+        self.frames += 1;
+        self.total_ns += ns;
+        self.max_ns = self.max_ns.max(ns);
+    }
+
+    /// The mean [ns] (0 with no frames).
+    pub fn mean_ns(&self) -> u64 {
+        self.total_ns / self.frames.max(1)
+    }
 }
 
 impl SimBus {
     pub fn new(bitrate_bps: u32) -> Self {
-        Self { bitrate_bps, waiting: [None; QUEUE], on_wire: None, free_at_ns: 0, dropped: 0, busy_ns: 0 }
+        Self { bitrate_bps, waiting: [None; QUEUE], on_wire: None, free_at_ns: 0, counts: BusCounts::default() }
     }
 
     /// `from` queues `frame` at `now_ns`; false when every slot is taken
@@ -56,7 +109,7 @@ impl SimBus {
                 true
             }
             None => {
-                self.dropped += 1;
+                self.counts.dropped += 1;
                 false
             }
         }
@@ -71,6 +124,7 @@ impl SimBus {
                     return;
                 }
                 self.on_wire = None;
+                self.counts.delivery[usize::from(w.from == Side::Drives)].record(done_ns - w.since_ns);
                 deliver(w.from, w.frame, done_ns);
             }
             // Arbitration among the frames queued by the time the bus frees.
@@ -86,7 +140,9 @@ impl SimBus {
             self.waiting[i] = None;
             let start = w.since_ns.max(start_ns);
             let took = frame_time_ns(&w.frame, self.bitrate_bps);
-            self.busy_ns += took;
+            self.counts.busy_ns += took;
+            self.counts.carried += 1;
+            self.counts.max_wait_ns = self.counts.max_wait_ns.max(start - w.since_ns);
             self.free_at_ns = start + took;
             self.on_wire = Some((w, self.free_at_ns));
         }
@@ -118,6 +174,9 @@ mod tests {
         assert_eq!(got.last().unwrap().1, total_us * 1000, "back to back: the sum of their times");
         assert!((800..=1100).contains(&total_us), "eight 8-byte frames fill most of a 1 ms tick: {total_us} µs");
         assert!(got.windows(2).all(|w| w[0].0.id < w[1].0.id), "the lowest identifier wins each arbitration");
+        assert_eq!((bus.counts.carried, bus.counts.busy_ns), (8, total_us * 1000));
+        let last = u64::from(frame_bits(frames.last().unwrap()));
+        assert_eq!(bus.counts.max_wait_ns, (total_us - last) * 1000, "the last waited for the seven before it");
     }
 
     #[test]
@@ -131,7 +190,8 @@ mod tests {
         assert!(got.is_empty() && bus.next_event_ns() == Some(done));
         bus.advance(done, |s, f, at| got.push((s, f, at)));
         assert_eq!(got, vec![(Side::Host, t, done)]);
+        assert_eq!(bus.counts.delivery[0], Delivery { frames: 1, total_ns: done - 1_000, max_ns: done - 1_000 });
         let accepted = (0..QUEUE + 3).filter(|_| bus.submit(t, Side::Host, done)).count();
-        assert_eq!((accepted, bus.dropped), (QUEUE, 3));
+        assert_eq!((accepted, bus.counts.dropped), (QUEUE, 3));
     }
 }
