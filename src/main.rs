@@ -687,18 +687,21 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     let controller =
         balbot_controller::output::ControllerStatsFile::read(&args.out.join(balbot_controller::output::STATS_TOML));
     let intruder_states = controller.map_or(0, |c| c.stats.intruder_states);
-    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats.counters, intruder_states)) {
+    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats, intruder_states)) {
         balbot_runtime::tell!("balbot: error: {why}");
         std::process::exit(code);
     }
     Ok(())
 }
 
-use balbot_harness::exit::{ENDED_SAFE as EXIT_ENDED_SAFE, FELL as EXIT_FELL, INTRUDER as EXIT_INTRUDER};
+use balbot_harness::exit::{
+    DRIVE_FAULT as EXIT_DRIVE_FAULT, ENDED_SAFE as EXIT_ENDED_SAFE, FELL as EXIT_FELL, INTRUDER as EXIT_INTRUDER,
+};
 
 /// The exit status and its reason for a run whose processes all did their
 /// job, from what the plant counted; None: the run went well.
-fn run_verdict(c: &balbot_hardware::counters::PlantCounters, intruder_states: u64) -> Option<(i32, String)> {
+fn run_verdict(stats: &balbot_hardware::process::PlantStats, intruder_states: u64) -> Option<(i32, String)> {
+    let c = &stats.counters;
     if c.intruder_torques > 0 {
         let n = c.intruder_torques;
         return Some((
@@ -714,6 +717,15 @@ fn run_verdict(c: &balbot_hardware::counters::PlantCounters, intruder_states: u6
     }
     if c.fallen_ticks > 0 {
         return Some((EXIT_FELL, format!("the robot fell ({} ticks beyond the fall limit)", c.fallen_ticks)));
+    }
+    if let Some(first) = stats.first_drive_fault_tick {
+        return Some((
+            EXIT_DRIVE_FAULT,
+            format!(
+                "the drives were in fault for {} ticks from tick {first} (no torque; the adapter's messages say why)",
+                stats.drive_fault_ticks
+            ),
+        ));
     }
     if c.safe_mode_entries > c.safe_mode_exits {
         return Some((EXIT_ENDED_SAFE, "the run ended in safe mode (no valid torque at its end)".to_string()));

@@ -105,6 +105,13 @@ fn latency_and_budget(
             s.counters.safe_mode_entries, s.counters.safe_mode_exits, s.counters.safe_mode_ticks
         );
     }
+    if let Some(first) = s.first_drive_fault_tick {
+        let _ = writeln!(
+            out,
+            "DRIVE FAULT: the drives reported a fault (no torque) for {} ticks from tick {first}",
+            s.drive_fault_ticks
+        );
+    }
     if ctrl.stats.intruder_states > 0 {
         let _ = writeln!(
             out,

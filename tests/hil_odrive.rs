@@ -159,3 +159,77 @@ fn a_saturated_bus_is_a_fault_that_names_its_remedy() {
     let sim = std::fs::read_to_string(out.join("hil/sim.log")).unwrap();
     assert!(!sim.contains(" 0 refused"), "the dongle refused frames: {sim}");
 }
+
+/// The drive script of the long runs: 0.2 m/s from plant time 20 s to 23 s, then stop.
+const DRIVE_SCRIPT: &str =
+    "commands = [\n  { at_s = 20.0, v_m_s = 0.2, omega_rad_s = 0.0 },\n  { at_s = 23.0, v_m_s = 0.0, omega_rad_s = 0.0 },\n]\n";
+
+/// `balbot run hold-position-real --hil odrive --duration 60` at `rate`
+/// (the robot's own noisy, biased IMU through IIO, its encoders through
+/// CANSimple), with `balbot drive --script --plant-time` in a third
+/// process: it holds its place within 5 cm for 20 s, the commands move it
+/// forward, and once they stop it holds again within 5 cm of where it
+/// stopped. The verdict is the simulated robot's true trajectory.
+fn holds_a_minute_and_obeys_balbot_drive(rate: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("drive.toml");
+    std::fs::write(&script, DRIVE_SCRIPT).unwrap();
+    let inst = common::unique_instance(&format!("hil60-{rate}"));
+    let drive =
+        common::spawn("balbot", &["drive", "--script", script.to_str().unwrap(), "--plant-time", "--instance", &inst]);
+    // The run starts once the script's entries wait in the command service's history.
+    let names = balbot_wire::services::ServiceNames::new(&inst).unwrap();
+    let node = balbot_wire::services::create_node("test-commands", &names).unwrap();
+    let (_service, commands) = balbot_wire::ports::command_subscriber(&node, &names).unwrap();
+    let mut seen = 0;
+    let ready = common::wait_until(std::time::Duration::from_secs(30), || {
+        while let Ok(Some(_)) = commands.receive() {
+            seen += 1;
+        }
+        seen >= 2
+    });
+    assert!(ready, "the script's two entries are published");
+    let out = dir.path().join("run");
+    let o = Command::new(common::binary("balbot"))
+        .args(["run", "hold-position-real", "--hil", "odrive", "--rate", rate, "--duration", "60", "--instance", &inst])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let said = common::stderr(&o);
+    println!("--- {rate} Hz, 60 s ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
+    common::assert_success(&format!("balbot run --hil odrive --duration 60 at {rate} Hz"), &o);
+    let drove = common::finish(drive, std::time::Duration::from_secs(30));
+    common::assert_success("balbot drive --script", &drove);
+    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    assert!(rows.last().is_some_and(|r| r.t > 59.0), "a minute of the simulated robot");
+    let offset = |from: (f64, f64), lo: f64, hi: f64| {
+        rows.iter().filter(|r| r.t >= lo && r.t < hi).map(|r| (r.x - from.0).hypot(r.y - from.1)).fold(0.0, f64::max)
+    };
+    let at = |t: f64| rows.iter().find(|r| r.t >= t).map(|r| (r.x, r.y)).unwrap();
+    let held = offset((0.0, 0.0), 0.0, 20.0);
+    let moved = at(35.0).0 - at(20.0).0;
+    let stopped = at(35.0);
+    let held_after = offset(stopped, 35.0, 60.0);
+    let max_alpha = rows.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
+    println!(
+        "{rate} Hz: held within {:.1} cm for 20 s; driven {moved:.3} m forward; then held within {:.1} cm; max |alpha| {max_alpha:.4} rad",
+        held * 100.0,
+        held_after * 100.0
+    );
+    assert!(held < 0.05, "{rate} Hz: it holds its place within 5 cm: {held} m");
+    assert!(moved > 0.4, "{rate} Hz: 0.2 m/s for 3 s moved it forward: {moved} m");
+    assert!(held_after < 0.05, "{rate} Hz: stopped, it holds within 5 cm: {held_after} m");
+    let said = common::stderr(&drove);
+    assert!(said.contains("2 command(s) sent") && said.contains("0 rejected"), "{said}");
+}
+
+#[test]
+fn a_minute_at_1_khz_holds_and_obeys_balbot_drive() {
+    holds_a_minute_and_obeys_balbot_drive("1000");
+}
+
+#[test]
+fn a_minute_at_500_hz_holds_and_obeys_balbot_drive() {
+    holds_a_minute_and_obeys_balbot_drive("500");
+}

@@ -120,6 +120,12 @@ pub struct PlantStats {
     /// notifications without torques (`balbot_wire::wait::FloodGuard`).
     #[serde(default)]
     pub flooded_waits: u64,
+    /// Ticks whose state said the drives were in fault (`drive_status`
+    /// FAULT: they deliver no torque), and the first of them.
+    #[serde(default)]
+    pub drive_fault_ticks: u64,
+    #[serde(default)]
+    pub first_drive_fault_tick: Option<u64>,
     /// CPU time of the loop thread and of the whole process over the run [ns].
     pub cpu_loop: CpuTime,
     pub cpu_process: CpuTime,
@@ -137,6 +143,8 @@ impl PlantStats {
         self.cpu_process.add(&later.cpu_process);
         self.rss_end_kb = later.rss_end_kb;
         self.flooded_waits += later.flooded_waits;
+        self.drive_fault_ticks += later.drive_fault_ticks;
+        self.first_drive_fault_tick = self.first_drive_fault_tick.or(later.first_drive_fault_tick);
     }
 }
 
@@ -500,7 +508,12 @@ impl<B: Backend> PlantLoop<B> {
         let state_pub = &self.ports.state;
         let sample = alloc_audit::upstream(|| state_pub.loan_uninit()).map_err(PlantError::Loan)?;
         let publish_ns = monotonic_ns();
-        let sample = sample.write_payload(header.sample(state, publish_ns, self.backend.drive_status()));
+        let drive_status = self.backend.drive_status();
+        if drive_status & balbot_wire::drive_status::FAULT != 0 {
+            self.stats.drive_fault_ticks += 1;
+            self.stats.first_drive_fault_tick.get_or_insert(header.seq);
+        }
+        let sample = sample.write_payload(header.sample(state, publish_ns, drive_status));
         sample.send().map_err(PlantError::Send)?;
         self.ports.state_ready.notify().map_err(PlantError::Notify)?;
         Ok(publish_ns)

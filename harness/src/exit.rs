@@ -16,13 +16,17 @@ pub const INTRUDER: i32 = 3;
 pub const FELL: i32 = 4;
 /// The run ended with the drives in safe mode.
 pub const ENDED_SAFE: i32 = 5;
+/// The drives reported a fault (`drive_status` FAULT: no torque) and the
+/// robot did not fall: it stood on its stand, or the run ended first.
+pub const DRIVE_FAULT: i32 = 7;
 /// A plant or controller found its publisher slot held by another process
 /// (its message names it); `balbot run` retries such a child with back-off.
 pub const SLOT_HELD: i32 = balbot_wire::ports::SLOT_HELD_EXIT as i32;
 
 /// The run went to its end with both processes doing their job, whatever
 /// the robot did (a benchmark's measurement stands: a 10 kHz cell on a busy
-/// machine may end in safe mode, a frozen controller lets the robot fall).
+/// machine may end in safe mode, a frozen controller lets the robot fall, a
+/// saturated bus faults the drives).
 pub fn run_completed(status: &ExitStatus) -> bool {
-    matches!(status.code(), Some(OK | FELL | ENDED_SAFE))
+    matches!(status.code(), Some(OK | FELL | ENDED_SAFE | DRIVE_FAULT))
 }
