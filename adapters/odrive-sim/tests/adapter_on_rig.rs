@@ -4,102 +4,19 @@
 //! estimated from the IIO IMU) against the simulated robot's true state,
 //! and the torque it commands arriving at the wheels with its sign.
 
+mod common;
+
 use balbot_hardware::nalgebra::Vector2;
 use balbot_hardware::Backend;
 use balbot_model::state::q_index;
 use balbot_model::Scenario;
-use balbot_odrive::backend::OdriveBackend;
-use balbot_odrive::cansimple::Firmware;
-use balbot_odrive::config::AdapterConfig;
-use balbot_odrive::frame::CanFrame;
-use balbot_odrive::iio::{IioConfig, IioImu};
-use balbot_odrive::iio_fake::FakeIio;
-use balbot_odrive::transport::{CanTransport, TransportError};
-use balbot_odrive_sim::rig::{Rig, RigConfig};
-use balbot_plant::simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
-use std::cell::RefCell;
-use std::rc::Rc;
-
-/// The rig as the adapter's bus, in process; the IMU tree written after each step.
-struct RigBus {
-    rig: Rc<RefCell<Rig>>,
-    imu: Rc<FakeIio>,
-    inbox: std::collections::VecDeque<CanFrame>,
-}
-
-impl RigBus {
-    fn run(&mut self) {
-        let mut rig = self.rig.borrow_mut();
-        let inbox = &mut self.inbox;
-        if rig.run_to(monotonic_ns(), |f| inbox.push_back(f)) {
-            self.imu.write(&rig.imu()).unwrap();
-        }
-    }
-}
-
-impl CanTransport for RigBus {
-    fn device(&self) -> &str {
-        "rig"
-    }
-    fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
-        self.rig.borrow_mut().host_frame(*frame, monotonic_ns());
-        Ok(())
-    }
-    fn recv(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, TransportError> {
-        loop {
-            self.run();
-            if let Some(f) = self.inbox.pop_front() {
-                return Ok(Some(f));
-            }
-            if monotonic_ns() >= deadline_ns {
-                return Ok(None);
-            }
-            std::thread::sleep(std::time::Duration::from_micros(50));
-        }
-    }
-}
-
-const CONFIG: &str = r#"
-[bus]
-transport = "slcan"
-device = "rig"
-bitrate_bps = 1000000
-[odrive]
-firmware = "0.6"
-torque_constant_nm_per_a = 0.083
-right = { node_id = 0, direction = 1 }
-left = { node_id = 1, direction = -1 }
-[imu]
-device = "balbot-sim-imu"
-"#;
 
 #[test]
 fn the_adapter_reports_the_simulated_robots_state_and_drives_its_wheels() {
     let scenario = Scenario::load("hold-position-real").unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let imu = Rc::new(FakeIio::create(dir.path(), "balbot-sim-imu").unwrap());
-    let rig_cfg = RigConfig {
-        firmware: Firmware::V06,
-        bitrate_bps: 1_000_000,
-        nodes: [0, 1],
-        directions: [1, -1],
-        gear_ratio: 1.0,
-        torque_constant_nm_per_a: 0.083,
-        torque_limit_nm: 10.0,
-        watchdog_timeout_ns: 20_000_000,
-        heartbeat_period_ns: 100_000_000,
-        encoder_period_ns: 1_000_000,
-    };
-    let rig = Rc::new(RefCell::new(Rig::new(rig_cfg, Simulator::for_scenario(&scenario), monotonic_ns())));
-    imu.write(&rig.borrow_mut().imu()).unwrap();
-    let bus = RigBus { rig: Rc::clone(&rig), imu: Rc::clone(&imu), inbox: Default::default() };
-    let mut cfg = AdapterConfig::parse(CONFIG, "test.toml").unwrap();
-    cfg.imu = IioConfig { root: dir.path().into(), ..cfg.imu };
-    let iio = IioImu::open(&cfg.imu).unwrap();
-    let mut backend = OdriveBackend::new(cfg, scenario.robot, bus, iio);
-    backend.configure(scenario.period_ns()).unwrap();
-    backend.activate().unwrap();
+    let common::OnRig { rig, mut backend, .. } = common::on_rig(&scenario, dir.path());
     // A torque the robot falls under (no controller): its state moves fast
     // enough that a wrong sign or scale shows within 60 ticks.
     let tau = Vector2::new(0.02, 0.01);

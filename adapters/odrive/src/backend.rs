@@ -12,6 +12,7 @@
 
 use crate::cansimple::{self, axis_state, cmd, Firmware, FromAxis, Message};
 use crate::config::{AdapterConfig, AxisConfig};
+use crate::fault::FaultCause;
 use crate::iio::{ImuSample, ImuSource};
 use crate::transport::CanTransport;
 use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
@@ -59,11 +60,11 @@ impl Axis {
     }
 }
 
-/// Why the drives are in fault (first cause kept for the message).
-#[derive(Debug, Clone, PartialEq)]
+/// Why the drives are in fault (the first cause is kept, and told).
+#[derive(Debug, Clone)]
 pub struct Fault {
     pub status: u32,
-    pub reason: String,
+    pub cause: FaultCause,
 }
 
 /// The backend.
@@ -83,6 +84,8 @@ pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
     last_applied: Applied,
     /// Frames the dongle refused in the current window, and when it began.
     refusals: (u32, u64),
+    /// Tells each fault off the loop (started by `configure`).
+    fault_log: Option<balbot_runtime::record::RecordSink<FaultCause>>,
 }
 
 fn err(reason: String) -> BackendError {
@@ -106,6 +109,7 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
             last_phi: None,
             last_applied: Applied::default(),
             refusals: (0, 0),
+            fault_log: None,
         }
     }
 
@@ -118,10 +122,14 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
         self.cfg.odrive.firmware
     }
 
-    fn trip(&mut self, status: u32, reason: String) {
+    /// The drives are in fault from now on: the first cause is kept and
+    /// handed to the reporter thread (no allocation, no write here).
+    fn trip(&mut self, status: u32, cause: FaultCause) {
         if self.fault.is_none() {
-            eprintln!("balbot-odrive: drives in fault: {reason}");
-            self.fault = Some(Fault { status: status | drive_status::FAULT, reason });
+            if let Some(log) = &mut self.fault_log {
+                log.push(cause.clone());
+            }
+            self.fault = Some(Fault { status: status | drive_status::FAULT, cause });
         }
     }
 
@@ -200,33 +208,27 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
         *count += refused;
         if *count > SATURATION_REFUSALS {
             let n = *count;
-            self.trip(
-                drive_status::FAULT,
-                format!(
-                    "the CAN bus is saturated: {} refused {n} frames within {} ms (fewer frames per tick: \
-                     request_iq = false, a slower encoder rate; or a higher bitrate)",
-                    self.bus.device(),
-                    SATURATION_WINDOW_NS / 1_000_000
-                ),
-            );
+            let cause = FaultCause::Saturated {
+                device: self.bus.device(),
+                refused: n,
+                window_ms: SATURATION_WINDOW_NS / 1_000_000,
+            };
+            self.trip(drive_status::FAULT, cause);
         }
         let hb_timeout = self.cfg.odrive.heartbeat_timeout_ms * 1_000_000;
         let stale = STALE_ENCODER_NS;
         for i in 0..2 {
             let a = self.axes[i];
             if a.heartbeat_ns.is_none_or(|t| now_ns.saturating_sub(t) > hb_timeout) {
-                self.trip(0, format!("no heartbeat from ODrive node {} for {} ms", a.node, hb_timeout / 1_000_000));
+                self.trip(0, FaultCause::NoHeartbeat { node: a.node, timeout_ms: hb_timeout / 1_000_000 });
             } else if a.axis_error != 0 {
                 let watchdog = a.axis_error & cansimple::watchdog_error(self.firmware()) != 0;
-                let what = if watchdog { " (its watchdog expired)" } else { "" };
-                self.trip(0, format!("ODrive node {} reports axis error {:#x}{what}", a.node, a.axis_error));
+                self.trip(0, FaultCause::AxisError { node: a.node, error: a.axis_error, watchdog });
             } else if self.active && a.state != axis_state::CLOSED_LOOP_CONTROL {
-                self.trip(0, format!("ODrive node {} left closed-loop control (state {})", a.node, a.state));
+                self.trip(0, FaultCause::LeftClosedLoop { node: a.node, state: a.state });
             } else if a.encoder_ns.is_none_or(|t| now_ns.saturating_sub(t) > stale) {
-                self.trip(
-                    drive_status::ENCODER_ERROR,
-                    format!("no encoder estimates from ODrive node {} for {} ms", a.node, STALE_ENCODER_NS / 1_000_000),
-                );
+                let cause = FaultCause::NoEncoder { node: a.node, stale_ms: STALE_ENCODER_NS / 1_000_000 };
+                self.trip(drive_status::ENCODER_ERROR, cause);
             }
         }
     }
@@ -247,6 +249,10 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
 
     fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
         self.period_ns = period_ns;
+        if self.fault_log.is_none() {
+            let log = crate::fault::reporter().map_err(|e| err(format!("starting the fault reporter: {e}")))?;
+            self.fault_log = Some(log);
+        }
         self.await_axes("send a heartbeat", |a| a.heartbeat_ns.is_some())?;
         if let Some(a) = self.axes.iter().find(|a| a.axis_error != 0) {
             return Err(err(format!(
@@ -297,13 +303,13 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
     fn read(&mut self, _tick: u64) -> Result<RobotState, BackendError> {
         let now = monotonic_ns();
         if let Err(e) = self.drain(now) {
-            self.trip(drive_status::FAULT, format!("the CAN bus failed: {e}"));
+            self.trip(drive_status::FAULT, FaultCause::Bus(e));
         }
         self.watch(monotonic_ns());
         let sample = match self.imu.read() {
             Ok(s) => s,
             Err(e) => {
-                self.trip(drive_status::FAULT, format!("the IMU failed: {e}"));
+                self.trip(drive_status::FAULT, FaultCause::Imu(e));
                 ImuSample::default()
             }
         };
@@ -357,7 +363,7 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
             let motor_nm = self.axes[i].direction * wheel_nm / gear;
             let node = self.axes[i].node;
             if let Err(e) = self.bus.send(&cansimple::set_input_torque(node, motor_nm as f32)) {
-                self.trip(drive_status::FAULT, format!("the CAN bus failed: {e}"));
+                self.trip(drive_status::FAULT, FaultCause::Bus(e));
             }
             // Delivered: the measured current where asked for, else what was sent.
             let kt = self.cfg.odrive.torque_constant_nm_per_a;
@@ -379,6 +385,10 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
         let _ = self.send_all(|n| cansimple::set_input_torque(n, 0.0));
         let _ = self.send_all(|n| cansimple::set_axis_state(n, axis_state::IDLE));
         self.active = false;
+        // Every fault told before the process goes.
+        if let Some(mut log) = self.fault_log.take() {
+            log.finish();
+        }
     }
 
     fn drive_status(&self) -> u32 {
@@ -431,8 +441,8 @@ mod tests {
     }
 
     impl CanTransport for LocalBus {
-        fn device(&self) -> &str {
-            "local"
+        fn device(&self) -> crate::transport::Device {
+            "local".into()
         }
         fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
             let now = monotonic_ns();
@@ -533,7 +543,7 @@ device = "none"
         let lost_after_ns = monotonic_ns() - start;
         assert!(lost_after_ns >= STALE_ENCODER_NS, "not before the encoders are stale: {lost_after_ns} ns");
         assert_ne!(b.drive_status() & drive_status::FAULT, 0);
-        assert!(b.fault().unwrap().reason.contains("node 4"), "{:?}", b.fault());
+        assert!(b.fault().unwrap().cause.to_string().contains("node 4"), "{:?}", b.fault());
         b.write(&Vector2::new(0.2, 0.2)).unwrap();
         assert_eq!(b.bus.axes[0].torque_nm(), 0.0, "a fault puts every drive to zero");
     }

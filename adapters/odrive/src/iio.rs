@@ -26,16 +26,55 @@ pub struct ImuSample {
 }
 
 /// Why the IMU cannot be read.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum ImuError {
     #[error("IIO: no device named `{name}` under {root} (found: {found})")]
     NoDevice { name: String, root: String, found: String },
-    #[error("IIO {file}: {source}")]
-    Io { file: String, source: std::io::Error },
+    #[error("IIO {file}: {cause}")]
+    Io { file: FileName, cause: crate::os_error::OsError },
     #[error("IIO {file}: `{text}` is not a number")]
-    NotNumber { file: String, text: String },
+    NotNumber { file: FileName, text: Snippet },
     #[error("IIO: axis `{0}`: use x, y or z, with an optional leading '-'")]
     Axis(String),
+}
+
+/// A file's name, shared by a channel and its errors: a read that fails
+/// mid-run names it without allocating.
+pub type FileName = std::sync::Arc<str>;
+
+/// The start of a file's text, kept inline for the same reason.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct Snippet {
+    bytes: [u8; 32],
+    len: u8,
+}
+
+impl Snippet {
+    fn of(text: &str) -> Self {
+        let mut end = text.len().min(32);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut bytes = [0u8; 32];
+        bytes[..end].copy_from_slice(&text.as_bytes()[..end]);
+        Self { bytes, len: end as u8 }
+    }
+
+    fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("")
+    }
+}
+
+impl std::fmt::Display for Snippet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::fmt::Debug for Snippet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
 }
 
 /// An IMU the adapter reads once per tick.
@@ -79,7 +118,7 @@ fn default_root() -> PathBuf {
 #[derive(Debug)]
 struct Channel {
     raw: File,
-    file: String,
+    file: FileName,
     scale: f64,
     offset: f64,
     sign: f64,
@@ -100,21 +139,25 @@ pub struct IioImu {
     up: Channel,
 }
 
-/// A sysfs number, read without allocating.
-fn read_number(file: &File, name: &str) -> Result<f64, ImuError> {
+/// A sysfs number, read (and failed) without allocating.
+fn read_number(file: &File, name: &FileName) -> Result<f64, ImuError> {
     let mut buf = [0u8; 64];
-    let n = file.read_at(&mut buf, 0).map_err(|source| ImuError::Io { file: name.to_string(), source })?;
+    let n = file.read_at(&mut buf, 0).map_err(|e| ImuError::Io { file: name.clone(), cause: e.into() })?;
     let text = std::str::from_utf8(&buf[..n]).unwrap_or("").trim();
-    text.parse::<f64>().map_err(|_| ImuError::NotNumber { file: name.to_string(), text: text.to_string() })
+    text.parse::<f64>().map_err(|_| ImuError::NotNumber { file: name.clone(), text: Snippet::of(text) })
+}
+
+fn name_of(path: &Path) -> FileName {
+    path.display().to_string().into()
 }
 
 fn open(path: &Path) -> Result<File, ImuError> {
-    File::open(path).map_err(|source| ImuError::Io { file: path.display().to_string(), source })
+    File::open(path).map_err(|e| ImuError::Io { file: name_of(path), cause: e.into() })
 }
 
 /// The device directory whose `name` is `name`.
 fn find_device(root: &Path, name: &str) -> Result<PathBuf, ImuError> {
-    let io = |source| ImuError::Io { file: root.display().to_string(), source };
+    let io = |e: std::io::Error| ImuError::Io { file: name_of(root), cause: e.into() };
     let mut found = Vec::new();
     for entry in std::fs::read_dir(root).map_err(io)? {
         let dir = entry.map_err(io)?.path();
@@ -144,7 +187,7 @@ fn calibration(dir: &Path, kind: &str, axis: char, what: &str, default: f64) -> 
     for file in [format!("in_{kind}_{axis}_{what}"), format!("in_{kind}_{what}")] {
         let path = dir.join(&file);
         if path.exists() {
-            return read_number(&open(&path)?, &path.display().to_string());
+            return read_number(&open(&path)?, &name_of(&path));
         }
     }
     Ok(default)
@@ -155,7 +198,7 @@ fn channel(dir: &Path, kind: &str, axis: &str) -> Result<Channel, ImuError> {
     let path = dir.join(format!("in_{kind}_{letter}_raw"));
     Ok(Channel {
         raw: open(&path)?,
-        file: path.display().to_string(),
+        file: name_of(&path),
         scale: calibration(dir, kind, letter, "scale", 1.0)?,
         offset: calibration(dir, kind, letter, "offset", 0.0)?,
         sign,

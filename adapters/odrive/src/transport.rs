@@ -10,30 +10,34 @@ use balbot_wire::clock::monotonic_ns;
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
 
+/// A device's name, shared by the transport and its errors: an error on
+/// the hot path (a dongle unplugged mid-run) names it without allocating.
+pub type Device = std::sync::Arc<str>;
+
 /// Why the bus failed.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum TransportError {
     /// (The OS error is in the message, not a source: said once.)
     #[error("{device}: {what}: {cause}")]
-    Io { device: String, what: &'static str, cause: std::io::Error },
+    Io { device: Device, what: &'static str, cause: crate::os_error::OsError },
     #[error("{device}: the device is gone (unplugged, or its other end closed)")]
-    Gone { device: String },
+    Gone { device: Device },
     #[error("{device}: another process has it open (a second adapter?): it is locked for one user at a time")]
-    InUse { device: String },
+    InUse { device: Device },
     #[error("{device}: {0}", device = .1)]
-    Slcan(slcan::SlcanError, String),
+    Slcan(slcan::SlcanError, Device),
     #[error("{device}: the dongle did not answer `{command}` within {waited_ms} ms")]
-    NoAnswer { device: String, command: &'static str, waited_ms: u64 },
+    NoAnswer { device: Device, command: &'static str, waited_ms: u64 },
     #[error("{device}: the dongle refused `{command}` (BEL)")]
-    Refused { device: String, command: &'static str },
+    Refused { device: Device, command: &'static str },
     #[error("{device}: slcan cannot set {bitrate_bps} bit/s (one of {rates:?})", rates = slcan::BITRATES_BPS)]
-    Bitrate { device: String, bitrate_bps: u32 },
+    Bitrate { device: Device, bitrate_bps: u32 },
 }
 
 /// A CAN bus as the adapter uses it.
 pub trait CanTransport {
-    /// The device, for messages.
-    fn device(&self) -> &str;
+    /// The device, for messages (shared: naming it never allocates).
+    fn device(&self) -> Device;
     /// Put `frame` on the bus (queued by the device; never waits for the wire).
     fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError>;
     /// The next frame from the bus; None once CLOCK_MONOTONIC passes `deadline_ns`.
@@ -46,7 +50,7 @@ pub trait CanTransport {
 
 /// A bus chosen at run time (SocketCAN or slcan, by the configuration).
 impl<T: CanTransport + ?Sized> CanTransport for Box<T> {
-    fn device(&self) -> &str {
+    fn device(&self) -> Device {
         (**self).device()
     }
     fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
@@ -60,13 +64,13 @@ impl<T: CanTransport + ?Sized> CanTransport for Box<T> {
     }
 }
 
-fn io<'a>(device: &'a str, what: &'static str) -> impl FnOnce(std::io::Error) -> TransportError + 'a {
-    move |cause| TransportError::Io { device: device.to_string(), what, cause }
+fn io<'a>(device: &'a Device, what: &'static str) -> impl FnOnce(std::io::Error) -> TransportError + 'a {
+    move |cause| TransportError::Io { device: device.clone(), what, cause: cause.into() }
 }
 
 /// Wait until `fd` has `events` or `deadline_ns` passes; Ok(false) at the
 /// deadline. A past deadline still asks once (what is there is taken).
-fn poll_until(fd: i32, events: i16, deadline_ns: u64, device: &str) -> Result<bool, TransportError> {
+fn poll_until(fd: i32, events: i16, deadline_ns: u64, device: &Device) -> Result<bool, TransportError> {
     loop {
         let left = deadline_ns.saturating_sub(monotonic_ns());
         let timeout = libc::timespec {
@@ -87,7 +91,7 @@ fn poll_until(fd: i32, events: i16, deadline_ns: u64, device: &str) -> Result<bo
             return Ok(false);
         }
         if p.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 && p.revents & libc::POLLIN == 0 {
-            return Err(TransportError::Gone { device: device.to_string() });
+            return Err(TransportError::Gone { device: device.clone() });
         }
         return Ok(true);
     }
@@ -108,7 +112,7 @@ impl Drop for Fd {
 #[derive(Debug)]
 pub struct SlcanSerial {
     fd: Fd,
-    device: String,
+    device: Device,
     decoder: slcan::Decoder,
     /// Bytes read but not yet decoded.
     pending: [u8; 256],
@@ -123,7 +127,7 @@ const SETUP_ANSWER_MS: u64 = 500;
 impl SlcanSerial {
     /// Open `path` raw, set `bitrate_bps` and open the channel.
     pub fn open(path: &Path, bitrate_bps: u32) -> Result<Self, TransportError> {
-        let device = path.display().to_string();
+        let device: Device = path.display().to_string().into();
         let code =
             slcan::bitrate_code(bitrate_bps).ok_or(TransportError::Bitrate { device: device.clone(), bitrate_bps })?;
         let c_path = CString::new(path.as_os_str().as_encoded_bytes())
@@ -261,8 +265,8 @@ impl SlcanSerial {
 }
 
 impl CanTransport for SlcanSerial {
-    fn device(&self) -> &str {
-        &self.device
+    fn device(&self) -> Device {
+        self.device.clone()
     }
 
     fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
@@ -373,13 +377,13 @@ pub fn from_socketcan(raw: &[u8; SOCKETCAN_FRAME_BYTES]) -> Option<CanFrame> {
 #[derive(Debug)]
 pub struct SocketCan {
     fd: Fd,
-    device: String,
+    device: Device,
 }
 
 impl SocketCan {
     /// Open a raw CAN socket bound to `interface`.
     pub fn open(interface: &str) -> Result<Self, TransportError> {
-        let device = interface.to_string();
+        let device: Device = interface.into();
         // SAFETY: plain integer arguments.
         let fd = unsafe {
             libc::socket(libc::PF_CAN, libc::SOCK_RAW | libc::SOCK_NONBLOCK | libc::SOCK_CLOEXEC, libc::CAN_RAW)
@@ -421,8 +425,8 @@ impl SocketCan {
 }
 
 impl CanTransport for SocketCan {
-    fn device(&self) -> &str {
-        &self.device
+    fn device(&self) -> Device {
+        self.device.clone()
     }
 
     fn send(&mut self, frame: &CanFrame) -> Result<(), TransportError> {
