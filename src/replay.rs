@@ -7,10 +7,12 @@
 //!
 //! What the controller did on its own clock is not in the states: an
 //! outage it noticed (the plant silent for its outage limit) re-initialised
-//! η_r and its outer loops. The recorded answer says so (REINITIALISED on a
-//! state that is not SAFE_MODE), and the harness re-creates it: it sends
-//! that state from a new publisher, a new session, which resets the
-//! controller alike.
+//! η_r, and its outer loops too when the outage was longer than
+//! `GOAL_MEMORY_NS`. The recorded answer says so (REINITIALISED on a state
+//! that is not SAFE_MODE), the recorded receive times say how long it was,
+//! and the harness re-creates it: η_r alone by sending that state flagged
+//! SAFE_MODE (which restarts the law and nothing else), everything by
+//! sending it from a new publisher, a new session.
 
 use crate::record::reader::{self, Recording};
 use anyhow::{anyhow, bail, Context, Result};
@@ -124,10 +126,33 @@ fn wait_connected(plant: &PlantPorts, child: &mut Child) -> Result<()> {
     Ok(())
 }
 
-/// The recorded answer to `state` says the controller restarted η_r and its
-/// outer loops for a reason of its own (not the plant's SAFE_MODE).
-fn restarted_on_its_own(state: &StateSample, answer: Option<&TorqueCommand>, first: bool) -> bool {
-    !first && !state.has(state_flags::SAFE_MODE) && answer.is_some_and(|t| t.flags & torque_flags::REINITIALISED != 0)
+/// What the recorded controller restarted on its own (not for the plant's SAFE_MODE).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Restart {
+    Nothing,
+    /// η_r: the same plant back within `GOAL_MEMORY_NS`.
+    Law,
+    /// η_r and the outer loops: a longer outage, or a new plant.
+    Everything,
+}
+
+/// What the recorded answer to `state` says the controller restarted, the
+/// state and answer before it (in recorded order) telling which.
+fn restart_of(
+    state: &StateSample,
+    answer: Option<&TorqueCommand>,
+    before: Option<(&StateSample, &TorqueCommand)>,
+) -> Restart {
+    let Some(prev) = before else { return Restart::Nothing };
+    let reinitialised = answer.filter(|t| t.flags & torque_flags::REINITIALISED != 0);
+    let Some(answer) = reinitialised.filter(|_| !state.has(state_flags::SAFE_MODE)) else { return Restart::Nothing };
+    let new_plant = state.seq <= prev.0.seq;
+    let gap_ns = answer.receive_time_ns.saturating_sub(prev.1.receive_time_ns);
+    if new_plant || gap_ns > balbot_controller::tick::GOAL_MEMORY_NS {
+        Restart::Everything
+    } else {
+        Restart::Law
+    }
 }
 
 fn ports(p: &Option<PlantPorts>) -> Result<&PlantPorts> {
@@ -139,8 +164,13 @@ fn serve(plant: &mut Option<PlantPorts>, names: &ServiceNames, rec: &Recording, 
     let recorded: HashMap<u64, TorqueCommand> = rec.torques.iter().map(|t| (t.seq, *t)).collect();
     let mut out = Outcome { compared: 0, differ: 0, first: None, sessions: 0 };
     let last = rec.states.len() - 1;
+    let mut before: Option<(&StateSample, &TorqueCommand)> = None;
     for (i, state) in rec.states.iter().enumerate() {
-        if restarted_on_its_own(state, recorded.get(&state.seq), i == 0) {
+        let restart = restart_of(state, recorded.get(&state.seq), before);
+        if let Some(t) = recorded.get(&state.seq) {
+            before = Some((state, t));
+        }
+        if restart == Restart::Everything {
             // One state publisher per service: the old one goes first. The
             // replay is its controller's operator: its word (SIGUSR1) lets
             // the controller pair with the new publisher.
@@ -153,6 +183,9 @@ fn serve(plant: &mut Option<PlantPorts>, names: &ServiceNames, rec: &Recording, 
         let mut s = *state;
         s.publish_time_ns = monotonic_ns();
         s.flags |= state_flags::LOCKSTEP;
+        if restart == Restart::Law {
+            s.flags |= state_flags::SAFE_MODE;
+        }
         if i == last {
             s.flags |= state_flags::FINAL;
         }

@@ -228,15 +228,21 @@ fn files_that_are_not_balbot_recordings_are_refused_by_name_and_reason() {
 
 /// Runs whose plant or controller froze for 50 ms (SIGSTOP) — overruns and
 /// a controller outage, or misses and safe mode — replay to the bit: what
-/// the controller did on its own clock is in the recorded answers.
+/// the controller did on its own clock is in the recorded answers. With
+/// outer loops (hold-position-real) the outage restarts η_r and keeps the
+/// spot the robot holds, and the replay re-creates exactly that.
 #[test]
 fn recordings_of_runs_with_a_frozen_plant_or_controller_replay_to_the_bit() {
-    for victim in ["balbot-plant", "balbot-controller"] {
+    for (victim, scenario) in [
+        ("balbot-plant", "balance-body"),
+        ("balbot-controller", "balance-body"),
+        ("balbot-plant", "hold-position-real"),
+    ] {
         let dir = tempfile::tempdir().unwrap();
         let (out, file) = (dir.path().join("run"), dir.path().join("run.mcap"));
         let inst = common::unique_instance("rec-frozen");
         let run = Command::new(env!("CARGO_BIN_EXE_balbot"))
-            .args(["run", "balance-body", "--duration", "2", "--instance", &inst, "--record"])
+            .args(["run", scenario, "--duration", "2", "--instance", &inst, "--record"])
             .arg(&file)
             .arg("--out")
             .arg(&out)
@@ -259,7 +265,7 @@ fn recordings_of_runs_with_a_frozen_plant_or_controller_replay_to_the_bit() {
             _ => assert!(c.safe_mode_entries >= 1, "the controller's freeze must show: {c:?}"),
         }
         let o = balbot(&["replay", file.to_str().unwrap()]);
-        println!("{victim} frozen: {}", text(&o).trim());
-        assert!(o.status.success() && text(&o).contains(" 0 differ"), "{victim}: {}", text(&o));
+        println!("{victim} frozen ({scenario}): {}", text(&o).trim());
+        assert!(o.status.success() && text(&o).contains(" 0 differ"), "{victim} ({scenario}): {}", text(&o));
     }
 }

@@ -21,6 +21,9 @@ use balbot_model::RobotState;
 use balbot_runtime::outbox::Outbox;
 use balbot_wire::{state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand};
 
+/// The longest outage after which the outer loops keep their goal [ns].
+pub const GOAL_MEMORY_NS: u64 = 1_000_000_000;
+
 /// The rules' settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControllerRules {
@@ -266,12 +269,20 @@ impl ControllerTick {
         self.last_origin = Some(origin);
     }
 
-    /// A state after silence: end the outage (η_r restarts from this state).
+    /// A state after silence: end the outage. η_r restarts from this state;
+    /// the outer loops keep their goal (the place the robot holds, the
+    /// path it follows) when the same plant is back within
+    /// [`GOAL_MEMORY_NS`] — a host that stalled 30 ms must not move the
+    /// robot's spot — and start afresh from where it is after longer.
     fn end_outage(&mut self, seq: u64, receive_ns: u64) {
         let gap_ns = self.last_receive_ns.map_or(0, |last| receive_ns.saturating_sub(last));
         if self.in_outage {
             self.in_outage = false;
-            self.controller.reset();
+            if gap_ns <= GOAL_MEMORY_NS {
+                self.controller.reset_law();
+            } else {
+                self.controller.reset();
+            }
             self.counters.longest_outage_ns = self.counters.longest_outage_ns.max(gap_ns);
             self.emit(ControllerEvent::Resumed { seq, gap_ns });
         }
@@ -300,7 +311,8 @@ impl ControllerTick {
             // The drives ignore us and the state drifts: restart η_r from each
             // state, so tracking resumes from where the robot is. The outer
             // loops keep their goal: a few ticks of safe mode must not move
-            // the place the robot holds (a new session or an outage resets them).
+            // the place the robot holds (a new session, or an outage longer
+            // than GOAL_MEMORY_NS, resets them).
             self.counters.safe_mode_states += 1;
             self.controller.reset_law();
         }

@@ -142,6 +142,36 @@ fn c09_silence_past_the_outage_limit_is_an_outage_and_the_next_state_restarts_et
     assert_eq!((c.counters().outages, c.counters().longest_outage_ns), (1, 30 * PERIOD));
 }
 
+/// A robot holding its place, `offset_m` off it after an outage of
+/// `gap_ns`: the answer to its first state after, and a fresh controller's
+/// answer to the same state (which takes that place as its spot).
+fn after_outage(gap_ns: u64, offset_m: f64) -> ([f64; 2], [f64; 2]) {
+    let mut c = core("hold-position-real");
+    for k in 0..5 {
+        serve(&mut c, &state(k)).unwrap();
+    }
+    c.on_silence(c.outage_deadline_ns().unwrap() + 1);
+    assert!(c.in_outage());
+    let back = 5 + gap_ns / PERIOD;
+    let mut moved = state(back);
+    moved.q[0] = offset_m;
+    let a = serve(&mut c, &moved).unwrap();
+    assert!(a.command.flags & tf::REINITIALISED != 0, "η_r restarts after any outage");
+    let mut fresh = core("hold-position-real");
+    (a.command.tau_nm, serve(&mut fresh, &moved).unwrap().command.tau_nm)
+}
+
+#[test]
+fn c09b_after_a_short_outage_the_robot_keeps_its_spot_after_a_long_one_it_takes_a_new_one() {
+    // 30 ms (a stalled host): 5 cm off its spot, it is driven back — the
+    // answer differs from a fresh start's, which would hold where it is.
+    let (kept, fresh) = after_outage(30 * PERIOD, 0.05);
+    assert!((kept[0] - fresh[0]).abs() > 1e-6, "the spot is kept: {kept:?} vs a fresh start {fresh:?}");
+    // 2 s (the plant was gone): the spot is where the robot is now.
+    let (renewed, fresh) = after_outage(2_000 * PERIOD, 0.05);
+    assert_eq!(renewed, fresh, "a new spot after a long outage");
+}
+
 #[test]
 fn c10_lockstep_has_no_outage_however_long_the_silence() {
     let mut c = core("balance-body");
