@@ -39,14 +39,18 @@ impl Hil {
         let dir = out.join("hil");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let (link, iio, trajectory) = (dir.join("bus"), dir.join("iio"), dir.join("robot-trajectory.csv"));
+        let dev = dir.join("dev");
         let _ = std::fs::remove_file(&link);
         let _ = std::fs::remove_dir_all(&iio);
+        let _ = std::fs::remove_dir_all(&dev);
         let mut cmd = Command::new(sibling_binary("balbot-odrive-sim")?);
         cmd.arg(scenario)
             .arg("--link")
             .arg(&link)
             .arg("--iio-root")
             .arg(&iio)
+            .arg("--iio-dev")
+            .arg(&dev)
             .arg("--bitrate")
             .arg(bitrate_bps.to_string())
             .arg("--trajectory")
@@ -59,7 +63,7 @@ impl Hil {
         dies_with_launcher(&mut cmd);
         let mut child = cmd.spawn().context("starting balbot-odrive-sim")?;
         let started = Instant::now();
-        while !(link.exists() && iio.join("iio:device0/name").exists()) {
+        while !(link.exists() && dev.join("iio:device0").exists()) {
             if let Some(status) = child.try_wait()? {
                 let log = std::fs::read_to_string(dir.join("sim.log")).unwrap_or_default();
                 bail!("balbot-odrive-sim exited ({status}) before it was ready: {}", log.trim());
@@ -71,7 +75,7 @@ impl Hil {
             std::thread::sleep(Duration::from_millis(5));
         }
         let config = dir.join("odrive.toml");
-        std::fs::write(&config, adapter_config(&link, &iio, bitrate_bps)).context("writing hil/odrive.toml")?;
+        std::fs::write(&config, adapter_config(&link, &iio, &dev, bitrate_bps)).context("writing hil/odrive.toml")?;
         Ok(Self { child, dir, config, trajectory })
     }
 
@@ -105,15 +109,17 @@ impl Hil {
 }
 
 /// The adapter's configuration for the simulator's rig (its defaults:
-/// firmware 0.6, right node 0, left node 1, directions +1 and −1).
-fn adapter_config(link: &Path, iio: &Path, bitrate_bps: u32) -> String {
+/// firmware 0.6, right node 0, left node 1, directions +1 and −1), the IMU
+/// read through IIO's buffer, as a robot at kilohertz rates would.
+fn adapter_config(link: &Path, iio: &Path, dev: &Path, bitrate_bps: u32) -> String {
     format!(
         "# Written by `balbot run --hil odrive` for balbot-odrive-sim.\n\
          [bus]\ntransport = \"slcan\"\ndevice = \"{}\"\nbitrate_bps = {bitrate_bps}\n\n\
          [odrive]\nfirmware = \"0.6\"\ntorque_constant_nm_per_a = 0.083\nrequest_iq = true\n\
          right = {{ node_id = 0, direction = 1 }}\nleft = {{ node_id = 1, direction = -1 }}\n\n\
-         [imu]\ndevice = \"{SIM_IMU}\"\nroot = \"{}\"\n",
+         [imu]\ndevice = \"{SIM_IMU}\"\nroot = \"{}\"\n\n[imu.buffer]\ndev_root = \"{}\"\n",
         link.display(),
-        iio.display()
+        iio.display(),
+        dev.display()
     )
 }

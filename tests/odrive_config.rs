@@ -1,7 +1,9 @@
 //! `balbot-odrive` refuses bad input before it opens the bus or any
 //! shared memory, naming what was wrong, with exit status 2: a serial
 //! device that is not there, a bitrate slcan cannot set, axes on one node,
-//! a missing torque constant, an IMU that is not there.
+//! a missing torque constant, a misspelt key of the IMU's buffer (an IMU
+//! that is not there, or whose buffer is silent, is refused by name too:
+//! `balbot-odrive`'s unit tests, `adapters/odrive/src/iio_buffer.rs`).
 
 mod common;
 
@@ -52,6 +54,11 @@ fn bad_adapter_input_is_named_with_exit_2_before_any_drive_is_armed() {
             "no torque constant",
             good.replace("torque_constant_nm_per_a = 0.083\n", ""),
             vec!["torque_constant_nm_per_a".into()],
+        ),
+        (
+            "a misspelt key of the IMU's buffer",
+            format!("{good}\n[imu.buffer]\nlengh = 16\n"),
+            vec!["lengh".into(), "imu.buffer".into()],
         ),
     ];
     for (what, text, named) in cases {

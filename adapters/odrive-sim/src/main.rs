@@ -35,6 +35,10 @@ struct Args {
     /// The directory of the fake IIO tree.
     #[arg(long)]
     iio_root: PathBuf,
+    /// Serve IIO's buffered interface too, its character device a FIFO in
+    /// this directory (the adapter's `[imu.buffer] dev_root`).
+    #[arg(long)]
+    iio_dev: Option<PathBuf>,
     #[arg(long, default_value_t = 1_000_000)]
     bitrate: u32,
     #[arg(long, default_value = "0.6")]
@@ -94,8 +98,11 @@ fn run(args: Args) -> Result<()> {
     let pty = Pty::open().context("opening a pseudo-terminal")?;
     let _ = std::fs::remove_file(&args.link);
     std::os::unix::fs::symlink(&pty.path, &args.link).with_context(|| format!("--link {}", args.link.display()))?;
-    let imu =
+    let mut imu =
         FakeIio::create(&args.iio_root, IMU_NAME).with_context(|| format!("--iio-root {}", args.iio_root.display()))?;
+    if let Some(dev) = &args.iio_dev {
+        imu = imu.with_buffer(dev).with_context(|| format!("--iio-dev {}", dev.display()))?;
+    }
     let robot = scenario.robot;
     let peak = robot.drive.and_then(|d| d.max_torque_nm).unwrap_or(10.0);
     let cfg = RigConfig {

@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// messages (1 ms at the fastest) are polled at least this often [ns].
 const MAX_SLEEP_NS: u64 = 100_000;
 
+/// The IMU's sampling period while the physics is held (before arming) [ns].
+const IMU_PERIOD_NS: u64 = 1_000_000;
+
 /// What the dongle side counted.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ServeStats {
@@ -172,6 +175,7 @@ pub fn serve(
 ) -> std::io::Result<Served> {
     set_nonblocking(dongle.fd)?;
     let mut pending: Vec<Fault> = faults.to_vec();
+    let mut last_imu_ns = 0;
     while !stop.load(Ordering::Relaxed) {
         if let Some(i) = pending.iter().position(|f| rig.t_s() >= f.at_s && rig.t_s() > 0.0) {
             let fault = pending.remove(i);
@@ -198,6 +202,11 @@ pub fn serve(
         tell_new_errors(rig);
         if stepped {
             dongle.stats.physics_steps += 1;
+        }
+        // The IMU samples on its own clock, the robot on its stand or not.
+        let now = monotonic_ns();
+        if stepped || now >= last_imu_ns + IMU_PERIOD_NS {
+            last_imu_ns = now;
             imu.write(&rig.imu())?;
         }
         let wake = rig.next_event_ns().min(monotonic_ns() + MAX_SLEEP_NS);

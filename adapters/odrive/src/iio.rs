@@ -36,6 +36,10 @@ pub enum ImuError {
     NotNumber { file: FileName, text: Snippet },
     #[error("IIO: axis `{0}`: use x, y or z, with an optional leading '-'")]
     Axis(String),
+    #[error("IIO {file}: {reason}")]
+    Scan { file: String, reason: String },
+    #[error("IIO {device}: no scan for {ms} ms (the IMU or its trigger stopped)")]
+    Stale { device: FileName, ms: u64 },
 }
 
 /// A file's name, shared by a channel and its errors: a read that fails
@@ -82,6 +86,21 @@ pub trait ImuSource {
     fn read(&mut self) -> Result<ImuSample, ImuError>;
 }
 
+impl ImuSource for Box<dyn ImuSource + Send> {
+    fn read(&mut self) -> Result<ImuSample, ImuError> {
+        (**self).read()
+    }
+}
+
+/// The IMU `[imu]` names: through its buffer when `[imu.buffer]` is given,
+/// else through sysfs.
+pub fn open_imu(cfg: &IioConfig) -> Result<Box<dyn ImuSource + Send>, ImuError> {
+    Ok(match &cfg.buffer {
+        Some(buffer) => Box::new(crate::iio_buffer::IioBufferImu::open(cfg, buffer)?),
+        None => Box::new(IioImu::open(cfg)?),
+    })
+}
+
 /// Which IIO axis is which body axis, with its sign (`"x"`, `"-y"`, ...).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -108,6 +127,9 @@ pub struct IioConfig {
     pub root: PathBuf,
     #[serde(default)]
     pub axes: AxisMap,
+    /// Read scans from the buffer's character device instead of sysfs.
+    #[serde(default)]
+    pub buffer: Option<crate::iio_buffer::BufferConfig>,
 }
 
 fn default_root() -> PathBuf {
@@ -156,7 +178,7 @@ fn open(path: &Path) -> Result<File, ImuError> {
 }
 
 /// The device directory whose `name` is `name`.
-fn find_device(root: &Path, name: &str) -> Result<PathBuf, ImuError> {
+pub(crate) fn find_device(root: &Path, name: &str) -> Result<PathBuf, ImuError> {
     let io = |e: std::io::Error| ImuError::Io { file: name_of(root), cause: e.into() };
     let mut found = Vec::new();
     for entry in std::fs::read_dir(root).map_err(io)? {
@@ -171,7 +193,7 @@ fn find_device(root: &Path, name: &str) -> Result<PathBuf, ImuError> {
 }
 
 /// `"-y"` → ('y', −1).
-fn parse_axis(axis: &str) -> Result<(char, f64), ImuError> {
+pub(crate) fn parse_axis(axis: &str) -> Result<(char, f64), ImuError> {
     let (sign, letter) = match axis.strip_prefix('-') {
         Some(rest) => (-1.0, rest),
         None => (1.0, axis.strip_prefix('+').unwrap_or(axis)),
@@ -183,7 +205,7 @@ fn parse_axis(axis: &str) -> Result<(char, f64), ImuError> {
 }
 
 /// A calibration value: per axis if the driver has it, else shared, else `default`.
-fn calibration(dir: &Path, kind: &str, axis: char, what: &str, default: f64) -> Result<f64, ImuError> {
+pub(crate) fn calibration_of(dir: &Path, kind: &str, axis: char, what: &str, default: f64) -> Result<f64, ImuError> {
     for file in [format!("in_{kind}_{axis}_{what}"), format!("in_{kind}_{what}")] {
         let path = dir.join(&file);
         if path.exists() {
@@ -199,8 +221,8 @@ fn channel(dir: &Path, kind: &str, axis: &str) -> Result<Channel, ImuError> {
     Ok(Channel {
         raw: open(&path)?,
         file: name_of(&path),
-        scale: calibration(dir, kind, letter, "scale", 1.0)?,
-        offset: calibration(dir, kind, letter, "offset", 0.0)?,
+        scale: calibration_of(dir, kind, letter, "scale", 1.0)?,
+        offset: calibration_of(dir, kind, letter, "offset", 0.0)?,
         sign,
     })
 }
@@ -244,6 +266,7 @@ mod tests {
             device: "bmi088".into(),
             root: dir.path().into(),
             axes: AxisMap { pitch_gyro: "-y".into(), ..AxisMap::default() },
+            buffer: None,
         };
         let mut imu = IioImu::open(&cfg).unwrap();
         let s = imu.read().unwrap();

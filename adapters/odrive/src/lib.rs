@@ -17,6 +17,7 @@ pub mod config;
 pub mod fault;
 pub mod frame;
 pub mod iio;
+pub mod iio_buffer;
 pub mod iio_fake;
 pub mod os_error;
 pub mod sim_axis;

@@ -11,7 +11,7 @@ use balbot_hardware::cli::PlantArgs;
 use balbot_hardware::{app, LogRecorder};
 use balbot_odrive::backend::OdriveBackend;
 use balbot_odrive::config::{AdapterConfig, TransportKind};
-use balbot_odrive::iio::IioImu;
+use balbot_odrive::iio::open_imu;
 use balbot_odrive::transport::{CanTransport, SlcanSerial, SocketCan};
 use clap::Parser;
 use std::path::PathBuf;
@@ -45,7 +45,7 @@ fn run(args: Args) -> Result<()> {
             TransportKind::Slcan => Box::new(SlcanSerial::open(&cfg.serial_device(), cfg.bus.bitrate_bps)?),
             TransportKind::Socketcan => Box::new(SocketCan::open(&cfg.bus.device)?),
         };
-        let imu = IioImu::open(&cfg.imu).with_context(|| format!("{}: [imu]", args.config.display()))?;
+        let imu = open_imu(&cfg.imu).with_context(|| format!("{}: [imu]", args.config.display()))?;
         Ok(OdriveBackend::new(cfg.clone(), scenario.robot, bus, imu))
     })
 }
