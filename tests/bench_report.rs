@@ -119,8 +119,15 @@ fn quick_bench_report_is_complete() {
         assert!(c.bus.load() > 0.0 && c.bus.load() <= 1.0 + 1e-9, "{c:?}");
     }
     for rate in balbot_bench::bus::RATES_HZ {
-        let at = |bps| bus.cells.iter().find(|c| c.rate_hz == rate && c.bitrate_bps == bps).unwrap();
-        assert!(at(500_000).bus.load() > at(1_000_000).bus.load(), "half the bitrate, more of the bus: {rate} Hz");
+        let at = |bps| bus.cells.iter().find(|c| c.rate_hz == rate && c.bitrate_bps == bps).unwrap().bus.load();
+        let (fast, slow) = (at(1_000_000), at(500_000));
+        // Half the bitrate, twice the time per frame: about twice the load
+        // where 1 Mbit/s has room, a bus all but full where it has not.
+        if fast < 0.6 {
+            assert!(slow > 1.5 * fast, "{rate} Hz: {slow:.3} at 500 kbit/s vs {fast:.3} at 1 Mbit/s");
+        } else {
+            assert!(slow > 0.9, "{rate} Hz: {slow:.3} at 500 kbit/s vs {fast:.3} at 1 Mbit/s");
+        }
     }
     assert!(report.contains("## The CAN bus budget"), "report lacks the bus budget");
 }
