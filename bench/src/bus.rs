@@ -107,7 +107,7 @@ pub fn render(b: &BusBudget) -> String {
     let mut s = String::from("\n## The CAN bus budget (ODrive over slcan, hardware in the loop)\n\n");
     let _ = writeln!(
         s,
-        "`balbot run {SCENARIO} --hil odrive --rate R --bitrate B`, {:.0} s per cell: the adapter drives two \
+        "`balbot run {SCENARIO} --hil odrive --rate R --bitrate B`, {} s per cell: the adapter drives two \
          simulated ODrives over slcan; each frame takes its bits' time on the simulated bus \
          (stuffing and CRC exact), frames queue while it is busy. Frames per tick and load are the bus's \
          (the host's first frame to the end); on time and round trip are the adapter's.\n",
