@@ -144,11 +144,17 @@ fn restart_of(
     before: Option<(&StateSample, &TorqueCommand)>,
 ) -> Restart {
     let Some(prev) = before else { return Restart::Nothing };
-    let reinitialised = answer.filter(|t| t.flags & torque_flags::REINITIALISED != 0);
-    let Some(answer) = reinitialised.filter(|_| !state.has(state_flags::SAFE_MODE)) else { return Restart::Nothing };
-    let new_plant = state.seq <= prev.0.seq;
+    let Some(answer) = answer.filter(|t| t.flags & torque_flags::REINITIALISED != 0) else { return Restart::Nothing };
+    // A new plant (its seq starts again) resets everything, SAFE_MODE or not.
+    if state.seq <= prev.0.seq {
+        return Restart::Everything;
+    }
+    // A SAFE_MODE state restarts the law by itself (and is replayed as it is).
+    if state.has(state_flags::SAFE_MODE) {
+        return Restart::Nothing;
+    }
     let gap_ns = answer.receive_time_ns.saturating_sub(prev.1.receive_time_ns);
-    if new_plant || gap_ns > balbot_controller::tick::GOAL_MEMORY_NS {
+    if gap_ns > balbot_controller::tick::GOAL_MEMORY_NS {
         Restart::Everything
     } else {
         Restart::Law

@@ -11,6 +11,15 @@ mod common;
 
 use std::process::Command;
 
+/// One run at a time: each is four processes (the simulator polls its
+/// pty), and on two cores two runs side by side stall each other toward
+/// the drives' 50 ms timeouts.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn scenario(dir: &std::path::Path) -> std::path::PathBuf {
     let base = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/model/scenarios/hold-position-real.toml"))
         .unwrap();
@@ -46,6 +55,7 @@ fn hil_run(scenario: &str, extra: &[&str], tag: &str, out: &std::path::Path) -> 
 
 #[test]
 fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
+    let _serial = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let file = scenario(dir.path());
     for rate in ["1000", "500"] {
@@ -77,6 +87,7 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
 /// so the run ends as a configuration error, naming the drive.
 #[test]
 fn a_killed_adapter_is_stopped_by_the_drives_own_watchdog_and_not_rearmed() {
+    let _serial = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let inst = common::unique_instance("hilkill");
@@ -123,6 +134,7 @@ fn a_killed_adapter_is_stopped_by_the_drives_own_watchdog_and_not_rearmed() {
 /// wheels get no torque (the adapter commands zero, or the drive is down).
 #[test]
 fn injected_drive_faults_are_named_and_stop_the_wheels() {
+    let _serial = one_at_a_time();
     let cases = [
         ("axis-error@1.5", "ODrive node 0 reports axis error 0x200"),
         ("cut@1.5", "no encoder estimates from ODrive node 1"),
@@ -148,6 +160,7 @@ fn injected_drive_faults_are_named_and_stop_the_wheels() {
 /// the adapter faults the drives, saying why and what to change.
 #[test]
 fn a_saturated_bus_is_a_fault_that_names_its_remedy() {
+    let _serial = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let o =
@@ -171,6 +184,7 @@ const DRIVE_SCRIPT: &str =
 /// forward, and once they stop it holds again within 5 cm of where it
 /// stopped. The verdict is the simulated robot's true trajectory.
 fn holds_a_minute_and_obeys_balbot_drive(rate: &str) {
+    let _serial = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let script = dir.path().join("drive.toml");
     std::fs::write(&script, DRIVE_SCRIPT).unwrap();

@@ -146,8 +146,9 @@ pub fn render(b: &BusBudget) -> String {
     let _ = writeln!(
         s,
         "\nA frame on the bus is queued → its last bit delivered. Past a full bus the lowest identifiers win every \
-         arbitration (heartbeats, then node 0's messages): the highest wait without end, which is the longest \
-         wait a saturated cell shows; the loop's own round trip (iceoryx2) does not see it."
+         arbitration (heartbeats, then node 0's messages) and the highest wait without end; the longest wait \
+         shown is of a frame that got on the bus at last, a lower bound. The loop's own round trip (iceoryx2) \
+         does not see it."
     );
     s
 }

@@ -126,11 +126,15 @@ impl ControllerEvent {
             }
             ControllerEvent::PeerRefused(r) => Some(format!(
                 "a peer of wire version {} was refused by the `{}` service ({}); this controller speaks wire \
-                 version {}: start a plant built against the same balbot version",
+                 version {}: {}",
                 r.wire_version,
                 r.service.name(),
                 r.reason.describe(),
-                balbot_wire::WIRE_VERSION
+                balbot_wire::WIRE_VERSION,
+                match r.reason {
+                    balbot_wire::refusal::RefusalReason::Types => "start a plant built against the same balbot version",
+                    _ => "one of the two was built with other service settings, or the service is not balbot's",
+                }
             )),
         }
     }

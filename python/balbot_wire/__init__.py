@@ -299,7 +299,7 @@ REFUSED_MAX_LISTENERS = 4
 REFUSED_MAX_NODES = 24
 #: Why a peer was refused (the event id's low two bits).
 REFUSED_TYPES, REFUSED_ATTRIBUTES, REFUSED_PUBLISHERS = 0, 1, 2
-_REFUSED_SERVICES = {"state": 0, "torque": 1, "command": 2, "stats": 3}
+_REFUSED_SERVICES = {"state": 0, "torque": 1, "command": 2}  # and "stats/…": 3
 
 
 def refusal_event_id(wire_version: int, service_name: str, reason: int):
@@ -308,7 +308,8 @@ def refusal_event_id(wire_version: int, service_name: str, reason: int):
     parts = service_name.split("/", 2)
     if len(parts) < 3:
         return None
-    service = _REFUSED_SERVICES.get(parts[2].split("/")[0])
+    tail = parts[2]
+    service = 3 if tail.startswith("stats/") else _REFUSED_SERVICES.get(tail)
     if service is None:
         return None
     return min(wire_version, 255) << 4 | service << 2 | reason

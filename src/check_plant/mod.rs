@@ -25,6 +25,8 @@ const START_LIMIT: Duration = Duration::from_secs(15);
 /// Ticks of each plateau of chosen torques, and of over-limit commands.
 const PLATEAU_TICKS: u64 = 40;
 const OVER_LIMIT_TICKS: u64 = 5;
+/// The most ticks over-limit commands are sent for.
+const OVER_LIMIT_CAP: u64 = 10 * OVER_LIMIT_TICKS;
 /// Plateau torque as a share of the peak: small enough to keep the robot up.
 const PLATEAU_SHARE: f64 = 0.05;
 /// An over-limit command [N·m]: beyond any drive a balancing robot has.
@@ -174,14 +176,17 @@ fn chosen_torques(peak: f64, standin: &mut StandIn, plant: &mut PlantProcess, ch
         }
     };
     let from = standin.seen.len();
+    // ... but for at most OVER_LIMIT_CAP ticks: a drive on its stand is
+    // not sent over-limit torque for long.
+    let cap = huge_from + OVER_LIMIT_CAP;
     let mut reported = 0;
     standin.serve(plant, Duration::from_secs(5), &Answer::Chosen(&choose), |s| {
         reported += u64::from(
             s.applied_seq != NO_COMMAND && s.applied_seq >= huge_from && !s.has(state_flags::DEADLINE_MISSED),
         );
-        reported >= OVER_LIMIT_TICKS
+        reported >= OVER_LIMIT_TICKS || s.seq + 1 >= cap
     })?;
-    let end = standin.seen.last().map_or(huge_from, |s| s.sample.seq + 1).max(huge_from);
+    let end = standin.seen.last().map_or(huge_from, |s| s.sample.seq + 1).clamp(huge_from, cap);
     // The answers to the last chosen states are applied at the next ticks.
     standin.serve(plant, Duration::from_millis(20), &Answer::Law, |_| false)?;
     let phase = &standin.seen[from..];

@@ -13,9 +13,9 @@
 //! This event is the one part of the contract that must never change with
 //! the wire version: its name, its settings ([`EVENT_ID_MAX`],
 //! [`MAX_NOTIFIERS`], ...) and the [`Refusal`] encoding are fixed, so a peer
-//! of any version from wire 3 on can reach a controller of any other. A
-//! program that does not use balbot's wire (or the Python kit) is refused
-//! without saying so.
+//! of any later version can reach a controller of any other. Peers built
+//! before it (wire 3 included), and programs that do not use balbot's wire
+//! or the Python kit, are refused without saying so.
 
 use iceoryx2::node::Node;
 use iceoryx2::port::listener::Listener;

@@ -133,7 +133,7 @@ fn run(args: Args) -> Result<()> {
         run_detached(&mut rig, &imu, &stop)?;
     }
     let stats = dongle.stats;
-    let mut summary = BusSummary::of(args.bitrate, &stats, &rig.bus().counts, monotonic_ns());
+    let mut summary = BusSummary::of(args.bitrate, &stats);
     summary.robot = RobotSummary::of(&rig.rows, stats.physics_steps, rig.max_abs_alpha_rad);
     balbot_runtime::tell!(
         "balbot-odrive-sim: {} frames from the host, {} to it, {} refused; {} physics steps; bus busy {:.1} ms \

@@ -28,11 +28,13 @@ pub struct ServeStats {
     /// Lines that were not slcan, and frames sent while the channel was closed.
     pub refused: u64,
     pub physics_steps: u64,
-    /// When the host's first frame arrived, and what had been carried by then.
+    /// When the host's first frame arrived, and what had been carried by
+    /// then; when its last did, and what had been carried with it.
     pub first_from_host: Option<HostStart>,
+    pub last_from_host: Option<HostStart>,
 }
 
-/// The moment the host started driving the bus.
+/// A moment of the host's traffic: the bus's counts then.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HostStart {
     /// CLOCK_MONOTONIC [ns].
@@ -40,6 +42,12 @@ pub struct HostStart {
     /// The bus's counts, and the frames sent to the host, before it.
     pub bus: BusCounts,
     pub frames_to_host: u64,
+}
+
+impl HostStart {
+    fn of(at_ns: u64, rig: &Rig, dongle: &Dongle) -> Self {
+        Self { at_ns, bus: rig.bus().counts, frames_to_host: dongle.stats.frames_to_host }
+    }
 }
 
 /// The dongle's end of the pty.
@@ -187,16 +195,13 @@ pub fn serve(
             }
         }
         let now = monotonic_ns();
-        if dongle.stats.first_from_host.is_none() && dongle.stats.frames_from_host == 0 {
-            // Taken before every read until the first frame: the bus's
-            // counts then are what the host's traffic is measured from.
-            let before = HostStart { at_ns: now, bus: rig.bus().counts, frames_to_host: dongle.stats.frames_to_host };
-            dongle.from_host(|f| rig.host_frame(f, now));
-            if dongle.stats.frames_from_host > 0 {
-                dongle.stats.first_from_host = Some(before);
-            }
-        } else {
-            dongle.from_host(|f| rig.host_frame(f, now));
+        // The host's traffic is measured from the bus's counts just before
+        // its first frame to those just after its last.
+        let (frames_before, before) = (dongle.stats.frames_from_host, HostStart::of(now, rig, dongle));
+        dongle.from_host(|f| rig.host_frame(f, now));
+        if dongle.stats.frames_from_host > frames_before {
+            dongle.stats.first_from_host.get_or_insert(before);
+            dongle.stats.last_from_host = Some(HostStart::of(now, rig, dongle));
         }
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
         tell_new_errors(rig);

@@ -1,10 +1,10 @@
 //! What the simulated bus carried over a run (`--summary FILE`, TOML): the
 //! figures `balbot bench`'s bus budget reads. Every count is over the time
-//! the host drove the bus (its first frame to the end): the drives' frames
-//! before it (heartbeats while the adapter starts) are not its load.
+//! the host drove the bus (its first frame to its last): the drives' frames
+//! before and after (heartbeats while the adapter starts and after it
+//! went) are not its load.
 
 use crate::serve::ServeStats;
-use balbot_odrive::sim_bus::BusCounts;
 use serde::{Deserialize, Serialize};
 
 /// Where `balbot run --hil odrive` has it written, under the run's `hil/`.
@@ -33,7 +33,7 @@ pub struct BusSummary {
     /// at the drive to delivered at the dongle [ns].
     pub drive_delivery_mean_ns: u64,
     pub drive_delivery_max_ns: u64,
-    /// From the host's first frame to the end [ns].
+    /// From the host's first frame to its last [ns].
     pub window_ns: u64,
     /// The simulated robot: physics steps it ran (0: the drives were never
     /// armed), its largest |α| [rad] and how far it got from where it
@@ -61,16 +61,16 @@ impl RobotSummary {
 
 impl BusSummary {
     /// The host's traffic: what the dongle counted and the bus carried from
-    /// the host's first frame to `now_ns` (all zero when it sent none).
-    pub fn of(bitrate_bps: u32, dongle: &ServeStats, bus: &BusCounts, now_ns: u64) -> Self {
-        let Some(start) = dongle.first_from_host else {
+    /// the host's first frame to its last (all zero when it sent none).
+    pub fn of(bitrate_bps: u32, dongle: &ServeStats) -> Self {
+        let (Some(first), Some(last)) = (dongle.first_from_host, dongle.last_from_host) else {
             return Self { bitrate_bps, ..Self::default() };
         };
-        let c = bus.since(&start.bus);
+        let c = last.bus.since(&first.bus);
         Self {
             bitrate_bps,
             frames_from_host: dongle.frames_from_host,
-            frames_to_host: dongle.frames_to_host - start.frames_to_host,
+            frames_to_host: last.frames_to_host - first.frames_to_host,
             refused: dongle.refused,
             dropped: c.dropped,
             carried: c.carried,
@@ -80,7 +80,7 @@ impl BusSummary {
             host_delivery_max_ns: c.delivery[0].max_ns,
             drive_delivery_mean_ns: c.delivery[1].mean_ns(),
             drive_delivery_max_ns: c.delivery[1].max_ns,
-            window_ns: now_ns.saturating_sub(start.at_ns),
+            window_ns: last.at_ns.saturating_sub(first.at_ns),
             robot: RobotSummary::default(),
         }
     }

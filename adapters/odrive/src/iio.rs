@@ -7,6 +7,7 @@
 //! configurable, so a test or the simulator serves a tree it writes itself.
 //! Files are opened once; a read is three `pread`s into a stack buffer.
 
+pub use crate::snippet::Snippet;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::os::unix::fs::FileExt;
@@ -45,41 +46,6 @@ pub enum ImuError {
 /// A file's name, shared by a channel and its errors: a read that fails
 /// mid-run names it without allocating.
 pub type FileName = std::sync::Arc<str>;
-
-/// The start of a file's text, kept inline for the same reason.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub struct Snippet {
-    bytes: [u8; 32],
-    len: u8,
-}
-
-impl Snippet {
-    fn of(text: &str) -> Self {
-        let mut end = text.len().min(32);
-        while !text.is_char_boundary(end) {
-            end -= 1;
-        }
-        let mut bytes = [0u8; 32];
-        bytes[..end].copy_from_slice(&text.as_bytes()[..end]);
-        Self { bytes, len: end as u8 }
-    }
-
-    fn as_str(&self) -> &str {
-        std::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("")
-    }
-}
-
-impl std::fmt::Display for Snippet {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl std::fmt::Debug for Snippet {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:?}", self.as_str())
-    }
-}
 
 /// An IMU the adapter reads once per tick.
 pub trait ImuSource {

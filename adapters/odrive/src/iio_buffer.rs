@@ -133,16 +133,19 @@ pub struct ScanLayout {
 
 impl ScanLayout {
     /// The kernel's rule: in `_index` order, each channel aligned to its
-    /// storage size, the scan padded to the largest alignment.
+    /// size (storage × repeat), the scan padded to the largest.
     pub fn of(mut channels: Vec<ScanChannel>) -> Self {
         channels.sort_by_key(|c| c.index);
         let (mut at, mut largest) = (0usize, 1usize);
         let mut placed = Vec::new();
         for c in channels {
-            let size = c.kind.bytes();
+            // A repeated channel (X4: a quaternion) is one element of
+            // storage × repeat bytes, aligned as such (the kernel's
+            // `iio_compute_scan_bytes`).
+            let size = c.kind.bytes() * c.kind.repeat as usize;
             at = at.div_ceil(size) * size;
             placed.push((c.name, at, c.kind));
-            at += size * c.kind.repeat as usize;
+            at += size;
             largest = largest.max(size);
         }
         Self { channels: placed, size: at.div_ceil(largest) * largest }
@@ -405,6 +408,9 @@ mod tests {
         let at: Vec<(&str, usize)> = layout.channels.iter().map(|c| (c.0.as_str(), c.1)).collect();
         assert_eq!(at, [("in_accel_x", 0), ("in_accel_y", 2), ("in_accel_z", 4), ("in_temp", 6), ("in_timestamp", 8)]);
         assert_eq!(layout.size, 16);
+        // A quaternion (4 × s16 = 8 bytes) after one s16: aligned to 8.
+        let quat = ScanLayout::of(vec![ch("a", 0, "le:s16/16>>0"), ch("q", 1, "le:s16/16X4>>0")]);
+        assert_eq!((quat.channels[1].1, quat.size), (8, 16));
         // Without the timestamp: 7 bytes, padded to 8 (the s16's alignment).
         let short = ScanLayout::of(vec![
             ch("a", 0, "le:s16/16>>0"),
@@ -462,6 +468,8 @@ mod tests {
         assert!(later.accel_up_m_s2 > first.accel_up_m_s2 + 0.005, "the newest scan: {first:?} then {later:?}");
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         writer.join().unwrap();
+        // The writer's last scans, taken: from here on none comes.
+        let _ = imu.read();
         std::thread::sleep(std::time::Duration::from_nanos(STALE_SCAN_NS + 10_000_000));
         let stale = imu.read().unwrap_err().to_string();
         assert!(stale.contains("no scan for") && stale.contains("iio:device0"), "{stale}");

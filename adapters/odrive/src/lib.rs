@@ -23,4 +23,5 @@ pub mod os_error;
 pub mod sim_axis;
 pub mod sim_bus;
 pub mod slcan;
+pub mod snippet;
 pub mod transport;

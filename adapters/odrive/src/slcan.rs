@@ -77,7 +77,7 @@ pub enum SlcanError {
     #[error("slcan: a line longer than {MAX_LINE} bytes (not an slcan device?)")]
     TooLong,
     #[error("slcan: `{0}` is not a valid frame")]
-    BadFrame(String),
+    BadFrame(crate::snippet::Snippet),
     #[error("slcan: extended (29-bit) frames are not used by CANSimple")]
     Extended,
 }
@@ -93,7 +93,7 @@ fn hex(b: u8) -> Option<u8> {
 
 /// Parse one line without its `\r`.
 pub fn parse_line(line: &[u8]) -> Result<Line, SlcanError> {
-    let bad = || SlcanError::BadFrame(String::from_utf8_lossy(line).into_owned());
+    let bad = || SlcanError::BadFrame(crate::snippet::Snippet::of_bytes(line));
     match line.first() {
         None | Some(b'z' | b'Z') => Ok(Line::Ok),
         Some(b't' | b'r') => {
@@ -223,7 +223,7 @@ mod tests {
     #[test]
     fn garbage_is_an_error_that_names_it_and_the_stream_goes_on() {
         let got = lines(b"t02G1AA\rt0219\rT123456781AA\rt021\r");
-        assert!(matches!(&got[0], Err(SlcanError::BadFrame(s)) if s == "t02G1AA"));
+        assert!(matches!(&got[0], Err(SlcanError::BadFrame(s)) if s.as_str() == "t02G1AA"));
         assert!(matches!(&got[1], Err(SlcanError::BadFrame(_))), "length 9");
         assert_eq!(got[2], Err(SlcanError::Extended));
         assert!(got[3].is_err(), "a frame too short");
