@@ -31,6 +31,25 @@
 #define BALBOT_WIRE_ATTRIBUTE_KEY "balbot.wire"
 #define BALBOT_WIRE_ATTRIBUTE_VALUE "1"
 
+/* A peer a sample service refuses (another payload type or attribute, or
+ * another publisher limit) notifies the event "balbot/<instance>/refused"
+ * before it exits, with event id
+ *   wire_version << 4 | service << 2 | reason
+ * (docs/wire.md, Versions). Its settings never change with the version:
+ * event_id_max_value, max_notifiers, max_listeners, max_nodes below; the
+ * notifier created/dropped/dead events disabled. */
+#define BALBOT_REFUSED_EVENT_ID_MAX 0xfffu
+#define BALBOT_REFUSED_MAX_NOTIFIERS 16u
+#define BALBOT_REFUSED_MAX_LISTENERS 4u
+#define BALBOT_REFUSED_MAX_NODES 24u
+#define BALBOT_REFUSED_STATE 0u          /* service */
+#define BALBOT_REFUSED_TORQUE 1u
+#define BALBOT_REFUSED_COMMAND 2u
+#define BALBOT_REFUSED_STATS 3u
+#define BALBOT_REFUSED_TYPES 0u          /* reason: another payload type */
+#define BALBOT_REFUSED_ATTRIBUTES 1u     /* another wire attribute */
+#define BALBOT_REFUSED_PUBLISHERS 2u     /* another publisher limit */
+
 /* balbot_state_sample.applied_seq before any command, and in safe mode. */
 #define BALBOT_NO_COMMAND UINT64_MAX
 /* A time stamp this far past the receiver's clock is from the future [ns]. */

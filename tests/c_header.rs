@@ -4,6 +4,7 @@
 //! name and every constant, and each must equal Rust's. The comparison is shown to catch a changed field width
 //! that keeps every offset (a `float alpha_dot`, padded) by its own negative case.
 
+use balbot_wire::refusal;
 use balbot_wire::services::{WIRE_ATTRIBUTE_KEY, WIRE_ATTRIBUTE_VALUE};
 use balbot_wire::{
     command_flags, drive_status, motion_mode, state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand,
@@ -102,6 +103,17 @@ fn rust_constants() -> Vec<(&'static str, u64)> {
         ("BALBOT_MOTION_VELOCITY", motion_mode::VELOCITY.into()),
         ("BALBOT_MOTION_POSE", motion_mode::POSE.into()),
         ("BALBOT_COMMAND_DEFINED", command_flags::DEFINED.into()),
+        ("BALBOT_REFUSED_EVENT_ID_MAX", refusal::EVENT_ID_MAX as u64),
+        ("BALBOT_REFUSED_MAX_NOTIFIERS", refusal::MAX_NOTIFIERS as u64),
+        ("BALBOT_REFUSED_MAX_LISTENERS", refusal::MAX_LISTENERS as u64),
+        ("BALBOT_REFUSED_MAX_NODES", refusal::MAX_NODES as u64),
+        ("BALBOT_REFUSED_STATE", refusal::RefusedService::State as u64),
+        ("BALBOT_REFUSED_TORQUE", refusal::RefusedService::Torque as u64),
+        ("BALBOT_REFUSED_COMMAND", refusal::RefusedService::Command as u64),
+        ("BALBOT_REFUSED_STATS", refusal::RefusedService::Stats as u64),
+        ("BALBOT_REFUSED_TYPES", refusal::RefusalReason::Types as u64),
+        ("BALBOT_REFUSED_ATTRIBUTES", refusal::RefusalReason::Attributes as u64),
+        ("BALBOT_REFUSED_PUBLISHERS", refusal::RefusalReason::Publishers as u64),
     ]
 }
 
