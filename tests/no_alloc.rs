@@ -24,11 +24,10 @@ use balbot_hardware::{Applied, Backend, BackendError};
 use balbot_model::{ApplyMode, RobotState, Scenario};
 use balbot_plant::{SimBackend, Simulator};
 use balbot_records::CsvRecorder;
+use balbot_runtime::alloc_audit::{audit, Counting};
 use balbot_runtime::WaitMode;
 use balbot_wire::services::ServiceNames;
 use nalgebra::Vector2;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::sync::Arc;
@@ -37,49 +36,8 @@ use std::time::Duration;
 /// Ticks (or served states) after which a loop thread's allocations count.
 const WARM_UP: u64 = 100;
 
-thread_local! {
-    static AUDITED: Cell<bool> = const { Cell::new(false) };
-    static OWN: Cell<u64> = const { Cell::new(0) };
-    static UPSTREAM: Cell<u64> = const { Cell::new(0) };
-}
-
-struct Counting;
-
-fn count() {
-    // try_with: the allocator also runs while thread-locals are torn down.
-    if AUDITED.try_with(Cell::get).unwrap_or(false) {
-        let counter = if balbot_runtime::alloc_audit::in_upstream() { &UPSTREAM } else { &OWN };
-        let _ = counter.try_with(|c| c.set(c.get() + 1));
-    }
-}
-
-// SAFETY: every call is passed on unchanged to the system allocator, which
-// upholds GlobalAlloc's contract; counting touches only thread-locals.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: the caller's layout, as GlobalAlloc::alloc requires.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: ptr came from System.alloc/realloc with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: ptr came from System with this layout; new_size as the caller gives it.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// Start counting on this thread; returns the counters so far.
-fn audit(on: bool) -> (u64, u64) {
-    AUDITED.with(|a| a.set(on));
-    (OWN.with(Cell::get), UPSTREAM.with(Cell::get))
-}
 
 /// The simulator, with the audit switched on at tick `WARM_UP` (on the
 /// plant's loop thread, which calls `read`) and a stall at `stall_at`.

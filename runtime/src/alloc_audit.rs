@@ -6,6 +6,9 @@
 //! allocated and freed per sample) from its per-thread cache, lock-free.
 //!
 //! The marker is a thread-local counter: a few instructions, no allocation.
+//! [`Counting`] is the allocator the no-allocation tests install, counting
+//! a thread's own allocations and those inside [`upstream`] apart (a test
+//! may mark its stand-in hardware's work so too).
 
 use std::cell::Cell;
 
@@ -26,4 +29,50 @@ pub fn upstream<R>(f: impl FnOnce() -> R) -> R {
 #[inline]
 pub fn in_upstream() -> bool {
     DEPTH.try_with(|d| d.get() > 0).unwrap_or(false)
+}
+
+thread_local! {
+    static AUDITED: Cell<bool> = const { Cell::new(false) };
+    static OWN: Cell<u64> = const { Cell::new(0) };
+    static UPSTREAM: Cell<u64> = const { Cell::new(0) };
+}
+
+/// A counting global allocator for the no-allocation tests
+/// (`#[global_allocator] static A: Counting = Counting;`): on a thread that
+/// switched [`audit`] on, it counts every allocation, those inside
+/// [`upstream`] apart. Everything is passed on to the system allocator.
+pub struct Counting;
+
+fn count() {
+    // try_with: the allocator also runs while thread-locals are torn down.
+    if AUDITED.try_with(Cell::get).unwrap_or(false) {
+        let counter = if in_upstream() { &UPSTREAM } else { &OWN };
+        let _ = counter.try_with(|c| c.set(c.get() + 1));
+    }
+}
+
+// SAFETY: every call is passed on unchanged to the system allocator, which
+// upholds GlobalAlloc's contract; counting touches only thread-locals.
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count();
+        // SAFETY: the caller's layout, as GlobalAlloc::alloc requires.
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        // SAFETY: ptr came from System.alloc/realloc with this layout.
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: ptr came from System with this layout; new_size as the caller gives it.
+        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// Count (or stop counting) this thread's allocations under [`Counting`];
+/// returns this thread's counts so far: (own, upstream).
+pub fn audit(on: bool) -> (u64, u64) {
+    AUDITED.with(|a| a.set(on));
+    (OWN.with(Cell::get), UPSTREAM.with(Cell::get))
 }

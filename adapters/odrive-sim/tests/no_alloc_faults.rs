@@ -1,7 +1,7 @@
 //! The adapter's tick allocates nothing, through its faults too: the
 //! backend on the simulated rig, a counting allocator counting every
 //! allocation of the loop's thread from tick 100 on, outside the rig's own
-//! work (`common::sim`); at tick 150 a fault — an axis error, the IMU
+//! work (`common::sim`, counted apart as not the adapter's); at tick 150 a fault — an axis error, the IMU
 //! reading garbage, the dongle unplugged — and 150 ticks in fault after
 //! it. The fault is told (by the reporter thread, not counted) with its
 //! cause, and the adapter's own allocations stay zero.
@@ -11,41 +11,8 @@ mod common;
 use balbot_hardware::nalgebra::Vector2;
 use balbot_hardware::Backend;
 use balbot_model::Scenario;
+use balbot_runtime::alloc_audit::{audit, Counting};
 use balbot_wire::drive_status;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-thread_local! {
-    static AUDITED: Cell<bool> = const { Cell::new(false) };
-    static OWN: Cell<u64> = const { Cell::new(0) };
-}
-
-struct Counting;
-
-fn count() {
-    if AUDITED.try_with(Cell::get).unwrap_or(false) && !common::in_sim() {
-        let _ = OWN.try_with(|c| c.set(c.get() + 1));
-    }
-}
-
-// SAFETY: every call is passed on unchanged to the system allocator, which
-// upholds GlobalAlloc's contract; counting touches only thread-locals.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: the caller's layout, passed on.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: a pointer System gave out, with its layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: as above.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
@@ -67,10 +34,11 @@ fn run(fault: Fault) -> (u64, String, u32) {
     let dir = tempfile::tempdir().unwrap();
     let common::OnRig { rig, imu, unplugged, imu_stopped, mut backend } = common::on_rig(&scenario, dir.path());
     let zero = Vector2::zeros();
+    let mut counted_before = 0;
     for tick in 0..TICKS {
         let start = balbot_wire::clock::monotonic_ns();
         if tick == WARM_UP {
-            AUDITED.with(|a| a.set(true));
+            counted_before = audit(true).0;
         }
         if tick == FAULT_AT {
             common::sim(|| match fault {
@@ -91,8 +59,7 @@ fn run(fault: Fault) -> (u64, String, u32) {
             }
         });
     }
-    AUDITED.with(|a| a.set(false));
-    let own = OWN.with(|c| c.replace(0));
+    let own = audit(false).0 - counted_before;
     let said = backend.fault().map(|f| f.cause.to_string()).unwrap_or_default();
     let status = backend.drive_status();
     backend.deactivate();

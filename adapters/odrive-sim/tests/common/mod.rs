@@ -19,21 +19,10 @@ use balbot_wire::clock::monotonic_ns;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
-thread_local! {
-    static IN_SIM: Cell<u32> = const { Cell::new(0) };
-}
-
-/// Run `f` as the simulated hardware's work, not the adapter's.
+/// Run `f` as the simulated hardware's work, not the adapter's: an
+/// allocation count puts it apart (`balbot_runtime::alloc_audit::upstream`).
 pub fn sim<R>(f: impl FnOnce() -> R) -> R {
-    IN_SIM.with(|d| d.set(d.get() + 1));
-    let r = f();
-    IN_SIM.with(|d| d.set(d.get() - 1));
-    r
-}
-
-/// The calling thread is inside [`sim`].
-pub fn in_sim() -> bool {
-    IN_SIM.try_with(|d| d.get() > 0).unwrap_or(false)
+    balbot_runtime::alloc_audit::upstream(f)
 }
 
 /// The rig as the adapter's bus, in process; the IMU tree written after each step.
