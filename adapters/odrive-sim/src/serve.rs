@@ -197,10 +197,12 @@ pub fn serve(
         let now = monotonic_ns();
         // The host's traffic is measured from the bus's counts just before
         // its first frame to those just after its last.
-        let (frames_before, before) = (dongle.stats.frames_from_host, HostStart::of(now, rig, dongle));
+        // (The snapshot before is needed only until the first frame.)
+        let frames_before = dongle.stats.frames_from_host;
+        let before = dongle.stats.first_from_host.is_none().then(|| HostStart::of(now, rig, dongle));
         dongle.from_host(|f| rig.host_frame(f, now));
         if dongle.stats.frames_from_host > frames_before {
-            dongle.stats.first_from_host.get_or_insert(before);
+            dongle.stats.first_from_host = dongle.stats.first_from_host.or(before);
             dongle.stats.last_from_host = Some(HostStart::of(now, rig, dongle));
         }
         let stepped = rig.run_to(monotonic_ns(), |f| dongle.to_host(&f));
