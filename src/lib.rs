@@ -1,6 +1,7 @@
 //! balbot's command line as a library, so integration tests can drive the
 //! offline simulator directly and the binaries as processes.
 
+pub mod bridge;
 pub mod check_plant;
 pub mod drive;
 pub mod evaluate;
@@ -16,6 +17,7 @@ pub mod replay;
 pub mod report;
 pub mod retime;
 pub mod show;
+pub mod source;
 pub mod status;
 pub mod stop;
 pub mod supervisor;

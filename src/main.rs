@@ -101,9 +101,13 @@ enum Command {
         /// Robot instance to stop.
         #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
         instance: String,
+        #[command(flatten)]
+        zenoh: balbot::source::ZenohArgs,
     },
     /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
     Monitor(balbot::monitor::MonitorArgs),
+    /// Put a robot on Zenoh: telemetry out, commands in (authenticated), for tools on other machines.
+    Bridge(balbot::bridge::BridgeArgs),
     /// Record a running robot's states, torques and commands to an MCAP file.
     Record {
         /// The MCAP file to write.
@@ -117,6 +121,8 @@ enum Command {
         /// Overwrite FILE if it exists.
         #[arg(long)]
         force: bool,
+        #[command(flatten)]
+        zenoh: balbot::source::ZenohArgs,
     },
     /// Re-run a controller on a recording's states and compare its torques with the recorded ones.
     Replay {
@@ -329,7 +335,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sim { scenario, timeline: Some(timeline), out, .. } => retime(&scenario, &timeline, &out),
         Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
-        Command::Stop { instance } => {
+        Command::Stop { instance, zenoh } if zenoh.zenoh.is_some() => {
+            let via = balbot::stop::stop_remote(&instance, &zenoh)?;
+            balbot_runtime::say!("balbot stop: robot `{instance}` stops and holds (through its bridge at {via})");
+            Ok(())
+        }
+        Command::Stop { instance, .. } => {
             match balbot::stop::stop(&instance)? {
                 balbot::stop::Sent::Event => {
                     balbot_runtime::say!("balbot stop: robot `{instance}` stops and holds (stop service)")
@@ -341,9 +352,9 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Evaluate { quick, out, jobs } => evaluate(quick, &out, jobs),
-        Command::Record { file, instance, scenario, force } => {
+        Command::Record { file, instance, scenario, force, zenoh } => {
             refuse_overwrite(&file, force)?;
-            record(&file, &instance, scenario.as_deref())
+            record(&file, &instance, scenario.as_deref(), &zenoh)
         }
         Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
             let n = balbot::replay::publish(&file, &instance, speed, lenient)?;
@@ -353,6 +364,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Replay { file, controller, lenient, .. } => replay(&file, controller.as_deref(), lenient),
         Command::Drive(args) => balbot::drive::run(&args),
         Command::Monitor(args) => balbot::monitor::run(&args),
+        Command::Bridge(args) => balbot::bridge::run(&args),
         Command::Plot { file, out } => plot_file(&file, &out),
         Command::BenchObservers { rounds, duration, scenario, rt, out } => {
             balbot_runtime::say!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
@@ -514,7 +526,8 @@ fn start_recorder(file: &Path, scenario: &Scenario, name: &str, instance: &str) 
     let (tx, rx) = std::sync::mpsc::channel();
     let (f, i, d) = (file.to_path_buf(), instance.to_string(), std::sync::Arc::clone(&done));
     let handle = std::thread::spawn(move || {
-        balbot::record::recorder::record(&f, &i, meta, &d, || {
+        let mut source = balbot::source::Source::attach("recorder", &i, &balbot::source::ZenohArgs::default())?;
+        balbot::record::recorder::record(&f, &mut source, meta, &d, || {
             let _ = tx.send(());
         })
     });
@@ -571,15 +584,27 @@ fn refuse_overwrite(file: &Path, force: bool) -> Result<()> {
     Ok(())
 }
 
-fn record(file: &Path, instance: &str, scenario: Option<&str>) -> Result<()> {
+fn record(file: &Path, instance: &str, scenario: Option<&str>, zenoh: &balbot::source::ZenohArgs) -> Result<()> {
     let loaded = scenario.map(Scenario::load).transpose()?;
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
-    let meta = balbot::record::recorder::run_metadata(loaded.as_ref(), scenario, instance);
-    let s = balbot::record::recorder::record(file, instance, meta, &stop, || {
-        balbot_runtime::tell!("balbot record: recording robot `{instance}` to {} (Ctrl-C ends it)", file.display())
+    let mut meta = balbot::record::recorder::run_metadata(loaded.as_ref(), scenario, instance);
+    let mut source = balbot::source::Source::attach("recorder", instance, zenoh)?;
+    if let Some(endpoint) = &zenoh.zenoh {
+        meta.metadata.insert("source".to_string(), format!("zenoh {endpoint} (the bridge's telemetry rate)"));
+    }
+    let s = balbot::record::recorder::record(file, &mut source, meta, &stop, || {
+        balbot_runtime::tell!(
+            "balbot record: recording robot `{instance}` from {} to {} (Ctrl-C ends it)",
+            source_name(zenoh),
+            file.display()
+        )
     })?;
     report_recording(file, &s);
     Ok(())
+}
+
+fn source_name(zenoh: &balbot::source::ZenohArgs) -> String {
+    zenoh.zenoh.as_ref().map_or("this machine".to_string(), |e| format!("its bridge at {e}"))
 }
 
 fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {

@@ -98,6 +98,17 @@ pub struct MotionLimits {
     pub lean_rad: f64,
 }
 
+/// What no balancing robot drives at: the limits a commander checks
+/// against when it is not told the robot's scenario.
+pub const SANITY_LIMITS: MotionLimits = MotionLimits {
+    speed_m_s: 10.0,
+    accel_m_s2: 10.0,
+    jerk_m_s3: 100.0,
+    yaw_rate_rad_s: 10.0,
+    yaw_accel_rad_s2: 100.0,
+    lean_rad: 0.5,
+};
+
 /// The `[motion]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

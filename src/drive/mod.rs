@@ -45,6 +45,8 @@ pub struct DriveArgs {
     /// How long to wait for a controller that takes commands [s].
     #[arg(long, default_value_t = 10.0)]
     pub connect_timeout: f64,
+    #[command(flatten)]
+    pub zenoh: crate::source::ZenohArgs,
 }
 
 pub fn run(args: &DriveArgs) -> Result<()> {

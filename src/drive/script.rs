@@ -15,15 +15,7 @@ use std::time::{Duration, Instant};
 pub const KEEPALIVE: Duration = Duration::from_millis(100);
 /// The controller queues at most this many goals.
 pub const MAX_ENTRIES: usize = balbot_wire::services::COMMAND_BUFFER;
-/// Without `--scenario`: what no balancing robot drives at.
-pub const SANITY_LIMITS: MotionLimits = MotionLimits {
-    speed_m_s: 10.0,
-    accel_m_s2: 10.0,
-    jerk_m_s3: 100.0,
-    yaw_rate_rad_s: 10.0,
-    yaw_accel_rad_s2: 100.0,
-    lean_rad: 0.5,
-};
+pub use balbot_model::motion::SANITY_LIMITS;
 
 /// Read and check a script: keys, numbers, time order, one kind per entry,
 /// modes the wire has, speeds within `limits`.
@@ -69,10 +61,16 @@ pub fn run(args: &DriveArgs, path: &Path) -> Result<()> {
         .map(|c| c.goal().map(|g| (c.at_s, g)))
         .collect::<Result<Vec<(f64, Goal)>, String>>()
         .map_err(anyhow::Error::msg)?;
-    let mut link = Link::open(&args.instance)?;
+    let mut link = Link::open(&args.instance, &args.zenoh)?;
     let base_s = if args.plant_time { 0.0 } else { link.wait_for_state(args.connect_timeout)?.plant_time_s() };
     let last_s = base_s + entries.last().map_or(0.0, |e| e.0);
-    if args.live {
+    if args.live || link.is_remote() {
+        if !args.live {
+            balbot_runtime::tell!(
+                "balbot drive: through a bridge the script is sent live (each goal when due, kept alive): \
+                 a planned goal would outlive the link"
+            );
+        }
         link.wait_for_controller(args.connect_timeout)?;
         live(&mut link, base_s, &entries)?;
     } else {

@@ -39,7 +39,7 @@ impl Drop for RawMode {
 }
 
 pub fn run(args: &DriveArgs) -> Result<()> {
-    let mut link = Link::open(&args.instance)?;
+    let mut link = Link::open(&args.instance, &args.zenoh)?;
     link.announce = false;
     link.wait_for_controller(args.connect_timeout)?;
     terminal::enable_raw_mode().context("the terminal has no raw mode (use --script for a non-interactive drive)")?;

@@ -2,7 +2,8 @@
 //! time. A subscriber like any other (the loop never waits for it):
 //! states, torques, commands and both stats services. `--once` prints one
 //! plain-text snapshot (scripts, tests, ssh without a terminal); otherwise
-//! a terminal UI (`tui.rs`).
+//! a terminal UI (`tui.rs`). With `--zenoh` it watches from another machine,
+//! through the robot's bridge (its telemetry rate, 50 Hz by default).
 
 pub mod foxglove;
 pub mod snapshot;
@@ -29,6 +30,8 @@ pub struct MonitorArgs {
     /// HOST:PORT (default 127.0.0.1:8765; wider only if you say so).
     #[arg(long, num_args = 0..=1, default_missing_value = foxglove::DEFAULT_ADDR)]
     pub foxglove: Option<String>,
+    #[command(flatten)]
+    pub zenoh: crate::source::ZenohArgs,
 }
 
 pub fn run(args: &MonitorArgs) -> Result<()> {
@@ -43,7 +46,7 @@ pub fn run(args: &MonitorArgs) -> Result<()> {
         Some(name) => balbot_model::Scenario::load(name)?.robot.drive,
         None => None,
     };
-    let mut watch = snapshot::Watch::attach(&args.instance)?;
+    let mut watch = snapshot::Watch::attach(&args.instance, &args.zenoh)?;
     watch.limits = limits;
     watch.wait_for_robot()?;
     if let Some(addr) = &args.foxglove {

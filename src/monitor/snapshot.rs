@@ -1,12 +1,9 @@
 //! What the monitor knows of a robot: the newest samples of every
 //! service, and the last seconds of α and τ for the sparklines.
 
-use anyhow::{bail, Context, Result};
-use balbot_wire::ports::MonitorPorts;
-use balbot_wire::services::{self, ServiceNames};
-use balbot_wire::{MotionCommand, StateSample, StatsSample, TorqueCommand};
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::ipc;
+use crate::source::{Received, Source, ZenohArgs};
+use anyhow::{bail, Result};
+use balbot_wire::{stats_role, MotionCommand, StateSample, StatsSample, TorqueCommand};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
@@ -18,11 +15,7 @@ pub const HISTORY_STEP_NS: u64 = 20_000_000;
 
 pub struct Watch {
     pub instance: String,
-    ports: MonitorPorts,
-    commands: Subscriber<ipc::Service, MotionCommand, ()>,
-    stats_plant: Subscriber<ipc::Service, StatsSample, ()>,
-    stats_controller: Subscriber<ipc::Service, StatsSample, ()>,
-    _services: (services::CommandService, services::StatsService, services::StatsService),
+    source: Source,
     pub state: Option<StateSample>,
     pub torque: Option<TorqueCommand>,
     pub command: Option<MotionCommand>,
@@ -40,21 +33,11 @@ pub struct Watch {
 }
 
 impl Watch {
-    pub fn attach(instance: &str) -> Result<Self> {
-        let names = ServiceNames::new(instance)?;
-        let ports = MonitorPorts::open("monitor", &names)?;
-        let node = &ports.services.node;
-        let cs = services::command_service(node, &names)?;
-        let sp = services::stats_service(node, &names.stats_plant)?;
-        let sc = services::stats_service(node, &names.stats_controller)?;
-        let sub = |e| anyhow::anyhow!("subscriber: {e:?}");
+    /// Robot `instance`, here or (with `--zenoh`) through its bridge.
+    pub fn attach(instance: &str, zenoh: &ZenohArgs) -> Result<Self> {
         Ok(Self {
             instance: instance.to_string(),
-            commands: cs.subscriber_builder().create().map_err(sub)?,
-            stats_plant: sp.subscriber_builder().create().map_err(sub)?,
-            stats_controller: sc.subscriber_builder().create().map_err(sub)?,
-            _services: (cs, sp, sc),
-            ports,
+            source: Source::attach("monitor", instance, zenoh)?,
             state: None,
             torque: None,
             command: None,
@@ -76,9 +59,9 @@ impl Watch {
             self.poll()?;
             if start.elapsed() > ATTACH_TIMEOUT {
                 bail!(
-                    "robot `{}` is not running: no state on balbot/{}/state within {:.1} s",
+                    "robot `{}` is not running: no state from {} within {:.1} s",
                     self.instance,
-                    self.instance,
+                    self.source.origin(&self.instance),
                     ATTACH_TIMEOUT.as_secs_f64()
                 );
             }
@@ -101,35 +84,48 @@ impl Watch {
         mut on_command: impl FnMut(&MotionCommand),
         mut on_stats: impl FnMut(&StatsSample),
     ) -> Result<()> {
-        while let Some(s) = self.ports.state.receive().context("receiving states")? {
-            let s = *s;
-            on_state(&s);
-            self.flags_seen |= s.flags;
-            if s.plant_time_ns >= self.next_history_ns {
-                push(&mut self.alpha_history, s.q[5]);
-                push(&mut self.tau_history, (s.delivered_tau_nm[0] + s.delivered_tau_nm[1]) / 2.0);
-                self.next_history_ns = s.plant_time_ns + HISTORY_STEP_NS;
+        let Self {
+            source,
+            state,
+            torque,
+            command,
+            plant_stats,
+            controller_stats,
+            flags_seen: flags,
+            torque_flags_seen: torque_flags,
+            alpha_history: alphas,
+            tau_history: taus,
+            next_history_ns: next,
+            ..
+        } = self;
+        source.drain(|r| match r {
+            Received::State(s) => {
+                on_state(&s);
+                *flags |= s.flags;
+                if s.plant_time_ns >= *next {
+                    push(alphas, s.q[5]);
+                    push(taus, (s.delivered_tau_nm[0] + s.delivered_tau_nm[1]) / 2.0);
+                    *next = s.plant_time_ns + HISTORY_STEP_NS;
+                }
+                *state = Some(s);
             }
-            self.state = Some(s);
-        }
-        while let Some(t) = self.ports.torque.receive().context("receiving torques")? {
-            on_torque(&t);
-            self.torque_flags_seen |= t.flags;
-            self.torque = Some(*t);
-        }
-        while let Some(c) = self.commands.receive().context("receiving commands")? {
-            on_command(&c);
-            self.command = Some(*c);
-        }
-        while let Some(s) = self.stats_plant.receive().context("receiving plant stats")? {
-            on_stats(&s);
-            self.plant_stats = Some(*s);
-        }
-        while let Some(s) = self.stats_controller.receive().context("receiving controller stats")? {
-            on_stats(&s);
-            self.controller_stats = Some(*s);
-        }
-        Ok(())
+            Received::Torque(t) => {
+                on_torque(&t);
+                *torque_flags |= t.flags;
+                *torque = Some(t);
+            }
+            Received::Command(c) => {
+                on_command(&c);
+                *command = Some(c);
+            }
+            Received::Stats(s) => {
+                on_stats(&s);
+                match s.role {
+                    stats_role::CONTROLLER => *controller_stats = Some(s),
+                    _ => *plant_stats = Some(s),
+                }
+            }
+        })
     }
 
     /// Poll for `d`.

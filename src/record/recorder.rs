@@ -5,9 +5,8 @@
 //! (gaps in the state seq the plant did not flag SKIPPED).
 
 use super::{schema, CHUNK_BYTES, COMMAND_TOPIC, RUN_METADATA, STATE_TOPIC, STATS_TOPIC, TORQUE_TOPIC};
+use crate::source::{Received, Source};
 use anyhow::{Context, Result};
-use balbot_wire::ports::MonitorPorts;
-use balbot_wire::services::{self, ServiceNames};
 use balbot_wire::state_flags;
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -75,26 +74,17 @@ pub fn run_metadata(scenario: Option<&balbot_model::Scenario>, name: Option<&str
     Metadata { name: RUN_METADATA.to_string(), metadata: m }
 }
 
-/// Record robot `instance` into `path` until `stop`, or until the plant's
-/// final state and its answer are in; `ready` is called once subscribed.
+/// Record what `source` hands on into `path` until `stop`, or until the
+/// plant's final state and its answer are in; `ready` is called once the
+/// file is open. Seq gaps count as lost only where every state should come
+/// (not through a bridge's decimated telemetry).
 pub fn record(
     path: &Path,
-    instance: &str,
+    source: &mut Source,
     metadata: Metadata,
     stop: &AtomicBool,
     ready: impl FnOnce(),
 ) -> Result<RecordStats> {
-    let names = ServiceNames::new(instance)?;
-    let ports = MonitorPorts::open("recorder", &names)?;
-    let command_service = services::command_service(&ports.services.node, &names)?;
-    let sub = |e| anyhow::anyhow!("subscriber: {e:?}");
-    let commands = command_service.subscriber_builder().create().map_err(sub)?;
-    let stats_plant = services::stats_service(&ports.services.node, &names.stats_plant)?;
-    let stats_controller = services::stats_service(&ports.services.node, &names.stats_controller)?;
-    let stats_subs = [
-        stats_plant.subscriber_builder().create().map_err(sub)?,
-        stats_controller.subscriber_builder().create().map_err(sub)?,
-    ];
     let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let options = mcap::WriteOptions::new()
         .chunk_size(Some(CHUNK_BYTES))
@@ -113,6 +103,7 @@ pub fn record(
     let mut last_seq: Option<u64> = None;
     let mut final_at: Option<Instant> = None;
     let mut seqs = [0u32; 4];
+    let mut batch: Vec<Received> = Vec::with_capacity(256);
     let mut put =
         |w: &mut McapWriter, channel: u16, slot: usize, time_ns: u64, json: serde_json::Value| -> Result<()> {
             seqs[slot] = seqs[slot].wrapping_add(1);
@@ -123,30 +114,34 @@ pub fn record(
         };
     loop {
         let stopping = stop.load(Ordering::Relaxed) || final_at.is_some_and(|t| t.elapsed() > FINAL_GRACE);
-        while let Some(s) = ports.state.receive().context("receiving states")? {
-            let s = *s;
-            if let Some(last) = last_seq.filter(|l| s.seq > l + 1 && !s.has(state_flags::SKIPPED)) {
-                stats.lost_states += s.seq - last - 1;
-            }
-            last_seq = Some(s.seq);
-            if s.has(state_flags::FINAL) {
-                final_at.get_or_insert_with(Instant::now);
-            }
-            put(&mut w, ch.state, 0, s.publish_time_ns, schema::state_json(&s))?;
-            stats.states += 1;
-        }
-        while let Some(t) = ports.torque.receive().context("receiving torques")? {
-            put(&mut w, ch.torque, 1, t.publish_time_ns, schema::torque_json(&t))?;
-            stats.torques += 1;
-        }
-        while let Some(c) = commands.receive().context("receiving commands")? {
-            put(&mut w, ch.command, 2, c.publish_time_ns, schema::command_json(&c))?;
-            stats.commands += 1;
-        }
-        for subscriber in &stats_subs {
-            while let Some(x) = subscriber.receive().context("receiving stats")? {
-                put(&mut w, ch.stats, 3, x.publish_time_ns, schema::stats_json(&x))?;
-                stats.stats += 1;
+        let complete = source.is_complete();
+        batch.clear();
+        source.drain(|r| batch.push(r))?;
+        for item in &batch {
+            match item {
+                Received::State(s) => {
+                    if let Some(last) = last_seq.filter(|l| complete && s.seq > l + 1 && !s.has(state_flags::SKIPPED)) {
+                        stats.lost_states += s.seq - last - 1;
+                    }
+                    last_seq = Some(s.seq);
+                    if s.has(state_flags::FINAL) {
+                        final_at.get_or_insert_with(Instant::now);
+                    }
+                    put(&mut w, ch.state, 0, s.publish_time_ns, schema::state_json(s))?;
+                    stats.states += 1;
+                }
+                Received::Torque(t) => {
+                    put(&mut w, ch.torque, 1, t.publish_time_ns, schema::torque_json(t))?;
+                    stats.torques += 1;
+                }
+                Received::Command(c) => {
+                    put(&mut w, ch.command, 2, c.publish_time_ns, schema::command_json(c))?;
+                    stats.commands += 1;
+                }
+                Received::Stats(x) => {
+                    put(&mut w, ch.stats, 3, x.publish_time_ns, schema::stats_json(x))?;
+                    stats.stats += 1;
+                }
             }
         }
         if stopping {

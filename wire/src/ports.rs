@@ -289,6 +289,39 @@ impl MonitorPorts {
     }
 }
 
+/// Everything a reader of a whole robot takes (monitor, recorder, bridge):
+/// both streams, the commands the controller is sent, both stats services.
+pub struct ReaderPorts {
+    /// States and answers.
+    pub streams: MonitorPorts,
+    /// Every command on the command service (whoever sent it).
+    pub command: Subscriber<ipc::Service, MotionCommand, ()>,
+    /// The plant's stats, then the controller's.
+    pub stats: [Subscriber<ipc::Service, crate::stats::StatsSample, ()>; 2],
+    /// The services behind the last three.
+    pub services: (services::CommandService, services::StatsService, services::StatsService),
+}
+
+impl ReaderPorts {
+    /// Subscribe to robot `names`' five sample services.
+    pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
+        let streams = MonitorPorts::open(role, names)?;
+        let node = &streams.services.node;
+        let command = services::command_service(node, names)?;
+        let plant = services::stats_service(node, &names.stats_plant)?;
+        let controller = services::stats_service(node, &names.stats_controller)?;
+        Ok(Self {
+            command: command.subscriber_builder().create().map_err(port("command subscriber"))?,
+            stats: [
+                plant.subscriber_builder().create().map_err(port("plant stats subscriber"))?,
+                controller.subscriber_builder().create().map_err(port("controller stats subscriber"))?,
+            ],
+            services: (command, plant, controller),
+            streams,
+        })
+    }
+}
+
 /// A commander's port (`balbot drive`, a bridge): one per instance.
 pub struct CommanderPorts {
     /// Commands, to the controller.
@@ -307,11 +340,7 @@ impl CommanderPorts {
     /// Open robot `names` for commanding; refused when another commander drives it.
     pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
         let services = Services::open(role, names)?;
-        let command_service = services::command_service(&services.node, names)?;
-        let command = command_service.publisher_builder().create().map_err(|e| match e {
-            PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondCommander(names.instance.clone()),
-            other => PortError::Port { what: "command publisher", detail: format!("{other:?}") },
-        })?;
+        let (command_service, command) = command_publisher(&services.node, names)?;
         Ok(Self {
             command,
             state: services.state.subscriber_builder().create().map_err(port("state subscriber"))?,
@@ -325,6 +354,19 @@ impl CommanderPorts {
     pub fn controller_listening(&self) -> bool {
         self.command_service.dynamic_config().number_of_subscribers() > 0
     }
+}
+
+/// The commander's publisher (refused while another commander holds the slot).
+pub fn command_publisher(
+    node: &Node<ipc::Service>,
+    names: &ServiceNames,
+) -> Result<(services::CommandService, Publisher<ipc::Service, MotionCommand, ()>), PortError> {
+    let service = services::command_service(node, names)?;
+    let publisher = service.publisher_builder().create().map_err(|e| match e {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => PortError::SecondCommander(names.instance.clone()),
+        other => PortError::Port { what: "command publisher", detail: format!("{other:?}") },
+    })?;
+    Ok((service, publisher))
 }
 
 /// The controller's command subscriber, on its own node's services.

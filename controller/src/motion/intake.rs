@@ -71,12 +71,7 @@ impl Intake {
     }
 
     fn screen(&self, cmd: &MotionCommand, now_ns: u64) -> Result<Goal, Rejection> {
-        if !cmd.is_finite() {
-            return Err(Rejection::NonFinite);
-        }
-        if cmd.flags & !command_flags::DEFINED != 0 {
-            return Err(Rejection::UnknownFlags);
-        }
+        values_ok(cmd)?;
         if cmd.publish_time_ns > now_ns.saturating_add(FUTURE_TOLERANCE_NS) {
             return Err(Rejection::FromTheFuture);
         }
@@ -86,24 +81,7 @@ impl Intake {
         if self.last.is_some_and(|(seq, t)| cmd.seq <= seq && cmd.publish_time_ns <= t) {
             return Err(Rejection::Repeated);
         }
-        let l = &self.limits;
-        let goal = match cmd.mode {
-            motion_mode::HOLD => Goal::Hold,
-            motion_mode::VELOCITY => {
-                if cmd.v_m_s.abs() > l.speed_m_s || cmd.omega_rad_s.abs() > l.yaw_rate_rad_s {
-                    return Err(Rejection::OutOfRange);
-                }
-                Goal::Velocity { v_m_s: cmd.v_m_s, omega_rad_s: cmd.omega_rad_s }
-            }
-            motion_mode::POSE => {
-                if cmd.x_m.abs().max(cmd.y_m.abs()) > MAX_GOAL_DISTANCE_M {
-                    return Err(Rejection::OutOfRange);
-                }
-                Goal::Pose { x_m: cmd.x_m, y_m: cmd.y_m, theta_rad: cmd.theta_rad }
-            }
-            _ => return Err(Rejection::UnknownMode),
-        };
-        Ok(goal)
+        goal_of(cmd, &self.limits)
     }
 
     /// The deadman, once per tick at plant time `t_s`: a commander that went
@@ -124,4 +102,38 @@ impl Intake {
         self.deadman_stops += 1;
         true
     }
+}
+
+/// The goal a command asks for, if its values are one: finite, flags and
+/// mode this version defines, within `limits` (the part of the screening
+/// that needs no clock; a bridge screens remote commands with it too).
+pub fn goal_of(cmd: &MotionCommand, limits: &MotionLimits) -> Result<Goal, Rejection> {
+    values_ok(cmd)?;
+    match cmd.mode {
+        motion_mode::HOLD => Ok(Goal::Hold),
+        motion_mode::VELOCITY => {
+            if cmd.v_m_s.abs() > limits.speed_m_s || cmd.omega_rad_s.abs() > limits.yaw_rate_rad_s {
+                return Err(Rejection::OutOfRange);
+            }
+            Ok(Goal::Velocity { v_m_s: cmd.v_m_s, omega_rad_s: cmd.omega_rad_s })
+        }
+        motion_mode::POSE => {
+            if cmd.x_m.abs().max(cmd.y_m.abs()) > MAX_GOAL_DISTANCE_M {
+                return Err(Rejection::OutOfRange);
+            }
+            Ok(Goal::Pose { x_m: cmd.x_m, y_m: cmd.y_m, theta_rad: cmd.theta_rad })
+        }
+        _ => Err(Rejection::UnknownMode),
+    }
+}
+
+/// Finite, and no flag this version does not define.
+fn values_ok(cmd: &MotionCommand) -> Result<(), Rejection> {
+    if !cmd.is_finite() {
+        return Err(Rejection::NonFinite);
+    }
+    if cmd.flags & !command_flags::DEFINED != 0 {
+        return Err(Rejection::UnknownFlags);
+    }
+    Ok(())
 }
