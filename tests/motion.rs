@@ -223,23 +223,7 @@ fn the_lqr_baseline_in_two_processes_lockstep_equals_balbot_sim() {
     check_figure_named("figure-eight-lqr");
 }
 
-const HOLD_FOR_DRIVE: &str = r#"
-name = "drive-target"
-description = "hold-position-real without its push, for a commander"
-duration_s = 6.0
-control_period_s = 0.001
-substeps = 4
-mode = "sampled"
-robot = { preset = "nxtway-gs-imu" }
-plant = { actuation = "body", realistic = true }
-
-[controller]
-gains = { k_m = [50.0, 50.0], k_p = 225.0, k_d = 30.0 }
-
-[motion]
-gains = { position = 0.8, velocity = 1.5, integral = 0.4, heading = 3.0, cross_track = 5.0, yaw_rate = 10.0, lean_filter_rad_s = 10.0 }
-limits = { speed_m_s = 0.4, accel_m_s2 = 0.5, jerk_m_s3 = 2.0, yaw_rate_rad_s = 2.0, yaw_accel_rad_s2 = 3.0, lean_rad = 0.15 }
-"#;
+use common::HOLD_FOR_DRIVE;
 
 const SCRIPT: &str = "commands = [\n  { at_s = 1.0, v_m_s = 0.2, omega_rad_s = 0.3 },\n  { at_s = 3.0, v_m_s = 0.0, omega_rad_s = 0.0 },\n]\n";
 

@@ -227,11 +227,15 @@ impl Link {
         )
     }
 
-    /// The operator's stop through the bridge (remote links only).
-    pub fn stop_remote(&self) -> Result<()> {
-        match &self.port {
-            Port::Remote { commander, .. } => Ok(commander.stop()?),
-            Port::Local(_) => bail!("not through a bridge"),
+    /// Through a bridge, wait until the bridge has forwarded a command of
+    /// this client (an error within `CONFIRM` of the first if it does not):
+    /// a short script must not end in "sent" when none was taken.
+    pub fn confirm(&mut self) -> Result<()> {
+        loop {
+            match &self.port {
+                Port::Remote { confirmed: false, first_sent: Some(_), .. } => self.sleep_poll(POLL)?,
+                _ => return Ok(()),
+            }
         }
     }
 

@@ -88,6 +88,7 @@ pub fn run(args: &DriveArgs, path: &Path) -> Result<()> {
     }
     // The last answers carry the verdict on the last entries.
     link.sleep_poll(Duration::from_millis(20))?;
+    link.confirm()?;
     balbot_runtime::tell!("{}", link.summary(entries.len()));
     Ok(())
 }
