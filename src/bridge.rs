@@ -5,6 +5,7 @@ use anyhow::Result;
 use balbot_bridge::bridge::{self, BridgeOptions};
 use balbot_bridge::link::{Endpoint, DEFAULT_LISTEN};
 use balbot_bridge::message::BridgeStatus;
+use balbot_bridge::ros2::Ros2Options;
 use balbot_bridge::screen::ScreenConfig;
 use balbot_model::motion::SANITY_LIMITS;
 use balbot_model::Scenario;
@@ -40,6 +41,16 @@ pub struct BridgeArgs {
     /// against its own limits too).
     #[arg(long)]
     pub scenario: Option<String>,
+    /// Also be a ROS 2 node over rmw_zenoh: `cmd_vel` in (with
+    /// --allow-commands), `joint_states`, `imu`, `odom`, `diagnostics` out.
+    #[arg(long)]
+    pub ros2: bool,
+    /// The ROS 2 domain.
+    #[arg(long, env = "ROS_DOMAIN_ID", default_value_t = 0, requires = "ros2")]
+    pub ros2_domain: u32,
+    /// The node's namespace (e.g. /robot0).
+    #[arg(long, default_value = "/", requires = "ros2")]
+    pub ros2_namespace: String,
 }
 
 impl BridgeArgs {
@@ -63,6 +74,9 @@ impl BridgeArgs {
             telemetry_hz: self.telemetry_hz,
             allow_commands: self.allow_commands,
             screen: ScreenConfig::new(limits),
+            ros2: self
+                .ros2
+                .then(|| Ros2Options { domain_id: self.ros2_domain, namespace: self.ros2_namespace.clone() }),
         })
     }
 }

@@ -392,3 +392,98 @@ fn a_bridge_refuses_bad_input_by_name() {
         "malformed Zenoh endpoint",
     );
 }
+
+/// `--ros2`, checked against rmw_zenoh's conventions with independent
+/// tools (Python's `eclipse-zenoh`, `rosbags` for CDR and type hashes; no
+/// ROS 2 here): the graph's liveliness tokens name the node, its four
+/// publishers and its `cmd_vel` subscription; JointState and Odometry
+/// decode to the robot's own numbers; a CDR Twist on `cmd_vel`, with
+/// rmw_zenoh's attachment, drives the robot.
+#[test]
+fn a_ros2_client_over_rmw_zenoh_conventions_reads_and_drives_the_robot() {
+    let _one = one_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let inst = common::unique_instance("zros2");
+    let out = dir.path().join("run");
+    let monitor = common::Monitor::start(&inst);
+    let mut reaper = Reaper::default();
+    let run = common::spawn(
+        "balbot",
+        &["run", "hold-position-real", "--duration", "0", "--rt", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    reaper.watch(&run);
+    let mut tick = common::Tick::attach(&inst);
+    at_plant_time(&mut tick, 0.3);
+    let (bridge, endpoint) = bridge(&inst, &["--ros2"]);
+    reaper.watch(&bridge);
+    let x0 = tick.poll().unwrap().q[0];
+    let client = concat!(env!("CARGO_MANIFEST_DIR"), "/python/examples/ros2_zenoh_client.py");
+    let py = std::process::Command::new("python3")
+        .args([client, "--connect", &endpoint, "--config", OPERATOR, "--read", "10", "--twist", "0.2", "--for-s", "2"])
+        .output()
+        .expect("python3 runs");
+    ok("python3 ros2_zenoh_client.py", &py);
+    let moved_by = tick.poll().unwrap().plant_time_s() + 2.0;
+    let moved = at_plant_time(&mut tick, moved_by).q[0] - x0;
+    common::sigterm(&bridge);
+    ok("balbot bridge --ros2", &common::finish(bridge, Duration::from_secs(30)));
+    common::sigterm(&run);
+    common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
+    let seen = monitor.stop();
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&py.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+
+    let tokens: Vec<String> =
+        lines[0]["tokens"].as_array().unwrap().iter().map(|t| t.as_str().unwrap().to_string()).collect();
+    let hash = |t: &str| {
+        let out = std::process::Command::new("python3")
+            .args(["-c", &format!("from rosbags.typesys import Stores, get_typestore as g; print(g(Stores.ROS2_JAZZY).hash_rihs01('{t}'))")])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    };
+    assert!(tokens.iter().any(|t| t.ends_with("/0/0/NN/%/%/balbot_bridge")), "the node's token: {tokens:#?}");
+    for (kind, topic, t, dds) in [
+        ("MP", "joint_states", "sensor_msgs/msg/JointState", "sensor_msgs::msg::dds_::JointState_"),
+        ("MP", "imu", "sensor_msgs/msg/Imu", "sensor_msgs::msg::dds_::Imu_"),
+        ("MP", "odom", "nav_msgs/msg/Odometry", "nav_msgs::msg::dds_::Odometry_"),
+        ("MP", "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "diagnostic_msgs::msg::dds_::DiagnosticArray_"),
+        ("MS", "cmd_vel", "geometry_msgs/msg/Twist", "geometry_msgs::msg::dds_::Twist_"),
+    ] {
+        let tail = format!("/{kind}/%/%/balbot_bridge/%{topic}/{dds}/{}/::,:,:,:,,", hash(t));
+        assert!(tokens.iter().any(|k| k.ends_with(&tail)), "a token ending {tail}: {tokens:#?}");
+    }
+
+    let published = |f: &dyn Fn(&balbot_wire::StateSample) -> bool| seen.states.iter().any(f);
+    let (mut joints, mut odoms) = (0, 0);
+    for line in &lines[1..] {
+        let nums = |k: &str| -> Vec<f64> { line[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect() };
+        match line["topic"].as_str() {
+            Some("joint_states") => {
+                let (p, v) = (nums("position"), nums("velocity"));
+                assert!(
+                    published(&|s| s.q[3..5] == p[..] && s.eta[..] == v[..]),
+                    "a JointState is a state's wheels: {line}"
+                );
+                assert_eq!(line["name"], serde_json::json!(["wheel_right_joint", "wheel_left_joint"]));
+                joints += 1;
+            }
+            Some("odom") => {
+                let (x, y) = (line["x"].as_f64().unwrap(), line["y"].as_f64().unwrap());
+                assert!(published(&|s| s.q[0] == x && s.q[1] == y), "an Odometry is a state's pose: {line}");
+                assert_eq!((line["frame"].as_str(), line["child"].as_str()), (Some("odom"), Some("base_link")));
+                odoms += 1;
+            }
+            _ => {}
+        }
+        if line.get("attachment_seq").is_some() {
+            assert_eq!(line["gid_len"], 16, "rmw_zenoh's attachment: {line}");
+        }
+    }
+    println!(
+        "ROS 2: {} tokens, {joints} JointState and {odoms} Odometry matched; cmd_vel moved the robot {moved:.3} m",
+        tokens.len()
+    );
+    assert!(joints >= 10 && odoms >= 10);
+    assert!(moved > 0.2, "a Twist of 0.2 m/s for 2 s on cmd_vel drove the robot: {moved} m");
+}

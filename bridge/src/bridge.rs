@@ -15,6 +15,7 @@ use crate::message::{
     status_flags, BridgeStatus, DropCounts, RemoteCommand, BRIDGE_STATUS_SCHEMA, REMOTE_COMMAND_SCHEMA,
 };
 use crate::remote::realtime_ns;
+use crate::ros2::{Ros2, Ros2Options};
 use crate::screen::{Screen, ScreenConfig};
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::ports::{command_publisher, PortError, ReaderPorts};
@@ -53,6 +54,8 @@ pub struct BridgeOptions {
     /// Forward remote commands (needs authentication and access control).
     pub allow_commands: bool,
     pub screen: ScreenConfig,
+    /// Also a ROS 2 node over rmw_zenoh.
+    pub ros2: Option<Ros2Options>,
 }
 
 /// Why the bridge cannot run. Every one is a set-up error (exit 2).
@@ -70,7 +73,7 @@ pub enum BridgeError {
     Iceoryx { what: &'static str, detail: String },
 }
 
-fn zerr<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Error) -> BridgeError + 'a {
+pub(crate) fn zerr<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Error) -> BridgeError + 'a {
     move |e| BridgeError::Zenoh { what, key: key.to_string(), reason: crate::link::reason(&e) }
 }
 
@@ -94,6 +97,7 @@ struct Net {
     status: Publisher<'static>,
     command: Option<Subscriber<FifoChannelHandler<Sample>>>,
     stop: Option<Subscriber<FifoChannelHandler<Sample>>>,
+    ros2: Option<Ros2>,
 }
 
 fn telemetry_publisher(session: &Session, key: &str, schema: &str) -> Result<Publisher<'static>, BridgeError> {
@@ -150,6 +154,7 @@ fn open(o: &BridgeOptions) -> Result<(Robot, Net, Keys), BridgeError> {
         status: telemetry_publisher(&session, &keys.bridge, BRIDGE_STATUS_SCHEMA)?,
         command: o.allow_commands.then(|| subscriber(&session, &keys.command)).transpose()?,
         stop: o.allow_commands.then(|| subscriber(&session, &keys.stop)).transpose()?,
+        ros2: o.ros2.as_ref().map(|r| Ros2::open(&session, r, &o.instance, o.allow_commands)).transpose()?,
         _session: session,
     };
     Ok((Robot { names, reader, command, stop }, net, keys))
@@ -208,8 +213,16 @@ impl Bridge {
         let r = &self.robot.reader;
         let rx = |e| BridgeError::Iceoryx { what: "receive", detail: format!("{e:?}") };
         while let Some(s) = r.streams.state.receive().map_err(rx)? {
-            if self.decimator.state(&s) && put(&self.net.state, &*s) {
+            if !self.decimator.state(&s) {
+                continue;
+            }
+            if put(&self.net.state, &*s) {
                 self.status.states_sent += 1;
+            }
+            if let Some(ros2) = &mut self.net.ros2 {
+                // When it was measured, on the wall clock ROS 2 stamps with.
+                let age_ns = monotonic_ns().saturating_sub(s.publish_time_ns);
+                ros2.state(&s, realtime_ns().saturating_sub(age_ns));
             }
         }
         while let Some(t) = r.streams.torque.receive().map_err(rx)? {
@@ -241,33 +254,43 @@ impl Bridge {
         streams.controller_connected() && self.robot.reader.services.0.dynamic_config().number_of_subscribers() > 1
     }
 
-    /// Remote commands in: screened, then forwarded as this bridge's own.
+    /// Remote commands in (balbot's and ROS 2's `cmd_vel`).
     fn commands(&mut self) {
-        let Some(sub) = &self.net.command else { return };
-        while let Ok(Some(sample)) = sub.try_recv() {
-            let (now, now_real) = (monotonic_ns(), realtime_ns());
-            let bytes = sample.payload().to_bytes();
-            let rc = match decode::<RemoteCommand>(&bytes, sample.encoding(), REMOTE_COMMAND_SCHEMA) {
-                Ok(rc) => rc,
-                Err(_) => {
-                    self.status.dropped.malformed += 1;
-                    continue;
+        let mut taken = Vec::new();
+        if let Some(sub) = &self.net.command {
+            while let Ok(Some(sample)) = sub.try_recv() {
+                let bytes = sample.payload().to_bytes();
+                match decode::<RemoteCommand>(&bytes, sample.encoding(), REMOTE_COMMAND_SCHEMA) {
+                    Ok(rc) => taken.push(rc),
+                    Err(_) => self.status.dropped.malformed += 1,
                 }
-            };
-            if self.screen.screen(&rc, now, now_real).is_err() {
-                continue;
             }
-            let Some((_, publisher)) = &self.robot.command else { continue };
-            if !self.controller_listening() {
-                self.status.dropped.not_taken += 1;
-                continue;
-            }
-            self.seq += 1;
-            let forwarded = MotionCommand { seq: self.seq, publish_time_ns: monotonic_ns(), ..rc.command };
-            match publisher.send_copy(forwarded) {
-                Ok(_) => self.status.forwarded += 1,
-                Err(_) => self.status.dropped.not_taken += 1,
-            }
+        }
+        if let Some(ros2) = &mut self.net.ros2 {
+            let before = ros2.malformed;
+            ros2.take_cmd_vel(|rc| taken.push(rc));
+            self.status.dropped.malformed += ros2.malformed - before;
+        }
+        for rc in &taken {
+            self.forward(rc);
+        }
+    }
+
+    /// Screen a remote command, then forward it as this bridge's own.
+    fn forward(&mut self, rc: &RemoteCommand) {
+        if self.screen.screen(rc, monotonic_ns(), realtime_ns()).is_err() {
+            return;
+        }
+        let Some((_, publisher)) = &self.robot.command else { return };
+        if !self.controller_listening() {
+            self.status.dropped.not_taken += 1;
+            return;
+        }
+        self.seq += 1;
+        let forwarded = MotionCommand { seq: self.seq, publish_time_ns: monotonic_ns(), ..rc.command };
+        match publisher.send_copy(forwarded) {
+            Ok(_) => self.status.forwarded += 1,
+            Err(_) => self.status.dropped.not_taken += 1,
         }
     }
 

@@ -15,4 +15,5 @@ pub mod keys;
 pub mod link;
 pub mod message;
 pub mod remote;
+pub mod ros2;
 pub mod screen;
