@@ -149,6 +149,12 @@ fn a_robot_is_watched_and_driven_through_its_bridge() {
         "script.toml",
         "commands = [\n  { at_s = 0.5, v_m_s = 0.2 },\n  { at_s = 3.5, hold = true },\n]\n",
     );
+    let mcap = dir.path().join("remote.mcap");
+    let record = common::spawn(
+        "balbot",
+        &["record", "--zenoh", &endpoint, "--zenoh-config", VIEWER, "--instance", &inst, mcap.to_str().unwrap()],
+    );
+    reaper.watch(&record);
     let x0 = tick.poll().unwrap().q[0];
     let drove = common::finish(
         common::spawn(
@@ -168,6 +174,18 @@ fn a_robot_is_watched_and_driven_through_its_bridge() {
     println!("driven over Zenoh: moved {moved:.3} m, then {crept:.4} m in the next 2 s of plant time");
     assert!(moved >= 0.2, "the robot moved {moved} m");
     assert!(crept < 0.01, "and stopped: {crept} m after");
+
+    // The recorder on "another machine" has the drive: the bridge's 50 Hz
+    // states and every goal the robot was sent.
+    common::sigterm(&record);
+    ok("balbot record --zenoh", &common::finish(record, Duration::from_secs(30)));
+    let rec = balbot::record::reader::read(&mcap, false).unwrap();
+    let span_s = rec.states.last().unwrap().plant_time_s() - rec.states[0].plant_time_s();
+    println!("recorded over Zenoh: {} states over {span_s:.1} s, {} goals", rec.states.len(), rec.commands);
+    assert!(rec.commands >= 2, "the drive's goals were recorded: {}", rec.commands);
+    assert!(rec.metadata.get("source").is_some_and(|s| s.contains(&endpoint)), "{:?}", rec.metadata);
+    let rate_hz = (rec.states.len() - 1) as f64 / span_s;
+    assert!((40.0..=60.0).contains(&rate_hz), "the bridge's telemetry rate: {rate_hz} Hz");
 
     common::sigterm(&bridge);
     let bridged = common::finish(bridge, Duration::from_secs(30));
