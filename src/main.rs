@@ -78,6 +78,16 @@ enum Command {
         #[arg(long, default_value = "out/bench-observers")]
         out: PathBuf,
     },
+    /// What the Zenoh bridge costs the loop (A/B) and a remote command's latency over loopback.
+    BenchBridge {
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// Length of each run [s].
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        #[arg(long, default_value = "out/bench-bridge")]
+        out: PathBuf,
+    },
     /// Does a notification flood cost the loop? A 1 kHz run alone and with its wake-up events flooded, side by side.
     BenchFlood {
         /// Length of each run [s].
@@ -366,6 +376,10 @@ fn run(cli: Cli) -> Result<()> {
         Command::Monitor(args) => balbot::monitor::run(&args),
         Command::Bridge(args) => balbot::bridge::run(&args),
         Command::Plot { file, out } => plot_file(&file, &out),
+        Command::BenchBridge { rounds, duration, out } => {
+            balbot_runtime::say!("{}", balbot_bench::bridge::bench(rounds.max(1), duration, &out)?);
+            Ok(())
+        }
         Command::BenchObservers { rounds, duration, scenario, rt, out } => {
             balbot_runtime::say!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
             Ok(())

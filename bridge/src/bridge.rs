@@ -172,6 +172,7 @@ pub fn run(o: &BridgeOptions, stop: &AtomicBool, ready: impl FnOnce()) -> Result
         screen: Screen::new(o.screen),
         status: BridgeStatus { telemetry_hz: o.telemetry_hz, ..Default::default() },
         seq: 0,
+        early: None,
     };
     if o.allow_commands {
         bridge.status.flags |= status_flags::COMMANDS_ENABLED;
@@ -186,7 +187,7 @@ pub fn run(o: &BridgeOptions, stop: &AtomicBool, ready: impl FnOnce()) -> Result
             bridge.publish_status(now);
             next_status_ns = now + STATUS_PERIOD_NS;
         }
-        std::thread::sleep(POLL);
+        bridge.idle();
     }
     bridge.publish_status(monotonic_ns());
     Ok(bridge.status)
@@ -200,6 +201,8 @@ struct Bridge {
     status: BridgeStatus,
     /// The forwarded commands' seq (the controller sees one commander).
     seq: u64,
+    /// A remote command that woke the bridge, to be taken first.
+    early: Option<Sample>,
 }
 
 /// Put `value`'s bytes; a lost sample is the network's business, not the bridge's.
@@ -254,11 +257,24 @@ impl Bridge {
         streams.controller_connected() && self.robot.reader.services.0.dynamic_config().number_of_subscribers() > 1
     }
 
+    /// Until the next poll: woken at once by a remote command (it is
+    /// forwarded on arrival, not at the next poll).
+    fn idle(&mut self) {
+        match &self.net.command {
+            Some(sub) => {
+                if let Ok(Some(sample)) = sub.recv_timeout(POLL) {
+                    self.early = Some(sample);
+                }
+            }
+            None => std::thread::sleep(POLL),
+        }
+    }
+
     /// Remote commands in (balbot's and ROS 2's `cmd_vel`).
     fn commands(&mut self) {
         let mut taken = Vec::new();
         if let Some(sub) = &self.net.command {
-            while let Ok(Some(sample)) = sub.try_recv() {
+            for sample in self.early.take().into_iter().chain(std::iter::from_fn(|| sub.try_recv().ok().flatten())) {
                 let bytes = sample.payload().to_bytes();
                 match decode::<RemoteCommand>(&bytes, sample.encoding(), REMOTE_COMMAND_SCHEMA) {
                     Ok(rc) => taken.push(rc),
