@@ -505,3 +505,55 @@ fn a_ros2_client_over_rmw_zenoh_conventions_reads_and_drives_the_robot() {
     assert!(joints >= 10 && odoms >= 10);
     assert!(moved > 0.2, "a Twist of 0.2 m/s for 2 s on cmd_vel drove the robot: {moved} m");
 }
+
+/// `--connect`: the bridge joins a Zenoh peer (a router's place) that is
+/// not there yet, and when that peer goes and comes back, the bridge
+/// reconnects by itself: a second peer on the same endpoint gets states
+/// again, the bridge never restarted.
+#[test]
+fn a_connecting_bridge_reconnects_by_itself() {
+    let _one = one_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let inst = common::unique_instance("zreconnect");
+    let out = dir.path().join("run");
+    let mut reaper = Reaper::default();
+    let run = common::spawn(
+        "balbot",
+        &["run", "hold-position-real", "--duration", "0", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    reaper.watch(&run);
+    let mut tick = common::Tick::attach(&inst);
+    at_plant_time(&mut tick, 0.3);
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bridge = common::spawn("balbot", &["bridge", "--instance", &inst, "--connect", &endpoint]);
+    reaper.watch(&bridge);
+    // A peer listening where the bridge connects: it takes 5 states and goes.
+    let peer = format!(
+        "import json, time, zenoh\n\
+         c = zenoh.Config()\n\
+         c.insert_json5('mode', '\"peer\"')\n\
+         c.insert_json5('listen/endpoints', json.dumps(['{endpoint}']))\n\
+         c.insert_json5('scouting/multicast/enabled', 'false')\n\
+         s = zenoh.open(c)\n\
+         sub = s.declare_subscriber('balbot/{inst}/state')\n\
+         n, end = 0, time.monotonic() + 60\n\
+         while n < 5 and time.monotonic() < end:\n\
+         \x20   n += sub.try_recv() is not None or (time.sleep(0.005) or 0)\n\
+         print(n)\n\
+         s.close()\n"
+    );
+    let states = |round: &str| {
+        let o = std::process::Command::new("python3").args(["-c", &peer]).output().expect("python3 runs");
+        ok(&format!("the {round} peer"), &o);
+        String::from_utf8_lossy(&o.stdout).trim().parse::<u32>().unwrap_or(0)
+    };
+    let first = states("first");
+    let second = states("second");
+    println!("states received by the first peer {first}, by the second (the bridge reconnected) {second}");
+    assert_eq!((first, second), (5, 5));
+    common::sigterm(&bridge);
+    ok("balbot bridge --connect", &common::finish(bridge, Duration::from_secs(30)));
+    common::sigterm(&run);
+    common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
+}
