@@ -557,3 +557,72 @@ fn a_connecting_bridge_reconnects_by_itself() {
     common::sigterm(&run);
     common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
 }
+
+/// Mutual TLS instead of passwords (`deploy/zenoh/bridge-tls.json5`, the
+/// certificates from `make-certs.sh`): the certificate's common name is the
+/// role. A viewer's certificate watches but cannot command, an operator's
+/// commands, a client without a certificate is not let in.
+#[test]
+fn over_mutual_tls_the_certificate_is_the_role() {
+    let _one = one_robot();
+    let dir = tempfile::tempdir().unwrap();
+    let deploy = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/deploy/zenoh"));
+    let made = std::process::Command::new("sh")
+        .arg(deploy.join("make-certs.sh"))
+        .arg(dir.path().join("certs"))
+        .output()
+        .expect("sh runs");
+    ok("make-certs.sh", &made);
+    for f in ["bridge-tls.json5", "operator-tls.json5", "viewer-tls.json5"] {
+        std::fs::copy(deploy.join(f), dir.path().join(f)).unwrap();
+    }
+    let conf = |f: &str| dir.path().join(f).to_str().unwrap().to_string();
+    let inst = common::unique_instance("ztls");
+    let out = dir.path().join("run");
+    let mut reaper = Reaper::default();
+    let run = common::spawn(
+        "balbot",
+        &["run", "hold-position-real", "--duration", "0", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    reaper.watch(&run);
+    let mut tick = common::Tick::attach(&inst);
+    at_plant_time(&mut tick, 0.3);
+    let port = free_port();
+    let listen = format!("tls/127.0.0.1:{port}");
+    let bridge_config = conf("bridge-tls.json5");
+    let bridge = common::spawn(
+        "balbot",
+        &["bridge", "--instance", &inst, "--listen", &listen, "--zenoh-config", &bridge_config, "--allow-commands"],
+    );
+    reaper.watch(&bridge);
+    assert!(common::wait_until(Duration::from_secs(30), || std::net::TcpStream::connect(("127.0.0.1", port)).is_ok()));
+    // The bridge's certificate is for localhost: the client checks the name.
+    let endpoint = format!("tls/localhost:{port}");
+    let script =
+        write(dir.path(), "script.toml", "commands = [ { at_s = 0.0, v_m_s = 0.1 }, { at_s = 1.0, hold = true } ]\n");
+    let tool = |args: &[&str], config: &str| {
+        let mut all = args.to_vec();
+        all.extend_from_slice(&["--zenoh", &endpoint, "--instance", &inst]);
+        if !config.is_empty() {
+            all.extend_from_slice(&["--zenoh-config", config]);
+        }
+        common::finish(common::spawn("balbot", &all), Duration::from_secs(60))
+    };
+    let (viewer, operator) = (conf("viewer-tls.json5"), conf("operator-tls.json5"));
+    ok("a viewer's certificate watches", &tool(&["monitor", "--once"], &viewer));
+    refused(
+        "a viewer's certificate commands",
+        &tool(&["drive", "--script", &script], &viewer),
+        "no command of this client reached",
+    );
+    refused("no certificate", &tool(&["monitor", "--once"], ""), "credentials");
+    let x0 = tick.poll().unwrap().q[0];
+    ok("an operator's certificate commands", &tool(&["drive", "--script", &script], &operator));
+    let moved = tick.poll().unwrap().q[0] - x0;
+    println!("over mutual TLS: viewer watched, was refused commanding; no certificate, no entry; operator drove {moved:.3} m");
+    assert!(moved > 0.02, "the operator's 0.1 m/s for 1 s moved the robot: {moved} m");
+    common::sigterm(&bridge);
+    ok("balbot bridge (TLS)", &common::finish(bridge, Duration::from_secs(30)));
+    common::sigterm(&run);
+    common::assert_completed("balbot run", &common::finish(run, Duration::from_secs(60)));
+}

@@ -186,7 +186,7 @@ impl Link {
                     bail!(
                         "no command of this client reached robot `{}` through the bridge at {} within {} s ({drops}): \
                          its access control drops the commands of a client without the credentials to command \
-                         (give --zenoh-config with an operator's user and password)",
+                         (give --zenoh-config with an operator's credentials: user and password, or certificate)",
                         self.instance,
                         remote.endpoint.text(),
                         CONFIRM.as_secs()
