@@ -130,4 +130,10 @@ fn quick_bench_report_is_complete() {
         }
     }
     assert!(report.contains("## The CAN bus budget"), "report lacks the bus budget");
+    assert!(report.contains("## The Zenoh bridge"), "report lacks the bridge");
+    let bridge = std::fs::read_to_string(dir.join("zenoh-bridge/report.md")).unwrap();
+    let latency = bridge.lines().find(|l| l.starts_with("remote command latency over")).expect("the latency line");
+    let commands: usize = latency.split_whitespace().nth(4).and_then(|n| n.parse().ok()).unwrap_or(0);
+    assert!(commands >= 10, "remote commands measured: {latency}");
+    assert!(bridge.contains("| A1 |") && bridge.contains("| B1 |"), "both rounds: {bridge}");
 }

@@ -63,7 +63,7 @@ fn run_once(out: &Path, instance: &str, duration_s: f64, bridged: bool) -> Resul
     // B's bridge and client are up before the run starts: what is measured
     // is the loop with them attached, not Zenoh starting its threads.
     let attached = if bridged { Some(attach(instance)?) } else { None };
-    let run = Command::new(balbot()?)
+    let mut run = Command::new(balbot()?)
         .args(["run", SCENARIO, "--duration", &d, "--rt", "--instance", instance, "--out", &out_s])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -73,11 +73,11 @@ fn run_once(out: &Path, instance: &str, duration_s: f64, bridged: bool) -> Resul
     let mut window = SteadyWindow::default();
     let measured = match attached {
         Some((bridge, client)) => {
-            let m = client.measure(&local, &mut window, duration_s, &mut figures);
+            let m = client.measure(&local, &mut window, &mut run, &mut figures);
             stop(bridge);
             m
         }
-        None => watch(&local, &mut window, duration_s),
+        None => watch(&local, &mut window, &mut run),
     };
     if let Err(e) = measured {
         stop(run);
@@ -121,10 +121,9 @@ impl SteadyWindow {
     }
 }
 
-/// A's side: only the plant's stats, for the same window.
-fn watch(local: &ReaderPorts, window: &mut SteadyWindow, duration_s: f64) -> Result<()> {
-    let end = Instant::now() + Duration::from_secs_f64(duration_s);
-    while Instant::now() < end {
+/// A's side: only the plant's stats, for the same window, until `run` ends.
+fn watch(local: &ReaderPorts, window: &mut SteadyWindow, run: &mut Child) -> Result<()> {
+    while run.try_wait()?.is_none() {
         window.take(local)?;
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -171,11 +170,12 @@ struct Client {
 }
 
 impl Client {
+    /// Until `run` ends.
     fn measure(
         &self,
         local: &ReaderPorts,
         window: &mut SteadyWindow,
-        duration_s: f64,
+        run: &mut Child,
         f: &mut RunFigures,
     ) -> Result<()> {
         let mut telemetry = self.remote.telemetry()?;
@@ -185,9 +185,8 @@ impl Client {
         let mut answers: VecDeque<(u64, u64)> = VecDeque::new();
         let (mut states, mut first_state, mut last_state) = (0u64, None, Instant::now());
         let mut k = 0u64;
-        let mut next_command = Instant::now() + Duration::from_millis(500);
-        let end = Instant::now() + Duration::from_secs_f64(duration_s);
-        while Instant::now() < end {
+        let mut next_command: Option<Instant> = None;
+        while run.try_wait()?.is_none() {
             telemetry.drain(|r| {
                 if let Received::State(_) = r {
                     states += 1;
@@ -195,7 +194,11 @@ impl Client {
                     last_state = Instant::now();
                 }
             });
-            if Instant::now() >= next_command && first_state.is_some() {
+            // Commands from 0.5 s after the first state: a loop that runs.
+            let due = *next_command.get_or_insert_with(|| Instant::now() + Duration::from_millis(500));
+            if first_state.is_none() {
+                next_command = None;
+            } else if Instant::now() >= due {
                 k += 1;
                 let c = MotionCommand {
                     mode: motion_mode::VELOCITY,
@@ -204,7 +207,7 @@ impl Client {
                 };
                 sent.insert(k, monotonic_ns());
                 commander.send(&c)?;
-                next_command += COMMAND_PERIOD;
+                next_command = Some(due + COMMAND_PERIOD);
             }
             while let Some(c) = local.command.receive()? {
                 forwarded.push_back(((c.omega_rad_s / TAG_RAD_S).round() as u64, c.publish_time_ns));

@@ -3,8 +3,9 @@
 //! run — transport floor, Unix-socket loop, OS timer floor (and cyclictest
 //! where installed); once per run the compute floor, the waiting mechanisms
 //! side by side, the clock under a frozen controller and the loop under a
-//! notification flood, and the CAN bus budget of the ODrive adapter. Results: one
-//! folder per cell and per measurement, report.md.
+//! notification flood, the CAN bus budget of the ODrive adapter, and the
+//! Zenoh bridge's cost and latency. Results: one folder per cell and per
+//! measurement, report.md.
 
 use crate::compute_floor;
 use crate::mechanism::WakeMechanism;
@@ -39,6 +40,9 @@ pub struct SuiteSpec {
     pub flood_run_s: f64,
     /// Length of each cell of the CAN bus budget [s].
     pub bus_run_s: f64,
+    /// Rounds (A then B) and run length of the Zenoh bridge's A/B [s].
+    pub bridge_rounds: usize,
+    pub bridge_run_s: f64,
     pub quick: bool,
 }
 
@@ -51,6 +55,8 @@ impl SuiteSpec {
             fault_run_s: 2.0,
             flood_run_s: 2.0,
             bus_run_s: 1.5,
+            bridge_rounds: 2,
+            bridge_run_s: 3.0,
             quick: true,
         }
     }
@@ -63,6 +69,8 @@ impl SuiteSpec {
             fault_run_s: 8.0,
             flood_run_s: 8.0,
             bus_run_s: 10.0,
+            bridge_rounds: 3,
+            bridge_run_s: 10.0,
             quick: false,
         }
     }
@@ -261,7 +269,7 @@ fn run_mechanisms(spec: &SuiteSpec, bar: &ProgressBar) -> Result<()> {
 pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let cells = cells();
-    let steps = cells.len() as u64 * STEPS_PER_CELL + (MECHANISM_RATES_HZ.len() * WakeMechanism::ALL.len()) as u64 + 3;
+    let steps = cells.len() as u64 * STEPS_PER_CELL + (MECHANISM_RATES_HZ.len() * WakeMechanism::ALL.len()) as u64 + 4;
     let bar = ProgressBar::new(steps);
     bar.set_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} [{elapsed_precise}, ETA {eta}] {msg}")
@@ -300,9 +308,15 @@ pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
         crate::bus::measure(&spec.out.join("bus-budget"), &format!("bench{}-bus", std::process::id()), spec.bus_run_s)
             .context("CAN bus budget")?;
     bar.inc(1);
+    bar.set_message("the Zenoh bridge (A/B, a remote command's latency)");
+    let bridge = crate::bridge::bench(spec.bridge_rounds, spec.bridge_run_s, &spec.out.join("zenoh-bridge"))
+        .context("the Zenoh bridge")?;
+    bar.inc(1);
     bar.finish_with_message("done");
     let path = spec.out.join("report.md");
-    let text = report::render(spec, &cells, &floor, &fault, &flood, &bus)?;
+    let mut text = report::render(spec, &cells, &floor, &fault, &flood, &bus)?;
+    // Its own report, one heading down.
+    text.push_str(&format!("\n#{bridge}"));
     std::fs::write(&path, text)?;
     Ok(path)
 }
