@@ -40,6 +40,9 @@ use zenoh::{Session, Wait};
 const POLL: Duration = Duration::from_millis(1);
 /// How often it publishes its status [ns].
 const STATUS_PERIOD_NS: u64 = 200_000_000;
+/// After a stop, an answer to a state received this long after it was
+/// heard shows the controller has taken the stop [ns].
+const REOPEN_MARGIN_NS: u64 = 5_000_000;
 /// Remote commands queued between two polls.
 const COMMAND_QUEUE: usize = 64;
 
@@ -173,6 +176,7 @@ pub fn run(o: &BridgeOptions, stop: &AtomicBool, ready: impl FnOnce()) -> Result
         status: BridgeStatus { telemetry_hz: o.telemetry_hz, ..Default::default() },
         seq: 0,
         early: None,
+        reopen_after_ns: None,
     };
     if o.allow_commands {
         bridge.status.flags |= status_flags::COMMANDS_ENABLED;
@@ -203,6 +207,8 @@ struct Bridge {
     seq: u64,
     /// A remote command that woke the bridge, to be taken first.
     early: Option<Sample>,
+    /// When a stop was heard, until the command publisher is back.
+    reopen_after_ns: Option<u64>,
 }
 
 /// Put `value`'s bytes; a lost sample is the network's business, not the bridge's.
@@ -228,7 +234,9 @@ impl Bridge {
                 ros2.state(&s, realtime_ns().saturating_sub(age_ns));
             }
         }
+        let mut newest_answer_ns = None;
         while let Some(t) = r.streams.torque.receive().map_err(rx)? {
+            newest_answer_ns = Some(t.receive_time_ns);
             if self.decimator.torque(&t) && put(&self.net.torque, &*t) {
                 self.status.torques_sent += 1;
             }
@@ -246,6 +254,9 @@ impl Bridge {
                     self.status.stats_sent += 1;
                 }
             }
+        }
+        if let Some(ns) = newest_answer_ns {
+            self.reopen_after(ns);
         }
         Ok(())
     }
@@ -292,16 +303,18 @@ impl Bridge {
         }
     }
 
-    /// Screen a remote command, then forward it as this bridge's own.
+    /// Screen a remote command, then forward it as this bridge's own
+    /// (nothing is screened, so no client becomes the commander, while no
+    /// publisher or no controller could take it).
     fn forward(&mut self, rc: &RemoteCommand) {
-        if self.screen.screen(rc, monotonic_ns(), realtime_ns()).is_err() {
-            return;
-        }
-        let Some((_, publisher)) = &self.robot.command else { return };
-        if !self.controller_listening() {
+        if self.robot.command.is_none() || !self.controller_listening() {
             self.status.dropped.not_taken += 1;
             return;
         }
+        if self.screen.screen(rc, monotonic_ns()).is_err() {
+            return;
+        }
+        let Some((_, publisher)) = &self.robot.command else { return };
         self.seq += 1;
         let forwarded = MotionCommand { seq: self.seq, publish_time_ns: monotonic_ns(), ..rc.command };
         match publisher.send_copy(forwarded) {
@@ -325,9 +338,25 @@ impl Bridge {
         let _ = listener.try_wait(|_| heard = true);
         if heard {
             self.screen.revoke();
-            // The old publisher goes first: the slot holds one.
+            // The controller revokes whichever publisher it finds when it
+            // takes the stop (at its next state): the old one goes now, the
+            // new one comes once the controller has answered since.
             self.robot.command = None;
-            self.robot.command = command_publisher(&self.robot.reader.streams.services.node, &self.robot.names).ok();
+            self.reopen_after_ns = Some(monotonic_ns());
+        }
+    }
+
+    /// After a stop: a new command publisher, once the controller answered
+    /// a state it received well after the stop was heard (it has taken the
+    /// stop by then); tried again on later answers while the slot is held.
+    fn reopen_after(&mut self, answer_received_ns: u64) {
+        let Some(heard_ns) = self.reopen_after_ns else { return };
+        if answer_received_ns < heard_ns + REOPEN_MARGIN_NS {
+            return;
+        }
+        self.robot.command = command_publisher(&self.robot.reader.streams.services.node, &self.robot.names).ok();
+        if self.robot.command.is_some() {
+            self.reopen_after_ns = None;
         }
     }
 

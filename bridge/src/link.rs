@@ -124,6 +124,9 @@ pub fn config(file: Option<&Path>, role: Role, endpoint: &Endpoint) -> Result<Co
             // The bridge comes up before its router and waits for it.
             set(&mut config, "connect/timeout_ms", "-1", o)?;
             set(&mut config, "connect/exit_on_failure", "false", o)?;
+            // A peer listens on every interface by default: this one
+            // listens nowhere (its router takes the clients).
+            set(&mut config, "listen/endpoints", "[]", o)?;
         }
         (Role::Client, _) => {
             set(&mut config, "mode", "\"client\"", o)?;
@@ -216,16 +219,23 @@ pub fn check_commanding(config: &Config, file: Option<&Path>, endpoint: &Endpoin
     let mtls = get(config, "transport/link/tls/enable_mtls") == "true";
     let user = get(config, "transport/auth/usrpwd/user") != "null";
     match endpoint {
-        Endpoint::Listen(_) => {
+        Endpoint::Listen(e) => {
+            // TLS settings bind tls/ links only: mTLS authenticates no tcp/ client.
+            let mtls = mtls && e.starts_with("tls/");
             if !usrpwd && !mtls {
                 return Err(LinkError::Unauthenticated(format!(
-                    "{name} authenticates no client: set transport.auth.usrpwd.dictionary_file or \
-                     transport.link.tls.enable_mtls"
+                    "{name} authenticates no client on {e}: set transport.auth.usrpwd.dictionary_file, or \
+                     transport.link.tls.enable_mtls with a tls/ endpoint"
                 )));
             }
             if get(config, "access_control/enabled") != "true" {
                 return Err(LinkError::Unauthenticated(format!(
                     "{name} has access_control.enabled false: every authenticated client could command"
+                )));
+            }
+            if get(config, "access_control/default_permission") != "\"deny\"" {
+                return Err(LinkError::Unauthenticated(format!(
+                    "{name} has access_control.default_permission not \"deny\": a user no rule names could command"
                 )));
             }
         }
@@ -316,6 +326,8 @@ mod tests {
 
     #[test]
     fn the_defaults_listen_where_told_and_scout_no_network() {
+        let connecting = config(None, Role::Bridge, &Endpoint::Connect(DEFAULT_LISTEN.into())).unwrap();
+        assert_eq!(get(&connecting, "listen/endpoints"), "[]", "a connecting bridge listens nowhere");
         let c = config(None, Role::Bridge, &Endpoint::Listen(DEFAULT_LISTEN.into())).unwrap();
         assert_eq!(get(&c, "listen/endpoints"), format!("[\"{DEFAULT_LISTEN}\"]"));
         assert_eq!(get(&c, "scouting/multicast/enabled"), "false");
@@ -360,5 +372,18 @@ mod tests {
         assert!(check_commanding(&c, None, &listen).unwrap_err().to_string().contains("deploy/zenoh/bridge.json5"));
         let open = Path::new("open.json5");
         assert!(check_commanding(&c, Some(open), &listen).unwrap_err().to_string().contains("authenticates no client"));
+        let mut mtls_on_tcp = c.clone();
+        mtls_on_tcp.insert_json5("transport/link/tls/enable_mtls", "true").unwrap();
+        mtls_on_tcp.insert_json5("access_control/enabled", "true").unwrap();
+        let e = check_commanding(&mtls_on_tcp, Some(open), &listen).unwrap_err().to_string();
+        assert!(e.contains("with a tls/ endpoint"), "mTLS on a tcp/ endpoint authenticates nobody: {e}");
+        let tls = Endpoint::Listen("tls/127.0.0.1:7447".into());
+        let mut allowing = mtls_on_tcp.clone();
+        allowing.insert_json5("access_control/default_permission", "\"allow\"").unwrap();
+        let e = check_commanding(&allowing, Some(open), &tls).unwrap_err().to_string();
+        assert!(e.contains("default_permission"), "{e}");
+        let mut denying = allowing;
+        denying.insert_json5("access_control/default_permission", "\"deny\"").unwrap();
+        check_commanding(&denying, Some(open), &tls).unwrap();
     }
 }

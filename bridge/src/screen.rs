@@ -92,10 +92,12 @@ impl Screen {
         }
     }
 
-    /// Screen `rc`, which arrived at the bridge's CLOCK_MONOTONIC `now_ns`
-    /// and CLOCK_REALTIME `now_real_ns`: Ok is a command to forward.
-    pub fn screen(&mut self, rc: &RemoteCommand, now_ns: u64, now_real_ns: u64) -> Result<(), Drop> {
-        let verdict = self.judge(rc, now_ns, now_real_ns);
+    /// Screen `rc`, which arrived at the bridge's CLOCK_MONOTONIC `now_ns`:
+    /// Ok is a command to forward. Transit is measured against the
+    /// bridge's monotonic clock (a step of its wall clock must not make
+    /// every client stale); the offset to the client's clock cancels out.
+    pub fn screen(&mut self, rc: &RemoteCommand, now_ns: u64) -> Result<(), Drop> {
+        let verdict = self.judge(rc, now_ns);
         if let Err(d) = verdict {
             let c = &mut self.dropped;
             *match d {
@@ -131,7 +133,7 @@ impl Screen {
         live.then_some((id, seq))
     }
 
-    fn judge(&mut self, rc: &RemoteCommand, now_ns: u64, now_real_ns: u64) -> Result<(), Drop> {
+    fn judge(&mut self, rc: &RemoteCommand, now_ns: u64) -> Result<(), Drop> {
         let cmd = &rc.command;
         goal_of(cmd, &self.config.limits).map_err(|r| match r {
             Rejection::OutOfRange => Drop::OutOfRange,
@@ -144,7 +146,7 @@ impl Screen {
             return Err(Drop::Revoked);
         }
         let config = self.config;
-        let transit_ns = i128::from(now_real_ns) - i128::from(cmd.publish_time_ns);
+        let transit_ns = i128::from(now_ns) - i128::from(cmd.publish_time_ns);
         let client = self.client(rc.client_id, transit_ns, now_ns);
         if cmd.seq == client.last_seq {
             return Err(Drop::Duplicated);
@@ -218,9 +220,9 @@ mod tests {
         }
     }
 
-    /// Arrival `at_ms` on both of the bridge's clocks.
+    /// Arrival `at_ms` on the bridge's clock, which is `SKEW` ahead of the client's.
     fn at(s: &mut Screen, rc: &RemoteCommand, at_ms: u64) -> Result<(), Drop> {
-        s.screen(rc, at_ms * MS, at_ms * MS + SKEW)
+        s.screen(rc, at_ms * MS + SKEW)
     }
 
     fn screen() -> Screen {
@@ -236,7 +238,7 @@ mod tests {
         assert_eq!(at(&mut s, &cmd(1, 4, 1200, 0.2), 1201), Ok(()));
         assert_eq!(at(&mut s, &cmd(1, 3, 1150, 0.2), 1202), Err(Drop::OutOfOrder));
         assert_eq!((s.dropped.duplicated, s.dropped.out_of_order, s.dropped.total()), (1, 1, 2));
-        assert_eq!(s.commander(1300 * MS), Some(([1; 16], 4)));
+        assert_eq!(s.commander(1300 * MS + SKEW), Some(([1; 16], 4)));
     }
 
     #[test]
@@ -284,8 +286,8 @@ mod tests {
         let mut s = screen();
         assert_eq!(at(&mut s, &cmd(1, 1, 1000, 0.2), 1001), Ok(()));
         assert_eq!(at(&mut s, &cmd(2, 1, 1500, -0.2), 1501), Err(Drop::OtherCommander));
-        assert_eq!(s.commander(1999 * MS).map(|c| c.0), Some([1; 16]));
-        assert_eq!(s.commander(2002 * MS), None, "silent for more than 1 s");
+        assert_eq!(s.commander(1999 * MS + SKEW).map(|c| c.0), Some([1; 16]));
+        assert_eq!(s.commander(2002 * MS + SKEW), None, "silent for more than 1 s");
         assert_eq!(at(&mut s, &cmd(2, 2, 2100, -0.2), 2101), Ok(()));
         assert_eq!(at(&mut s, &cmd(1, 2, 2200, 0.2), 2201), Err(Drop::OtherCommander));
     }
@@ -296,7 +298,7 @@ mod tests {
         assert_eq!(at(&mut s, &cmd(1, 1, 1000, 0.2), 1001), Ok(()));
         s.revoke();
         assert_eq!(at(&mut s, &cmd(1, 2, 1100, 0.2), 1101), Err(Drop::Revoked));
-        assert_eq!(s.commander(1101 * MS), None);
+        assert_eq!(s.commander(1101 * MS + SKEW), None);
         assert_eq!(at(&mut s, &cmd(2, 1, 1200, 0.1), 1201), Ok(()), "another client may drive at once");
         assert_eq!(s.dropped.revoked, 1);
     }
