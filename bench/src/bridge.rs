@@ -29,8 +29,8 @@ use std::time::{Duration, Instant};
 pub const SCENARIO: &str = "hold-position-real";
 /// How often the remote client commands.
 const COMMAND_PERIOD: Duration = Duration::from_millis(100);
-/// The steady window starts here [ns] (a controller that starts with a
-/// commander already there maps its segments on its first ticks).
+/// The steady window starts here [ns]: the loop with its peers connected
+/// (start-up is reported beside it, as the whole run's misses).
 const STEADY_FROM_NS: u64 = 2_000_000_000;
 /// Yaw rate step that tells commands apart [rad/s].
 const TAG_RAD_S: f64 = 1e-9;

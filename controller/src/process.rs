@@ -173,6 +173,8 @@ pub struct ControllerLoop {
     /// notifier slot is free.
     stop_listener: Listener<ipc::Service>,
     _stop_service: EventService,
+    /// The node of the stop listener and the command subscriber.
+    _operator_node: iceoryx2::node::Node<ipc::Service>,
     stop_flag: Option<std::sync::Arc<AtomicBool>>,
     /// The commander that drove when the operator stopped: no longer obeyed.
     revoked: Option<u128>,
@@ -200,7 +202,6 @@ fn await_pending_commands(service: &CommandService, subscriber: &Subscriber<ipc:
 struct Commands {
     subscriber: Subscriber<ipc::Service, MotionCommand, ()>,
     _service: CommandService,
-    _node: iceoryx2::node::Node<ipc::Service>,
 }
 
 /// What serving one state did.
@@ -231,27 +232,30 @@ impl ControllerLoop {
             command_timeout_s: cfg.command_timeout_s,
         };
         let core = ControllerTick::new(rules, controller);
-        // The command subscriber first, on a node of its own: it must exist
-        // before the torque publisher (whose appearance starts the plant's
-        // clock), so a commander's planned goals reach us before tick 0.
+        // All set-up comes before the torque publisher, whose appearance
+        // starts a waiting plant's clock: from its first tick on, every state
+        // must find the loop ready. (A controller that starts after its plant
+        // — a restart, a commander's handover — answered its first ~25 states
+        // late while it calibrated its wait, three jiffy-timed waits, here.)
+        let event_wait = EventWait::calibrated();
+        // The operator's side, on a node of its own: the stop, then the
+        // command subscriber, so a commander's planned goals reach us before tick 0.
+        let node = balbot_wire::services::create_node("controller-operator", &cfg.names).map_err(PortError::from)?;
+        let stop_service = balbot_wire::services::stop_service(&node, &cfg.names).map_err(PortError::from)?;
+        let stop_listener = stop_service
+            .listener_builder()
+            .create()
+            .map_err(|e| PortError::Port { what: "stop listener", detail: format!("{e:?}") })?;
         let commands = match core.takes_commands() {
             true => {
-                let node =
-                    balbot_wire::services::create_node("controller-commands", &cfg.names).map_err(PortError::from)?;
                 let (service, subscriber) = balbot_wire::ports::command_subscriber(&node, &cfg.names)?;
                 await_pending_commands(&service, &subscriber);
-                Some(Commands { subscriber, _service: service, _node: node })
+                Some(Commands { subscriber, _service: service })
             }
             false => None,
         };
         let ports = ControllerPorts::open("controller", &cfg.names)?;
         let pair = cfg.pair;
-        let stop_service =
-            balbot_wire::services::stop_service(&ports.services.node, &cfg.names).map_err(PortError::from)?;
-        let stop_listener = stop_service
-            .listener_builder()
-            .create()
-            .map_err(|e| PortError::Port { what: "stop listener", detail: format!("{e:?}") })?;
         let stats = ControllerStats { wait: cfg.wait.name().to_string(), ..ControllerStats::default() };
         Ok(Self {
             cfg,
@@ -262,7 +266,7 @@ impl ControllerLoop {
             events,
             spin_resume_ns: None,
             cpu_start: None,
-            event_wait: EventWait::calibrated(),
+            event_wait,
             flood: FloodGuard::default(),
             period_ns: DEFAULT_PERIOD_NS,
             next_state_ns: 0,
@@ -273,6 +277,7 @@ impl ControllerLoop {
             intrusion: false,
             stop_listener,
             _stop_service: stop_service,
+            _operator_node: node,
             stop_flag: None,
             revoked: None,
             next_refusal_check_ns: 0,
