@@ -86,29 +86,10 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
     assert_completed("balbot run", &o);
     let rec = monitor.stop();
 
-    let states: &[StateSample] = &rec.states;
-    let (i, gap_ns) = states
-        .windows(2)
-        .enumerate()
-        .map(|(i, w)| (i, w[1].publish_time_ns - w[0].publish_time_ns))
-        .max_by_key(|(_, g)| *g)
-        .unwrap();
-    let (before, after) = (&states[i], &states[i + 1]);
-    let skipped = after.seq - before.seq - 1;
-    let sim_advance_ns = after.plant_time_ns - before.plant_time_ns;
-    println!(
-        "longest pause {:.1} ms between ticks {} and {}: {skipped} ticks skipped, simulated time advanced {:.1} ms",
-        gap_ns as f64 / 1e6,
-        before.seq,
-        after.seq,
-        sim_advance_ns as f64 / 1e6
-    );
-    assert!(gap_ns >= 45_000_000, "the freeze shows as a pause of {gap_ns} ns");
-    assert!(after.has(state_flags::SKIPPED), "the first state after the freeze says ticks were skipped");
-    // The plant's own clock, from its timeline: when it woke before and
-    // after the freeze. It skipped exactly the whole periods it woke late,
-    // and its robot moved on by the time that passed, within the period
-    // of lateness each wake-up may have — whatever the machine's load.
+    // The freeze on the plant's own clock: the longest gap between its
+    // wake-ups (its timeline). It is the wake-up that judges lateness; a
+    // freeze that lands between a wake-up and its publish delays that
+    // tick's state, which was on time, and the tick after it is the late one.
     let timeline = balbot_records::timeline::read(&out.join("sessions/plant-0/plant-timeline.csv")).unwrap();
     let start_ns = timeline.cues.iter().find_map(|c| match c {
         Cue::Start { now_ns } => Some(now_ns + PERIOD_NS),
@@ -120,6 +101,24 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
         .filter_map(|c| if let Cue::TickDue { now_ns, .. } = c { Some(*now_ns) } else { None })
         .collect();
     let w = wakes.windows(2).max_by_key(|w| w[1] - w[0]).unwrap();
+    assert!(w[1] - w[0] >= 45_000_000, "the freeze shows as a pause of {} ns between wake-ups", w[1] - w[0]);
+    // The first state published after that wake-up is its tick's.
+    let states: &[StateSample] = &rec.states;
+    let i = states.iter().position(|s| s.publish_time_ns >= w[1]).expect("a state after the freeze") - 1;
+    let (before, after) = (&states[i], &states[i + 1]);
+    let skipped = after.seq - before.seq - 1;
+    let sim_advance_ns = after.plant_time_ns - before.plant_time_ns;
+    println!(
+        "longest pause {:.1} ms between wake-ups; ticks {} and {}: {skipped} ticks skipped, simulated time advanced {:.1} ms",
+        (w[1] - w[0]) as f64 / 1e6,
+        before.seq,
+        after.seq,
+        sim_advance_ns as f64 / 1e6
+    );
+    assert!(after.has(state_flags::SKIPPED), "the first state after the freeze says ticks were skipped");
+    // It skipped exactly the whole periods it woke late, and its robot
+    // moved on by the time that passed, within the period of lateness each
+    // wake-up may have — whatever the machine's load.
     let due_ns = start_ns.unwrap() + (before.seq + 1) * PERIOD_NS;
     let late_periods = (w[1] - due_ns) / PERIOD_NS;
     println!(
