@@ -86,11 +86,12 @@ pub fn ping(args: &PeerArgs) -> Result<()> {
 /// when the plant has been gone for a while: what was served is kept).
 pub fn pong(args: &PeerArgs) -> Result<()> {
     let names = ServiceNames::new(&args.instance)?;
+    // Set-up first: ping's clock starts once our torque publisher exists.
+    let rt = args.realtime();
+    let waiter = Waiter::new(args.mechanism);
     let ports = ControllerPorts::open("pong", &names)?;
     let (subscriber, publisher, listener, notifier) =
         (&ports.state, &ports.torque, &ports.state_ready, &ports.torque_ready);
-    let rt = args.realtime();
-    let waiter = Waiter::new(args.mechanism);
     let mut served = 0;
     let cpu = CpuTime::process();
     let mut last_seen = monotonic_ns() + (args.duration * 1e9) as u64;

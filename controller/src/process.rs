@@ -233,10 +233,8 @@ impl ControllerLoop {
         };
         let core = ControllerTick::new(rules, controller);
         // All set-up comes before the torque publisher, whose appearance
-        // starts a waiting plant's clock: from its first tick on, every state
-        // must find the loop ready. (A controller that starts after its plant
-        // — a restart, a commander's handover — answered its first ~25 states
-        // late while it calibrated its wait, three jiffy-timed waits, here.)
+        // starts a waiting plant's clock: its first state must find the loop
+        // ready, not calibrating its wait (three jiffy-timed waits, ~24 ms).
         let event_wait = EventWait::calibrated();
         // The operator's side, on a node of its own: the stop, then the
         // command subscriber, so a commander's planned goals reach us before tick 0.

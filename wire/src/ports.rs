@@ -249,7 +249,9 @@ impl ControllerPorts {
     /// Open the controller's side of robot `names`: the receiving side first
     /// (the plant starts its clock once the torque publisher exists, and its
     /// first state must find us listening), the publisher last; refused
-    /// when a controller already runs there.
+    /// when a controller already runs there. Finish the process's own
+    /// set-up (real-time settings, [`crate::wait::EventWait::calibrated`])
+    /// before: a plant already waiting ticks from here on.
     pub fn open(role: &str, names: &ServiceNames) -> Result<Self, PortError> {
         let services = Services::open(role, names)?;
         let state = services.state.subscriber_builder().create().map_err(port("state subscriber"))?;
