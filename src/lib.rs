@@ -1,23 +1,16 @@
-//! balbot's command line as a library, so integration tests can drive the
-//! offline simulator directly and the binaries as processes.
+//! `balbot`, the robot-side launcher, as a library: what `balbot run`
+//! starts and watches, `balbot stop`, `balbot check-plant` and
+//! `balbot scenarios --show`. The tools (sim, evaluate, plot, monitor,
+//! record, replay, drive, bridge, the benchmarks) are crates of their own.
 
-pub mod bridge;
 pub mod check_plant;
-pub mod drive;
-pub mod evaluate;
 pub mod hil;
 pub mod launch;
 pub mod merge;
-pub mod monitor;
 pub mod observer;
-pub mod offline;
-pub mod plot;
-pub mod record;
-pub mod replay;
+pub mod recorder;
 pub mod report;
-pub mod retime;
 pub mod show;
-pub mod source;
 pub mod status;
 pub mod stop;
 pub mod supervisor;

@@ -1,15 +1,20 @@
-//! `balbot`: the user's command line.
+//! `balbot`: the user's command line. On the robot it runs the loop
+//! (`run`), stops it (`stop`), checks a plant (`check-plant`) and lists the
+//! scenarios; every other command is a tool of its own, the binary
+//! `balbot-<command>` beside this one, which it runs with the arguments
+//! given (git's way) — so this launcher links none of the tools' stacks
+//! (plots, terminal UI, Foxglove, MCAP, Zenoh).
 
 use anyhow::{Context, Result};
 use balbot::launch::LaunchSpec;
-use balbot::{offline, plot, report};
+use balbot::report;
+use balbot_harness::zenoh_args::ZenohArgs;
 use balbot_model::{builtin, ApplyMode, Scenario};
-use balbot_plant::Summary;
-use balbot_records::trajectory;
 use balbot_runtime::{arg, WaitMode};
 use balbot_wire::services::{ServiceNames, DEFAULT_INSTANCE};
 use clap::{Parser, Subcommand};
-use std::path::{Path, PathBuf};
+use std::ffi::OsString;
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(name = "balbot", version, about = "Real-time control for two-wheeled balancing robots")]
@@ -20,213 +25,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scenario offline, in one process, faster than real time.
-    Sim {
-        /// A built-in scenario name (see `balbot scenarios`) or a TOML file.
-        scenario: String,
-        /// Run length [s] (overrides the scenario's duration).
-        #[arg(long, allow_negative_numbers = true)]
-        duration: Option<f64>,
-        /// When the torque is applied (overrides the scenario's `plant.apply`).
-        #[arg(long)]
-        apply: Option<ApplyMode>,
-        /// Where to write trajectory.csv, e_alpha.png, e_eta1.png, path.png (with [motion]), summary.toml.
-        #[arg(long, default_value = "out/sim")]
-        out: PathBuf,
-        /// Re-run a recorded run's `plant-timeline.csv` (its times, misses,
-        /// skips) instead of lockstep; compares with the trajectory.csv and
-        /// plant-stats.toml beside it. Exit 1 when they differ.
-        #[arg(long, conflicts_with_all = ["duration", "apply"])]
-        timeline: Option<PathBuf>,
-    },
     /// Run plant and controller as two processes over iceoryx2, in real time.
     Run(RunArgs),
-    /// Is the nonlinear law worth it? The paper's law and the LQR baseline
-    /// through a matrix of references, robots and model mismatch, offline;
-    /// writes report.md, cells.csv and PNG plots.
-    Evaluate {
-        /// A smaller matrix (fewer tilts, mismatches and random draws).
-        #[arg(long)]
-        quick: bool,
-        /// Where to write the report.
-        #[arg(long, default_value = "out/evaluate")]
-        out: PathBuf,
-        /// Worker threads (0: one per core).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-    },
-    /// Draw the PNG panels (e_α, e_η1, the path) from a trajectory.csv or an MCAP recording.
-    Plot {
-        /// `trajectory.csv` or a `.mcap` recording.
-        file: PathBuf,
-        /// Where to write the PNGs.
-        #[arg(long, default_value = "out/plot")]
-        out: PathBuf,
-    },
-    /// Does the loop notice who watches it? Runs alone and watched (recorder, Foxglove, monitor), side by side.
-    BenchObservers {
-        #[arg(long, default_value_t = 3)]
-        rounds: usize,
-        /// Length of each run [s].
-        #[arg(long, default_value_t = 10.0)]
-        duration: f64,
-        #[arg(long, default_value = "paper-fig3")]
-        scenario: String,
-        /// Run both sides with `balbot run --rt` (SCHED_FIFO, pinned), as a robot would.
-        #[arg(long)]
-        rt: bool,
-        #[arg(long, default_value = "out/bench-observers")]
-        out: PathBuf,
-    },
-    /// What the Zenoh bridge costs the loop (A/B) and a remote command's latency over loopback.
-    BenchBridge {
-        #[arg(long, default_value_t = 3)]
-        rounds: usize,
-        /// Length of each run [s].
-        #[arg(long, default_value_t = 10.0)]
-        duration: f64,
-        #[arg(long, default_value = "out/bench-bridge")]
-        out: PathBuf,
-    },
-    /// Does a notification flood cost the loop? A 1 kHz run alone and with its wake-up events flooded, side by side.
-    BenchFlood {
-        /// Length of each run [s].
-        #[arg(long, default_value_t = 5.0, value_parser = balbot_runtime::arg::seconds)]
-        duration: f64,
-        #[arg(long, default_value = "out/bench-flood")]
-        out: PathBuf,
-    },
-    /// The CAN bus budget: the ODrive adapter on its simulated bus at 250 Hz to
-    /// 2 kHz, 1 Mbit/s and 500 kbit/s (frames per tick, bus load, on time, round trip).
-    BenchBus {
-        /// Length of each cell [s].
-        #[arg(long, default_value_t = 5.0, value_parser = balbot_runtime::arg::seconds)]
-        duration: f64,
-        #[arg(long, default_value = "out/bench-bus")]
-        out: PathBuf,
-    },
     /// The operator's stop: the robot stops (shaped) and holds, whoever
     /// commands it; the commander that drove is no longer obeyed.
     Stop {
         /// Robot instance to stop.
-        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
+        #[arg(long, default_value = DEFAULT_INSTANCE)]
         instance: String,
+        /// Through the robot's bridge: runs `balbot-drive --stop`.
         #[command(flatten)]
-        zenoh: balbot::source::ZenohArgs,
-    },
-    /// Watch a running robot: a terminal UI, or --once for a plain-text snapshot.
-    Monitor(balbot::monitor::MonitorArgs),
-    /// Put a robot on Zenoh: telemetry out, commands in (authenticated), for tools on other machines.
-    Bridge(balbot::bridge::BridgeArgs),
-    /// Record a running robot's states, torques and commands to an MCAP file.
-    Record {
-        /// The MCAP file to write.
-        file: PathBuf,
-        /// Robot instance to record.
-        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
-        instance: String,
-        /// The scenario the robot runs (recorded as metadata, for replay).
-        #[arg(long)]
-        scenario: Option<String>,
-        /// Overwrite FILE if it exists.
-        #[arg(long)]
-        force: bool,
-        #[command(flatten)]
-        zenoh: balbot::source::ZenohArgs,
-    },
-    /// Re-run a controller on a recording's states and compare its torques with the recorded ones.
-    Replay {
-        /// The MCAP file (from `balbot run --record` or `balbot record --scenario`).
-        file: PathBuf,
-        /// Another controller binary to replay against (default: balbot-controller beside this binary).
-        #[arg(long)]
-        controller: Option<PathBuf>,
-        /// Accept a file cut short (a recorder killed mid-run): replay up to its last chunk.
-        #[arg(long)]
-        lenient: bool,
-        /// Instead of comparing: play the recorded states and torques onto
-        /// robot --instance's services at the recorded rate.
-        #[arg(long)]
-        publish: bool,
-        /// With --publish: the robot instance to play onto.
-        #[arg(long, default_value = balbot_wire::services::DEFAULT_INSTANCE)]
-        instance: String,
-        /// With --publish: how much faster than recorded.
-        #[arg(long, default_value_t = 1.0, value_parser = arg::positive)]
-        speed: f64,
-    },
-    /// Command a running robot: teleop from the terminal, or --script FILE.
-    Drive(balbot::drive::DriveArgs),
-    /// A long two-process run judged on memory, lost samples and safe-mode entries.
-    Soak {
-        /// Length of the soak [min].
-        #[arg(long, default_value_t = 10.0, value_parser = arg::positive)]
-        minutes: f64,
-        /// Tick rate [Hz].
-        #[arg(long, default_value_t = 1000.0)]
-        rate: f64,
-        /// Scenario to run.
-        #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
-        scenario: String,
-        /// When the plant applies the torque (overrides the scenario's).
-        #[arg(long)]
-        apply: Option<ApplyMode>,
-        /// How both processes wait for each other: event or spin.
-        #[arg(long, default_value = "event")]
-        wait: WaitMode,
-        #[arg(long, default_value = "out/soak")]
-        out: PathBuf,
+        zenoh: ZenohArgs,
     },
     /// Check that a plant-replacing process (a hardware adapter) keeps the contract.
-    CheckPlant {
-        /// Private robot instance for the check (passed to the plant as
-        /// BALBOT_INSTANCE); default `check-<pid>`, so checks run side by side.
-        #[arg(long)]
-        instance: Option<String>,
-        /// The controller's scenario.
-        #[arg(long, default_value = builtin::DEFAULT_SCENARIO)]
-        scenario: String,
-        /// How long to serve the plant normally before the other phases [s].
-        #[arg(long, default_value_t = 3.0, value_parser = arg::seconds)]
-        duration: f64,
-        /// The plant's watchdog setting [periods].
-        #[arg(long, default_value_t = 3)]
-        watchdog_periods: u64,
-        /// The plant's resume setting [good commands].
-        #[arg(long, default_value_t = 3)]
-        resume_after: u64,
-        /// The plant's fall limit: FALLEN must be set exactly beyond it [rad].
-        #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD, value_parser = arg::angle)]
-        fall_limit: f64,
-        /// The drive's peak torque [N m] (default: the scenario robot's).
-        #[arg(long, value_parser = arg::positive)]
-        peak_torque: Option<f64>,
-        /// Where to write the plant's log.
-        #[arg(long, default_value = "out/check-plant.log")]
-        log: PathBuf,
-        /// Check balbot's own adapter for this hardware, against its
-        /// simulator (`odrive`: balbot-odrive on balbot-odrive-sim), instead
-        /// of a command.
-        #[arg(long, conflicts_with = "command")]
-        hil: Option<balbot::hil::HilKind>,
-        /// The plant command and its arguments (after --).
-        #[arg(last = true, required_unless_present = "hil")]
-        command: Vec<String>,
-    },
-    /// The latency benchmark: balbot beside its floors, written to DIR/report.md.
-    Bench {
-        /// CI smoke run (well under a minute).
-        #[arg(long, conflicts_with = "full")]
-        quick: bool,
-        /// The real measurement (the default).
-        #[arg(long)]
-        full: bool,
-        /// Seconds per measurement, overriding --quick/--full.
-        #[arg(long, value_parser = arg::seconds)]
-        duration: Option<f64>,
-        #[arg(long, default_value = "out/bench")]
-        out: PathBuf,
-    },
+    CheckPlant(balbot::check_plant::CheckPlantArgs),
     /// List the built-in scenarios, or show one's robot and drive limits.
     Scenarios {
         /// A built-in scenario name or a TOML file: print its robot's
@@ -234,6 +46,56 @@ enum Command {
         #[arg(long)]
         show: Option<String>,
     },
+    /// Run a scenario offline, in one process, faster than real time (balbot-sim).
+    #[command(disable_help_flag = true)]
+    Sim(Tool),
+    /// The paper's law and the LQR baseline through a matrix of references,
+    /// robots and model mismatch, offline (balbot-evaluate).
+    #[command(disable_help_flag = true)]
+    Evaluate(Tool),
+    /// Draw the PNG panels from a trajectory.csv or an MCAP recording (balbot-plot).
+    #[command(disable_help_flag = true)]
+    Plot(Tool),
+    /// Watch a running robot: a terminal UI, --once, or Foxglove (balbot-monitor).
+    #[command(disable_help_flag = true)]
+    Monitor(Tool),
+    /// Record a running robot's states, torques and commands to an MCAP file (balbot-record).
+    #[command(disable_help_flag = true)]
+    Record(Tool),
+    /// Re-run a controller on a recording's states and compare its torques (balbot-replay).
+    #[command(disable_help_flag = true)]
+    Replay(Tool),
+    /// Command a running robot: teleop from the terminal, or --script FILE (balbot-drive).
+    #[command(disable_help_flag = true)]
+    Drive(Tool),
+    /// Put a robot on Zenoh: telemetry out, commands in, for tools on other machines (balbot-bridge).
+    #[command(disable_help_flag = true)]
+    Bridge(Tool),
+    /// The latency benchmark: balbot beside its floors (balbot-bench).
+    #[command(disable_help_flag = true)]
+    Bench(Tool),
+    /// Does the loop notice who watches it? (balbot-bench-observers).
+    #[command(disable_help_flag = true)]
+    BenchObservers(Tool),
+    /// What the Zenoh bridge costs the loop (balbot-bench-bridge).
+    #[command(disable_help_flag = true)]
+    BenchBridge(Tool),
+    /// Does a notification flood cost the loop? (balbot-bench-flood).
+    #[command(disable_help_flag = true)]
+    BenchFlood(Tool),
+    /// The CAN bus budget of the ODrive adapter (balbot-bench-bus).
+    #[command(disable_help_flag = true)]
+    BenchBus(Tool),
+    /// A long two-process run judged on memory, lost samples and safe mode (balbot-soak).
+    #[command(disable_help_flag = true)]
+    Soak(Tool),
+}
+
+/// A tool's arguments, handed on as given (its own `--help` among them).
+#[derive(clap::Args)]
+struct Tool {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    args: Vec<OsString>,
 }
 
 #[derive(clap::Args)]
@@ -308,47 +170,23 @@ struct RunArgs {
     instance: String,
 }
 
+/// Most restarts `--respawn` may allow.
+const MAX_RESPAWN: u32 = 100;
+
 /// `--rt`: SCHED_FIFO priority for both loops.
 const RT_PRIORITY: u8 = 80;
 
-fn evaluate(quick: bool, out: &Path, jobs: usize) -> Result<()> {
-    let ev = balbot::evaluate::evaluate(quick, jobs)?;
-    let files = balbot::evaluate::report::write(out, &ev)?;
-    balbot_runtime::tell!(
-        "balbot evaluate: {} cells in {:.1} s on {} threads; wrote {} in {}",
-        ev.outcomes.len(),
-        ev.elapsed_s,
-        ev.threads,
-        files.join(", "),
-        out.display()
-    );
-    Ok(())
-}
-
 fn main() -> std::process::ExitCode {
-    balbot_runtime::say::guard_std_streams();
-    match run(Cli::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<balbot::retime::Differs>().is_some() => {
-            balbot_runtime::tell!("balbot: {e:#}");
-            std::process::ExitCode::from(1)
-        }
-        Err(e) => {
-            balbot_runtime::tell!("balbot: error: {e:#}");
-            std::process::ExitCode::from(2)
-        }
-    }
+    balbot_runtime::say::tool_main("balbot", || run(Cli::parse()))
 }
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Sim { scenario, timeline: Some(timeline), out, .. } => retime(&scenario, &timeline, &out),
-        Command::Sim { scenario, duration, apply, out, timeline: None } => sim(&scenario, duration, apply, &out),
         Command::Run(args) => run_two_processes(args),
         Command::Stop { instance, zenoh } if zenoh.zenoh.is_some() => {
-            let via = balbot::stop::stop_remote(&instance, &zenoh)?;
-            balbot_runtime::say!("balbot stop: robot `{instance}` stops and holds (through its bridge at {via})");
-            Ok(())
+            let mut args: Vec<OsString> = vec!["--stop".into(), "--instance".into(), instance.into()];
+            args.extend(zenoh.to_args());
+            tool("drive", args)
         }
         Command::Stop { instance, .. } => {
             match balbot::stop::stop(&instance)? {
@@ -361,114 +199,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Evaluate { quick, out, jobs } => evaluate(quick, &out, jobs),
-        Command::Record { file, instance, scenario, force, zenoh } => {
-            refuse_overwrite(&file, force)?;
-            record(&file, &instance, scenario.as_deref(), &zenoh)
-        }
-        Command::Replay { file, publish: true, instance, speed, lenient, .. } => {
-            let n = balbot::replay::publish(&file, &instance, speed, lenient)?;
-            balbot_runtime::tell!("balbot replay: {n} samples published on robot `{instance}`");
-            Ok(())
-        }
-        Command::Replay { file, controller, lenient, .. } => replay(&file, controller.as_deref(), lenient),
-        Command::Drive(args) => balbot::drive::run(&args),
-        Command::Monitor(args) => balbot::monitor::run(&args),
-        Command::Bridge(args) => balbot::bridge::run(&args),
-        Command::Plot { file, out } => plot_file(&file, &out),
-        Command::BenchBridge { rounds, duration, out } => {
-            balbot_runtime::say!("{}", balbot_bench::bridge::bench(rounds.max(1), duration, &out)?);
-            Ok(())
-        }
-        Command::BenchObservers { rounds, duration, scenario, rt, out } => {
-            balbot_runtime::say!("{}", balbot_bench::observers::bench(rounds.max(1), duration, &scenario, rt, &out)?);
-            Ok(())
-        }
-        Command::BenchFlood { duration, out } => {
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let result = balbot_bench::flood::measure(&out, &format!("flood{}", std::process::id()), duration)?;
-            balbot_runtime::say!("{}", balbot_bench::flood::render(&result));
-            Ok(())
-        }
-        Command::BenchBus { duration, out } => {
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-            let result = balbot_bench::bus::measure(&out, &format!("bus{}", std::process::id()), duration)?;
-            balbot_runtime::say!("{}", balbot_bench::bus::render(&result));
-            Ok(())
-        }
-        Command::Bench { quick, full: _, duration, out } => {
-            let mut spec = if quick {
-                balbot_bench::suite::SuiteSpec::quick(out)
-            } else {
-                balbot_bench::suite::SuiteSpec::full(out)
-            };
-            if let Some(d) = duration {
-                spec.duration_s = d;
-            }
-            let report = balbot_bench::suite::run(&spec)?;
-            balbot_runtime::say!("wrote {}", report.display());
-            Ok(())
-        }
-        Command::CheckPlant {
-            instance,
-            scenario,
-            duration,
-            watchdog_periods,
-            resume_after,
-            fall_limit,
-            peak_torque,
-            log,
-            hil,
-            command,
-        } => {
-            if duration < 0.5 {
-                anyhow::bail!("--duration must be at least 0.5 s, got {duration}");
-            }
-            if let Some(dir) = log.parent() {
-                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            }
-            // With --hil, the adapter on its simulator (stopped when this ends).
-            let hil = hil
-                .map(|kind| {
-                    let dir = log.with_extension("hil");
-                    balbot::hil::Hil::start(kind, &scenario, &dir, 1_000_000, &[])
-                })
-                .transpose()
-                .context("--hil")?;
-            let command = match &hil {
-                Some(h) => h.command(&scenario)?,
-                None => command,
-            };
-            let spec = balbot::check_plant::CheckSpec {
-                instance: instance.unwrap_or_else(|| format!("check-{}", std::process::id())),
-                scenario,
-                duration_s: duration,
-                watchdog_periods,
-                resume_after,
-                fall_limit_rad: fall_limit,
-                peak_torque_nm: peak_torque,
-                log,
-                command,
-            };
-            let checks = balbot::check_plant::check_plant(&spec)?;
-            if let Some(h) = hil {
-                let _ = h.finish(&spec.log.with_extension("robot.csv"));
-            }
-            balbot_runtime::say_raw!("{}", balbot::check_plant::render(&checks));
-            if checks.iter().any(|c| !c.passed) {
-                anyhow::bail!("the plant does not conform (its log: {})", spec.log.display());
-            }
-            Ok(())
-        }
-        Command::Soak { minutes, rate, scenario, apply, wait, out } => {
-            let spec = balbot_bench::soak::SoakSpec { minutes, rate_hz: rate, scenario, apply, wait, out };
-            let v = balbot_bench::soak::run(&spec)?;
-            balbot_runtime::say!("{}", v.text);
-            if !v.passed {
-                anyhow::bail!("soak failed");
-            }
-            Ok(())
-        }
+        Command::CheckPlant(args) => balbot::check_plant::run(&args),
         Command::Scenarios { show: Some(name) } => {
             let s = Scenario::load(&name)?;
             balbot_runtime::say_raw!("{}", balbot::show::describe_scenario(&s)?);
@@ -481,173 +212,30 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Sim(t) => tool("sim", t.args),
+        Command::Evaluate(t) => tool("evaluate", t.args),
+        Command::Plot(t) => tool("plot", t.args),
+        Command::Monitor(t) => tool("monitor", t.args),
+        Command::Record(t) => tool("record", t.args),
+        Command::Replay(t) => tool("replay", t.args),
+        Command::Drive(t) => tool("drive", t.args),
+        Command::Bridge(t) => tool("bridge", t.args),
+        Command::Bench(t) => tool("bench", t.args),
+        Command::BenchObservers(t) => tool("bench-observers", t.args),
+        Command::BenchBridge(t) => tool("bench-bridge", t.args),
+        Command::BenchFlood(t) => tool("bench-flood", t.args),
+        Command::BenchBus(t) => tool("bench-bus", t.args),
+        Command::Soak(t) => tool("soak", t.args),
     }
 }
 
-fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) -> Result<()> {
-    let mut scenario = Scenario::load(name)?.with_overrides(None, duration)?;
-    if let Some(a) = apply {
-        scenario.spec.plant.apply = a;
-    }
-    let rows = offline::simulate(&scenario)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    trajectory::write_csv(&out.join("trajectory.csv"), &rows).context("writing trajectory.csv")?;
-    let summary = Summary::of(&scenario, &rows);
-    std::fs::write(out.join("summary.toml"), toml::to_string(&summary)?).context("writing summary.toml")?;
-    plot::panels(out, scenario.name(), &rows)?;
-    balbot_runtime::say!("{summary}");
-    balbot_runtime::say!("wrote {}", out.display());
-    Ok(())
-}
-
-/// `balbot sim --timeline`: replay, write, compare with the run beside it.
-fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
-    let shown = file.display().to_string();
-    let timeline = balbot_records::timeline::read(file)?;
-    let scenario = balbot::retime::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
-    let run = balbot::retime::replay(&scenario, &timeline, &shown)?;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let replayed = out.join("trajectory.csv");
-    trajectory::write_csv(&replayed, &run.rows).context("writing trajectory.csv")?;
-    let c = &run.plant;
-    balbot_runtime::say!(
-        "replayed {} cues: {} states, {} answered in time, {} misses, {} skipped, {} safe-mode entries",
-        timeline.cues.len(),
-        c.states_published,
-        c.answered_in_time,
-        c.deadline_misses,
-        c.skipped_ticks,
-        c.safe_mode_entries
-    );
-    let dir = file.parent().unwrap_or(Path::new("."));
-    let verdict = balbot::retime::compare(dir, &replayed, &run.plant)?;
-    balbot_runtime::say!("{verdict}");
-    balbot_runtime::say!("wrote {}", out.display());
-    verdict.into_result()
-}
-
-type RecorderThread = (
-    PathBuf,
-    std::sync::Arc<std::sync::atomic::AtomicBool>,
-    std::thread::JoinHandle<Result<balbot::record::recorder::RecordStats>>,
-);
-
-/// `run --record`: a recorder thread subscribed before the plant starts
-/// (it catches tick 0), ending at the plant's final state or when told.
-fn start_recorder(file: &Path, scenario: &Scenario, name: &str, instance: &str) -> Result<RecorderThread> {
-    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let meta = balbot::record::recorder::run_metadata(Some(scenario), Some(name), instance);
-    let (tx, rx) = std::sync::mpsc::channel();
-    let (f, i, d) = (file.to_path_buf(), instance.to_string(), std::sync::Arc::clone(&done));
-    let handle = std::thread::spawn(move || {
-        let mut source = balbot::source::Source::attach("recorder", &i, &balbot::source::ZenohArgs::default())?;
-        balbot::record::recorder::record(&f, &mut source, meta, &d, || {
-            let _ = tx.send(());
-        })
-    });
-    if rx.recv().is_err() {
-        // The thread ended before subscribing: its error says why.
-        let err = handle.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?.err();
-        anyhow::bail!(
-            "--record {}: {}",
-            file.display(),
-            err.map_or("the recorder stopped".to_string(), |e| format!("{e:#}"))
-        );
-    }
-    Ok((file.to_path_buf(), done, handle))
-}
-
-/// Most restarts `--respawn` may allow.
-const MAX_RESPAWN: u32 = 100;
-
-fn plot_file(file: &Path, out: &Path) -> Result<()> {
-    let rows = if file.extension().is_some_and(|e| e == "mcap") {
-        let rec = balbot::record::reader::read(file, true)?;
-        if rec.truncated {
-            balbot_runtime::tell!(
-                "balbot plot: warning: {} was cut short (no footer); plotting it up to its last complete chunk",
-                file.display()
-            );
-        }
-        rec.rows()
-    } else {
-        trajectory::read_csv(file).with_context(|| format!("reading {}", file.display()))?
-    };
-    if rows.is_empty() {
-        anyhow::bail!("{}: no rows to plot", file.display());
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let name = file.file_stem().map_or("run".to_string(), |s| s.to_string_lossy().to_string());
-    let drawn = plot::panels(out, &name, &rows)?;
-    if drawn.is_empty() {
-        anyhow::bail!(
-            "{}: {} rows, but nothing to draw (no closed-loop e_alpha, no reference path)",
-            file.display(),
-            rows.len()
-        );
-    }
-    balbot_runtime::say!("wrote {} to {}", drawn.join(", "), out.display());
-    Ok(())
-}
-
-/// A recording is a run's only copy: an existing file is kept unless told.
-fn refuse_overwrite(file: &Path, force: bool) -> Result<()> {
-    if file.exists() && !force {
-        anyhow::bail!("{} exists: give --force to overwrite it", file.display());
-    }
-    Ok(())
-}
-
-fn record(file: &Path, instance: &str, scenario: Option<&str>, zenoh: &balbot::source::ZenohArgs) -> Result<()> {
-    let loaded = scenario.map(Scenario::load).transpose()?;
-    let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
-    let mut meta = balbot::record::recorder::run_metadata(loaded.as_ref(), scenario, instance);
-    let mut source = balbot::source::Source::attach("recorder", instance, zenoh)?;
-    if let Some(endpoint) = &zenoh.zenoh {
-        meta.metadata.insert("source".to_string(), format!("zenoh {endpoint} (the bridge's telemetry rate)"));
-    }
-    let s = balbot::record::recorder::record(file, &mut source, meta, &stop, || {
-        balbot_runtime::tell!(
-            "balbot record: recording robot `{instance}` from {} to {} (Ctrl-C ends it)",
-            source_name(zenoh),
-            file.display()
-        )
-    })?;
-    report_recording(file, &s);
-    Ok(())
-}
-
-fn source_name(zenoh: &balbot::source::ZenohArgs) -> String {
-    zenoh.zenoh.as_ref().map_or("this machine".to_string(), |e| format!("its bridge at {e}"))
-}
-
-fn report_recording(file: &Path, s: &balbot::record::recorder::RecordStats) {
-    balbot_runtime::tell!(
-        "balbot record: {} states, {} torques, {} commands, {} stats to {}; {} state(s) lost{}",
-        s.states,
-        s.torques,
-        s.commands,
-        s.stats,
-        file.display(),
-        s.lost_states,
-        if s.lost_states > 0 { " (the recorder fell behind: its subscriber overflowed)" } else { "" }
-    );
-}
-
-fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<()> {
-    let o = balbot::replay::replay(file, controller, lenient)?;
-    let sessions = match o.sessions {
-        0 => String::new(),
-        n => format!(" ({n} session restart(s) where the recorded controller restarted on its own)"),
-    };
-    balbot_runtime::say!("torques: {} compared, {} differ{sessions}", o.compared, o.differ);
-    if let Some(first) = &o.first {
-        balbot_runtime::say!("first difference: {first}");
-    }
-    if o.differ > 0 || o.compared == 0 {
-        std::process::exit(1);
-    }
-    Ok(())
+/// `balbot NAME ARGS…` becomes the tool `balbot-NAME ARGS…` in this
+/// process's place (its exit status, its signals, its terminal).
+fn tool(name: &str, args: Vec<OsString>) -> Result<()> {
+    use std::os::unix::process::CommandExt as _;
+    let binary = balbot_harness::binaries::sibling(&format!("balbot-{name}")).map_err(anyhow::Error::msg)?;
+    let err = std::process::Command::new(&binary).args(args).exec();
+    Err(err).with_context(|| format!("running {}", binary.display()))
 }
 
 fn run_two_processes(args: RunArgs) -> Result<()> {
@@ -661,7 +249,7 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     }
     let names = ServiceNames::new(&args.instance)?;
     if let Some(file) = &args.record {
-        refuse_overwrite(file, args.force)?;
+        balbot::recorder::refuse_overwrite(file, args.force)?;
     }
     // A leftover of an earlier run (its launcher killed) holds the instance: name it.
     for binary in ["balbot-plant", "balbot-controller"] {
@@ -700,13 +288,14 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&spec.out).with_context(|| format!("creating {}", spec.out.display()))?;
     let stop = balbot_runtime::realtime::termination_flag().context("installing signal handlers")?;
-    let recorder =
-        args.record.as_ref().map(|file| start_recorder(file, &scenario, &args.scenario, &spec.instance)).transpose()?;
+    let recorder = args
+        .record
+        .as_ref()
+        .map(|file| balbot::recorder::Recorder::start(file, &args.scenario, args.rate, &spec.instance))
+        .transpose()?;
     let outcome = balbot::supervisor::supervise(&spec, &names, scenario.ticks(), scenario.spec.control_period_s, &stop);
-    if let Some((file, done, handle)) = recorder {
-        done.store(true, std::sync::atomic::Ordering::Relaxed);
-        let stats = handle.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))??;
-        report_recording(&file, &stats);
+    if let Some(recorder) = recorder {
+        recorder.finish()?;
     }
     let outcome = outcome?;
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;

@@ -1,9 +1,9 @@
 //! The closed loop against its closed-form solution: with the form-matched
 //! torque-free row and η_r(0) = η(0), e_α obeys ë + K_d ė + K_p e = 0.
 
-use balbot::offline::simulate;
 use balbot_controller::analytic::tilt_error;
 use balbot_model::{ControlMode, Scenario};
+use balbot_offline::offline::simulate;
 use balbot_records::TrajectoryRow;
 
 fn builtin(name: &str) -> Scenario {

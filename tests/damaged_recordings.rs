@@ -7,7 +7,7 @@
 //! time (the files are a few kB: a reader that trusted the claim would
 //! hang or allocate terabytes, not be slow).
 
-use balbot::record::{recorder, schema, STATE_TOPIC};
+use balbot_observe::record::{recorder, schema, STATE_TOPIC};
 use balbot_wire::StateSample;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -116,7 +116,7 @@ fn balbot(args: &[&str]) -> (Output, f64) {
 fn damaged_recordings_are_refused_by_name_and_reason() {
     let dir = tempfile::tempdir().unwrap();
     let good = damaged(dir.path(), "copy.mcap", |_| {});
-    let rec = balbot::record::reader::read(&good, false).unwrap();
+    let rec = balbot_observe::record::reader::read(&good, false).unwrap();
     assert_eq!((rec.states.len(), rec.truncated), (400, false), "the undamaged copy reads whole");
 
     let cases: Vec<(PathBuf, &str)> = vec![

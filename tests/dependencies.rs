@@ -81,3 +81,20 @@ fn the_lockfile_has_the_current_nalgebra_and_thread_priority() {
     assert!(version("thread-priority").iter().all(|v| v.starts_with("3.")), "{:?}", version("thread-priority"));
     assert!(version("toml").iter().all(|v| v.starts_with("0.9")), "one TOML stack: {:?}", version("toml"));
 }
+
+/// The launcher that runs on the robot links none of the tools' stacks:
+/// each tool is a binary of its own that `balbot` runs.
+#[test]
+fn the_launcher_links_no_network_plotting_or_ui_stack() {
+    let tree = cargo_tree("balbot", &[]);
+    let mut crates: Vec<&str> = tree.lines().map(|l| l.trim_end_matches(" (*)")).collect();
+    crates.sort();
+    crates.dedup();
+    for forbidden in
+        ["zenoh", "tokio", "foxglove", "plotters", "ratatui", "mcap", "rayon", "balbot-bridge", "balbot-observe"]
+    {
+        assert!(!crates.iter().any(|c| c.split_whitespace().next() == Some(forbidden)), "balbot links {forbidden}");
+    }
+    assert!(crates.len() <= 150, "the launcher's normal tree has {} packages (at most 150)", crates.len());
+    println!("the launcher's normal tree: {} packages", crates.len());
+}

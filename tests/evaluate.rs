@@ -2,11 +2,11 @@
 //! from a run; the benchmark runs the same law as everything else; the LQR
 //! baseline behaves as its design says.
 
-use balbot::evaluate::design::{designs, PERIOD_S};
-use balbot::evaluate::matrix::{cells, Cell, Mismatch, Reference, Robot};
-use balbot::evaluate::report::{CELLS_CSV, REPORT_MD, SUCCESS_PNG};
-use balbot::offline::simulate_run;
 use balbot_model::ControllerKind;
+use balbot_offline::evaluate::design::{designs, PERIOD_S};
+use balbot_offline::evaluate::matrix::{cells, Cell, Mismatch, Reference, Robot};
+use balbot_offline::evaluate::report::{CELLS_CSV, REPORT_MD, SUCCESS_PNG};
+use balbot_offline::offline::simulate_run;
 use nalgebra::{Complex, DMatrix};
 use std::collections::HashMap;
 use std::process::Command;
@@ -100,7 +100,7 @@ fn the_quick_report_has_every_cell_and_its_counts_add_up() {
 /// runs: on the paper's Fig. 2 its e_α is the closed form's.
 #[test]
 fn the_benchmark_runs_the_paper_law_to_its_closed_form() {
-    let r = balbot::evaluate::reproduction().unwrap();
+    let r = balbot_offline::evaluate::reproduction().unwrap();
     println!(
         "paper-fig2 through the benchmark: max |e_alpha - closed form| = {:.2e} rad over {} rows",
         r.max_deviation_rad, r.rows

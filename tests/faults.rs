@@ -448,7 +448,8 @@ fn two_instances_run_side_by_side_without_crosstalk() {
         spec.mode = balbot_model::ControlMode::Sampled;
         spec.duration_s = 2.0;
         let offline =
-            balbot::offline::simulate(&balbot_model::Scenario::from_spec(spec, &scenario, None).unwrap()).unwrap();
+            balbot_offline::offline::simulate(&balbot_model::Scenario::from_spec(spec, &scenario, None).unwrap())
+                .unwrap();
         let got = trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         assert_eq!(got.len(), offline.len());
         let worst = got

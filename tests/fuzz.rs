@@ -234,7 +234,7 @@ const SCRIPTS: &[&str] = &[
 /// A small balbot recording's bytes: metadata, the four channels, states,
 /// torques and a command, in several lz4 chunks.
 fn recording_bytes() -> Vec<u8> {
-    use balbot::record::{recorder, schema, COMMAND_TOPIC, STATE_TOPIC, TORQUE_TOPIC};
+    use balbot_observe::record::{recorder, schema, COMMAND_TOPIC, STATE_TOPIC, TORQUE_TOPIC};
     let mut buf = std::io::Cursor::new(Vec::new());
     {
         let mut w = mcap::WriteOptions::new()
@@ -323,9 +323,9 @@ fn every_parser_of_outside_input_survives_random_input() {
     let scripts: Vec<String> = SCRIPTS.iter().map(|s| s.to_string()).collect();
     let keys = keys_of(&scripts);
     let bytes: Vec<Vec<u8>> = scripts.iter().map(|s| s.clone().into_bytes()).collect();
-    let limits = balbot::drive::script::SANITY_LIMITS;
+    let limits = balbot_observe::drive::script::SANITY_LIMITS;
     let f = fuzz("drive script", &bytes, &keys, |input| {
-        balbot::drive::script::parse(&String::from_utf8_lossy(input), "script.toml", &limits).is_ok()
+        balbot_observe::drive::script::parse(&String::from_utf8_lossy(input), "script.toml", &limits).is_ok()
     });
     assert!(f.refused > 0 && f.accepted > 0, "script: {f:?}");
 
@@ -333,11 +333,11 @@ fn every_parser_of_outside_input_survives_random_input() {
     let file = dir.path().join("fuzz.mcap");
     let good = recording_bytes();
     std::fs::write(&file, &good).unwrap();
-    assert_eq!(balbot::record::reader::read(&file, false).unwrap().states.len(), 60, "the seed reads");
+    assert_eq!(balbot_observe::record::reader::read(&file, false).unwrap().states.len(), 60, "the seed reads");
     let mut length_rng = ChaCha8Rng::seed_from_u64(SEED);
     let f = fuzz("MCAP recording", &[good], &[], |input| {
         std::fs::write(&file, with_bad_length(&mut length_rng, input.to_vec())).unwrap();
-        balbot::record::reader::read(&file, length_rng.gen_bool(0.5)).is_ok()
+        balbot_observe::record::reader::read(&file, length_rng.gen_bool(0.5)).is_ok()
     });
     assert!(f.refused > 0, "recording: {f:?}");
 

@@ -6,11 +6,11 @@
 
 mod common;
 
-use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
 use balbot_hardware::estimator::specific_force_m_s2;
 use balbot_model::motion::wrap_angle;
 use balbot_model::Scenario;
+use balbot_offline::offline::simulate;
 use balbot_plant::summary::motion_scale;
 use balbot_plant::Summary;
 use balbot_records::files as pout;
@@ -199,7 +199,7 @@ fn two_processes_in_lockstep_equal_balbot_sim(name: &str) {
     let o = balbot(&["run", name, "--lockstep", "--instance", &inst, "--out", out.to_str().unwrap()]);
     assert_ok(&format!("balbot run {name} --lockstep"), &o);
     let two = trajectory::read_csv(&out.join(pout::TRAJECTORY_CSV)).unwrap();
-    let one = balbot::offline::simulate_run(&builtin(name)).unwrap();
+    let one = balbot_offline::offline::simulate_run(&builtin(name)).unwrap();
     let d = max_diff(&two, &one.rows);
     println!("{name}, lockstep vs balbot sim: max difference {d:e} over {} rows", one.rows.len());
     assert_eq!(d, 0.0, "lockstep differs from balbot sim: the same cores must give the same rows");
@@ -426,7 +426,7 @@ fn balbot_stop_stops_and_holds_a_robot_a_foreign_commander_drives() {
     let mut seq = 0;
     let send = |seq: &mut u64| {
         *seq += 1;
-        commander.command.send_copy(balbot::drive::link::command(&drive, *seq, 0)).unwrap();
+        commander.command.send_copy(balbot_observe::drive::link::command(&drive, *seq, 0)).unwrap();
     };
     let mut stop_at = None;
     let started = std::time::Instant::now();

@@ -3,8 +3,8 @@
 //! paper-fig3's body-form twin on both published robots — as far as the
 //! drive limits make the motion possible.
 
-use balbot::offline::simulate;
 use balbot_model::Scenario;
+use balbot_offline::offline::simulate;
 use balbot_plant::Summary;
 
 fn run(name: &str) -> Summary {

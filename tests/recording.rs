@@ -5,7 +5,7 @@
 
 mod common;
 
-use balbot::record::reader;
+use balbot_observe::record::reader;
 use balbot_records::files as pout;
 use balbot_records::trajectory;
 use std::collections::HashMap;
@@ -207,7 +207,7 @@ fn files_that_are_not_balbot_recordings_are_refused_by_name_and_reason() {
     // A recording of another wire version.
     let old = dir.path().join("v2.mcap");
     let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&old).unwrap())).unwrap();
-    let mut meta = balbot::record::recorder::run_metadata(None, Some("paper-fig3"), "x");
+    let mut meta = balbot_observe::record::recorder::run_metadata(None, Some("paper-fig3"), "x");
     meta.metadata.insert("wire_version".into(), "2".into());
     w.write_metadata(&meta).unwrap();
     w.finish().unwrap();

@@ -3,9 +3,9 @@
 //! modes; real time at 1 kHz equals lockstep up to the first deadline miss
 //! or overrun; nothing is lost; the histograms parse and count every tick.
 
-use balbot::offline::simulate;
 use balbot_controller::output::{self as cout, ControllerStatsFile};
 use balbot_model::{ControlMode, Scenario};
+use balbot_offline::offline::simulate;
 use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_records::{trajectory, TrajectoryRow};
 use balbot_runtime::latency::Hgrm;

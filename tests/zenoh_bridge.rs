@@ -182,7 +182,7 @@ fn a_robot_is_watched_and_driven_through_its_bridge() {
     // states and every goal the robot was sent.
     common::sigterm(&record);
     ok("balbot record --zenoh", &common::finish(record, Duration::from_secs(30)));
-    let rec = balbot::record::reader::read(&mcap, false).unwrap();
+    let rec = balbot_observe::record::reader::read(&mcap, false).unwrap();
     let span_s = rec.states.last().unwrap().plant_time_s() - rec.states[0].plant_time_s();
     println!("recorded over Zenoh: {} states over {span_s:.1} s, {} goals", rec.states.len(), rec.commands);
     assert!(rec.commands >= 2, "the drive's goals were recorded: {}", rec.commands);

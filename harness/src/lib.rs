@@ -8,3 +8,4 @@ pub mod binaries;
 pub mod child;
 pub mod exit;
 pub mod probe;
+pub mod zenoh_args;

@@ -48,6 +48,24 @@ macro_rules! tell {
     }};
 }
 
+/// A tool's `main`: its streams guarded, its work done, and an error told
+/// as `TOOL: error: …` (with its causes) and ended with exit status 2 (bad
+/// input or set-up). A tool with other statuses exits with them itself.
+pub fn tool_main<E: std::fmt::Display>(tool: &str, work: impl FnOnce() -> Result<(), E>) -> std::process::ExitCode {
+    guard_std_streams();
+    match work() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            crate::tell!("{tool}: error: {e:#}");
+            std::process::ExitCode::from(TOOL_ERROR_EXIT)
+        }
+    }
+}
+
+/// The exit status of a tool's error (bad input or set-up): the value of
+/// `balbot_harness::exit::BAD_INPUT`.
+pub const TOOL_ERROR_EXIT: u8 = 2;
+
 #[cfg(test)]
 mod tests {
     /// A closed stdout: the line is dropped, the process goes on.

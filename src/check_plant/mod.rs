@@ -8,7 +8,10 @@
 //! exit status and its last words.
 
 pub mod checks;
+mod cli;
 pub mod peer;
+
+pub use cli::{run, CheckPlantArgs};
 
 use anyhow::{Context, Result};
 use balbot_controller::Controller;

@@ -18,7 +18,7 @@ pub fn unique_instance(tag: &str) -> String {
 }
 
 pub fn binary(name: &str) -> std::path::PathBuf {
-    balbot::launch::sibling_binary(name).expect("workspace binaries are built")
+    balbot_harness::binaries::sibling(name).expect("workspace binaries are built")
 }
 
 pub fn spawn(name: &str, args: &[&str]) -> Child {

@@ -9,6 +9,7 @@
 //! what may be commanded is screened before it is forwarded ([`screen`]).
 
 pub mod bridge;
+pub mod cli;
 pub mod codec;
 pub mod decimate;
 pub mod keys;
@@ -17,3 +18,4 @@ pub mod message;
 pub mod remote;
 pub mod ros2;
 pub mod screen;
+pub mod source;

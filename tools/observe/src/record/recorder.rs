@@ -5,8 +5,8 @@
 //! (gaps in the state seq the plant did not flag SKIPPED).
 
 use super::{schema, CHUNK_BYTES, COMMAND_TOPIC, RUN_METADATA, STATE_TOPIC, STATS_TOPIC, TORQUE_TOPIC};
-use crate::source::{Received, Source};
 use anyhow::{Context, Result};
+use balbot_bridge::source::{Received, Source};
 use balbot_wire::state_flags;
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -151,4 +151,12 @@ pub fn record(
     }
     w.finish()?;
     Ok(stats)
+}
+
+/// A recording is a run's only copy: an existing file is kept unless told.
+pub fn refuse_overwrite(file: &Path, force: bool) -> anyhow::Result<()> {
+    if file.exists() && !force {
+        anyhow::bail!("{} exists: give --force to overwrite it", file.display());
+    }
+    Ok(())
 }

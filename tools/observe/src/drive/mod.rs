@@ -15,6 +15,7 @@
 
 pub mod link;
 pub mod script;
+pub mod stop;
 pub mod teleop;
 pub mod verdict;
 
@@ -45,11 +46,20 @@ pub struct DriveArgs {
     /// How long to wait for a controller that takes commands [s].
     #[arg(long, default_value_t = 10.0)]
     pub connect_timeout: f64,
+    /// Send the operator's stop through the bridge (--zenoh) instead:
+    /// what `balbot stop --zenoh` runs.
+    #[arg(long, requires = "zenoh", conflicts_with_all = ["script", "live"])]
+    pub stop: bool,
     #[command(flatten)]
-    pub zenoh: crate::source::ZenohArgs,
+    pub zenoh: balbot_bridge::source::ZenohArgs,
 }
 
 pub fn run(args: &DriveArgs) -> Result<()> {
+    if args.stop {
+        let via = stop::stop_remote(&args.instance, &args.zenoh)?;
+        balbot_runtime::say!("balbot stop: robot `{}` stops and holds (through its bridge at {via})", args.instance);
+        return Ok(());
+    }
     match &args.script {
         Some(path) => script::run(args, path),
         None => teleop::run(args),

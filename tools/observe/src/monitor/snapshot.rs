@@ -1,8 +1,8 @@
 //! What the monitor knows of a robot: the newest samples of every
 //! service, and the last seconds of α and τ for the sparklines.
 
-use crate::source::{Received, Source, ZenohArgs};
 use anyhow::{bail, Result};
+use balbot_bridge::source::{Received, Source, ZenohArgs};
 use balbot_wire::{stats_role, MotionCommand, StateSample, StatsSample, TorqueCommand};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};

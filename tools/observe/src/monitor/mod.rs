@@ -31,7 +31,7 @@ pub struct MonitorArgs {
     #[arg(long, num_args = 0..=1, default_missing_value = foxglove::DEFAULT_ADDR)]
     pub foxglove: Option<String>,
     #[command(flatten)]
-    pub zenoh: crate::source::ZenohArgs,
+    pub zenoh: balbot_bridge::source::ZenohArgs,
 }
 
 pub fn run(args: &MonitorArgs) -> Result<()> {

@@ -94,7 +94,7 @@ pub fn replay(file: &Path, controller: Option<&Path>, lenient: bool) -> Result<O
     let scenario = scenario_arg(&rec, file, &work)?;
     let binary: PathBuf = match controller {
         Some(c) => c.to_path_buf(),
-        None => crate::launch::sibling_binary("balbot-controller")?,
+        None => balbot_harness::binaries::sibling("balbot-controller").map_err(anyhow::Error::msg)?,
     };
     let instance = format!("replay-{}", std::process::id());
     let names = ServiceNames::new(&instance)?;

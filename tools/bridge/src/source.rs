@@ -3,34 +3,19 @@
 //! telemetry over Zenoh from another one. Both hand on the same samples
 //! the same way, so the tools are the same tools either way.
 
+pub use crate::remote::Received;
+use crate::remote::{Remote, Telemetry};
 use anyhow::{Context, Result};
-pub use balbot_bridge::remote::Received;
-use balbot_bridge::remote::{Remote, Telemetry};
+pub use balbot_harness::zenoh_args::ZenohArgs;
 use balbot_wire::ports::ReaderPorts;
 use balbot_wire::services::ServiceNames;
-use clap::Args;
-use std::path::PathBuf;
 
-/// `--zenoh ENDPOINT [--zenoh-config FILE]`: reach the robot through its bridge.
-#[derive(Debug, Clone, Default, Args)]
-pub struct ZenohArgs {
-    /// Reach the robot over Zenoh through its bridge (`balbot bridge`) at
-    /// ENDPOINT, e.g. tcp/192.168.1.20:7447, instead of on this machine.
-    #[arg(long, value_name = "ENDPOINT")]
-    pub zenoh: Option<String>,
-    /// A Zenoh configuration file for that session (credentials, TLS).
-    #[arg(long, value_name = "FILE", requires = "zenoh")]
-    pub zenoh_config: Option<PathBuf>,
-}
-
-impl ZenohArgs {
-    /// Connect to the bridge of robot `instance`, if `--zenoh` was given.
-    pub fn connect(&self, instance: &str) -> Result<Option<Remote>> {
-        let Some(endpoint) = &self.zenoh else { return Ok(None) };
-        let remote = Remote::connect(endpoint, self.zenoh_config.as_deref(), instance)
-            .with_context(|| format!("reaching robot `{instance}` over Zenoh at {endpoint}"))?;
-        Ok(Some(remote))
-    }
+/// Connect to the bridge of robot `instance`, if `--zenoh` was given.
+pub fn connect(zenoh: &ZenohArgs, instance: &str) -> Result<Option<Remote>> {
+    let Some(endpoint) = &zenoh.zenoh else { return Ok(None) };
+    let remote = Remote::connect(endpoint, zenoh.zenoh_config.as_deref(), instance)
+        .with_context(|| format!("reaching robot `{instance}` over Zenoh at {endpoint}"))?;
+    Ok(Some(remote))
 }
 
 pub enum Source {
@@ -42,7 +27,7 @@ impl Source {
     /// Robot `instance`, locally or (with `--zenoh`) through its bridge;
     /// `role` names the local node.
     pub fn attach(role: &str, instance: &str, zenoh: &ZenohArgs) -> Result<Self> {
-        if let Some(remote) = zenoh.connect(instance)? {
+        if let Some(remote) = connect(zenoh, instance)? {
             return Ok(Source::Remote { telemetry: Box::new(remote.telemetry()?), remote: Box::new(remote) });
         }
         let names = ServiceNames::new(instance)?;

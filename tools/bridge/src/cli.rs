@@ -1,12 +1,12 @@
-//! `balbot bridge`: one robot on Zenoh, for tools on other machines
-//! (`balbot-bridge`'s library does the work; this is its command line).
+//! `balbot bridge` (the binary `balbot-bridge`): one robot on Zenoh, for
+//! tools on other machines; this is its command line.
 
+use crate::bridge::{self, BridgeOptions};
+use crate::link::{Endpoint, DEFAULT_LISTEN};
+use crate::message::BridgeStatus;
+use crate::ros2::Ros2Options;
+use crate::screen::ScreenConfig;
 use anyhow::Result;
-use balbot_bridge::bridge::{self, BridgeOptions};
-use balbot_bridge::link::{Endpoint, DEFAULT_LISTEN};
-use balbot_bridge::message::BridgeStatus;
-use balbot_bridge::ros2::Ros2Options;
-use balbot_bridge::screen::ScreenConfig;
 use balbot_model::motion::SANITY_LIMITS;
 use balbot_model::Scenario;
 use clap::Args;
@@ -120,7 +120,7 @@ pub fn summary(s: &BridgeStatus) -> String {
 }
 
 /// The dropped commands, by reason.
-pub fn drops(d: &balbot_bridge::message::DropCounts) -> String {
+pub fn drops(d: &crate::message::DropCounts) -> String {
     format!(
         "dropped {} (malformed {}, invalid {}, out of range {}, duplicated {}, out of order {}, stale {}, \
          planned {}, rate-limited {}, another commander {}, no controller {}, revoked by a stop {})",

@@ -67,8 +67,8 @@ pub fn command(goal: &Goal, seq: u64, start_plant_time_ns: u64) -> MotionCommand
 
 impl Link {
     /// Robot `instance`, here or (with `--zenoh`) through its bridge.
-    pub fn open(instance: &str, zenoh: &crate::source::ZenohArgs) -> Result<Self> {
-        let port = match zenoh.connect(instance)? {
+    pub fn open(instance: &str, zenoh: &balbot_bridge::source::ZenohArgs) -> Result<Self> {
+        let port = match balbot_bridge::source::connect(zenoh, instance)? {
             Some(remote) => Port::Remote {
                 telemetry: Box::new(remote.telemetry()?),
                 commander: remote.commander()?,
@@ -182,7 +182,8 @@ impl Link {
                 let status = telemetry.status;
                 *confirmed |= status.is_some_and(|s| s.commander_id == commander.client_id);
                 if !*confirmed && first_sent.is_some_and(|t| t.elapsed() > CONFIRM) {
-                    let drops = status.map_or("no status from it".to_string(), |s| crate::bridge::drops(&s.dropped));
+                    let drops =
+                        status.map_or("no status from it".to_string(), |s| balbot_bridge::cli::drops(&s.dropped));
                     bail!(
                         "no command of this client reached robot `{}` through the bridge at {} within {} s ({drops}): \
                          its access control drops the commands of a client without the credentials to command \
