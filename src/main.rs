@@ -144,7 +144,7 @@ struct RunArgs {
     #[arg(long)]
     lockstep: bool,
     /// same-tick: answer deadline as a share of the period.
-    #[arg(long, default_value_t = balbot_hardware::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
+    #[arg(long, default_value_t = balbot_core::plant::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
     deadline_frac: f64,
     /// |α| beyond which the robot is down, for both processes [rad]
     /// (default: π/2).

@@ -12,7 +12,7 @@
 use crate::launch::{session_dir, Role};
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_hardware::records::EventRow;
+use balbot_core::plant::records::EventRow;
 use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_records::TrajectoryRow;
 use balbot_runtime::latency::{Latency, StatsFile};

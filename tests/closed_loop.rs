@@ -1,7 +1,7 @@
 //! The closed loop against its closed-form solution: with the form-matched
 //! torque-free row and η_r(0) = η(0), e_α obeys ë + K_d ė + K_p e = 0.
 
-use balbot_controller::analytic::tilt_error;
+use balbot_core::control::analytic::tilt_error;
 use balbot_model::{ControlMode, Scenario};
 use balbot_offline::offline::simulate;
 use balbot_records::TrajectoryRow;
@@ -196,7 +196,7 @@ fn a_controller_model_other_than_the_plant_breaks_the_exact_tracking() {
 /// heavier than the real one.
 #[test]
 fn the_lqr_baseline_balances_the_full_model_from_a_tilt() {
-    use balbot_controller::lqr::{design, LqrLaw, LqrReference};
+    use balbot_core::control::lqr::{design, LqrLaw, LqrReference};
     use balbot_model::lqr_weights::Weight;
     use balbot_model::{Actuation, LqrWeights, Model, RobotParams, RobotState};
     use balbot_plant::{Drive, Simulator};

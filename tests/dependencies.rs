@@ -98,3 +98,25 @@ fn the_launcher_links_no_network_plotting_or_ui_stack() {
     assert!(crates.len() <= 150, "the launcher's normal tree has {} packages (at most 150)", crates.len());
     println!("the launcher's normal tree: {} packages", crates.len());
 }
+
+/// balbot-core holds every rule and no IO: neither the IPC, the OS, the
+/// command line nor the binaries' error type is in its normal tree (the
+/// samples come from balbot-wire without its `ipc` feature).
+#[test]
+fn the_core_crate_links_no_ipc_os_or_command_line() {
+    let tree = cargo_tree("balbot-core", &[]);
+    let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    assert!(
+        crates.contains(&"balbot-wire") && crates.contains(&"nalgebra"),
+        "the check would not see the tree: {crates:?}"
+    );
+    for forbidden in
+        ["iceoryx2", "libc", "clap", "anyhow", "signal-hook", "thread-priority", "core_affinity", "hdrhistogram"]
+    {
+        assert!(!crates.contains(&forbidden), "balbot-core pulls in {forbidden}:\n{tree}");
+    }
+    let mut unique = crates.clone();
+    unique.sort();
+    unique.dedup();
+    println!("balbot-core's normal tree: {} packages", unique.len());
+}

@@ -17,8 +17,8 @@
 
 mod common;
 
-use balbot_controller::tick::{ControllerRules, ControllerTick};
-use balbot_controller::Controller;
+use balbot_core::control::tick::{ControllerRules, ControllerTick};
+use balbot_core::control::Controller;
 use balbot_model::{RobotParams, Scenario};
 use balbot_wire::{MotionCommand, StateSample, TorqueCommand};
 use rand::{Rng, RngCore, SeedableRng};
@@ -388,7 +388,7 @@ fn every_parser_of_outside_input_survives_random_input() {
     let f = fuzz("plant torque check", &[vec![0u8]], &[], |_| {
         let command = random_pod(&mut rng, TorqueCommand { tau_nm: [0.1, 0.1], ..Default::default() });
         let limit = [None, Some(0.5), Some(f64::NAN), Some(-1.0)][rng.gen_range(0..4)];
-        balbot_hardware::command::judge(&command, rng.gen(), limit).is_valid()
+        balbot_core::plant::command::judge(&command, rng.gen(), limit).is_valid()
     });
     assert!(f.accepted > 0 && f.refused > 0, "torque check: {f:?}");
 

@@ -16,10 +16,10 @@
 
 use balbot_controller::output::event_sink;
 use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
+use balbot_core::plant::tick::TickConfig;
 use balbot_hardware::process::{PlantConfig, PlantLoop};
 use balbot_hardware::recorder::{Recorder, RunInfo};
-use balbot_hardware::tick::TickConfig;
 use balbot_hardware::{Applied, Backend, BackendError};
 use balbot_model::{ApplyMode, RobotState, Scenario};
 use balbot_plant::{SimBackend, Simulator};

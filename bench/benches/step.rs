@@ -2,7 +2,7 @@
 //!
 //! `cargo bench -p balbot-bench --bench step`
 
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_plant::Simulator;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};

@@ -2,7 +2,7 @@
 //! one call at a time in this process (hot caches: a lower bound for what
 //! the loops see).
 
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_plant::Simulator;
 use balbot_runtime::latency::Latency;

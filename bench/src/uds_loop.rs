@@ -6,7 +6,7 @@
 
 use crate::peer::{sleep_to_tick, Measured, PeerArgs, PeerResult};
 use anyhow::{anyhow, Context, Result};
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::{RobotState, Scenario};
 use balbot_plant::Simulator;
 use balbot_runtime::cpu::CpuTime;

@@ -1,6 +1,6 @@
 //! Command-line options of the controller binary (also what `balbot run` passes).
 
-use crate::tick::ControllerRules;
+use balbot_core::control::tick::ControllerRules;
 use balbot_runtime::arg;
 use balbot_runtime::realtime::RtArgs;
 use balbot_runtime::WaitMode;

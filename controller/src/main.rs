@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use balbot_controller::cli::ControllerArgs;
 use balbot_controller::output;
 use balbot_controller::process::{ControllerConfig, ControllerLoop};
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_runtime::realtime::{rss_kb, termination_flag};
 use balbot_runtime::WaitMode;

@@ -1,5 +1,5 @@
 //! The controller process: IO around the tick core
-//! ([`crate::tick::ControllerTick`]), which holds every rule — screening,
+//! ([`balbot_core::control::tick::ControllerTick`]), which holds every rule — screening,
 //! sessions, outages, command intake, the law, counters. This driver waits
 //! for a state (event or spin), hands it to the core with its receive
 //! time, publishes the answer zero-copy and wakes the plant.
@@ -10,11 +10,11 @@
 //! through a lock-free ring and are printed by a writer thread, never from
 //! the loop.
 
-use crate::controller::Controller;
-use crate::counters::ControllerCounters;
-use crate::screen::spin_resume_ns;
-pub use crate::tick::ControllerEvent;
-use crate::tick::{ControllerRules, ControllerTick};
+use balbot_core::control::controller::Controller;
+use balbot_core::control::counters::ControllerCounters;
+use balbot_core::control::screen::spin_resume_ns;
+pub use balbot_core::control::tick::ControllerEvent;
+use balbot_core::control::tick::{ControllerRules, ControllerTick};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;

@@ -3,9 +3,9 @@
 //! clock, no IPC) and checks the answer and the counters. Each test is one
 //! row of the controller's behaviour table in docs/wire.md (C-rows).
 
-use balbot_controller::screen::Screening;
-use balbot_controller::tick::{ControllerEvent, ControllerRules, ControllerTick};
-use balbot_controller::Controller;
+use balbot_core::control::screen::Screening;
+use balbot_core::control::tick::{ControllerEvent, ControllerRules, ControllerTick};
+use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_wire::{motion_mode, state_flags as sf, torque_flags as tf, MotionCommand, StateSample};
 
@@ -29,7 +29,7 @@ fn state(seq: u64) -> StateSample {
     }
 }
 
-fn serve(c: &mut ControllerTick, s: &StateSample) -> Option<balbot_controller::tick::Answer> {
+fn serve(c: &mut ControllerTick, s: &StateSample) -> Option<balbot_core::control::tick::Answer> {
     c.on_state(s.publish_time_ns + 10_000, PLANT, s, || None)
 }
 

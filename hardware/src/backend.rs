@@ -7,13 +7,9 @@
 use balbot_model::nalgebra::Vector2;
 use balbot_model::RobotState;
 
-/// Torque a drive actually delivers.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Applied {
-    pub tau_nm: Vector2<f64>,
-    /// A limit changed the command.
-    pub saturated: bool,
-}
+/// What the drives delivered: the tick core's word for it, which a
+/// backend returns.
+pub use balbot_core::plant::Applied;
 
 /// A backend failure, named by the backend.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -28,7 +28,7 @@ pub struct PlantArgs {
     #[arg(long)]
     pub apply: Option<ApplyMode>,
     /// `same-tick`: answer deadline as a share of the period.
-    #[arg(long, default_value_t = crate::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
+    #[arg(long, default_value_t = balbot_core::plant::tick::DEFAULT_DEADLINE_FRAC, value_parser = arg::share)]
     pub deadline_frac: f64,
     /// `next-tick`: the answer is due this long before the next tick [us].
     /// Default: min(20 us, a twentieth of the period).
@@ -67,7 +67,7 @@ pub struct PlantArgs {
     #[arg(long, default_value_t = balbot_model::DEFAULT_FALL_LIMIT_RAD, value_parser = arg::angle)]
     pub fall_limit: f64,
     /// Watchdog: periods without a valid torque before safe mode.
-    #[arg(long, default_value_t = crate::watchdog::WatchdogConfig::DEFAULT.timeout_periods, value_parser = arg::at_least_one)]
+    #[arg(long, default_value_t = balbot_core::plant::watchdog::WatchdogConfig::DEFAULT.timeout_periods, value_parser = arg::at_least_one)]
     pub watchdog_periods: u32,
     /// Safe mode: `zero` torque, or `damping` (brake relative wheel speed).
     #[arg(long, value_enum, default_value_t = SafeActionArg::Zero)]

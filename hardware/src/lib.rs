@@ -13,17 +13,11 @@
 pub mod app;
 pub mod backend;
 pub mod cli;
-pub mod command;
-pub mod counters;
 pub mod estimator;
 pub mod output;
 pub mod process;
 pub mod recorder;
-pub mod records;
-pub mod tick;
 pub mod timeline;
-pub mod trace;
-pub mod watchdog;
 
 pub use backend::{Applied, Backend, BackendError};
 pub use recorder::{LogRecorder, Recorder};

@@ -1,4 +1,4 @@
-//! The plant process: IO around the tick core ([`crate::tick::PlantTick`]).
+//! The plant process: IO around the tick core ([`balbot_core::plant::tick::PlantTick`]).
 //! The core holds every rule — pairing, deadlines, overruns, watchdog,
 //! screening, counters; this driver owns what the core must not: the clock
 //! (`CLOCK_MONOTONIC`), the sleeps and deadline waits, the iceoryx2 ports,
@@ -18,10 +18,10 @@
 //! the clock, and hands its record to a ring.
 
 use crate::backend::{Backend, BackendError};
-use crate::counters::PlantCounters;
-use crate::records::{PlantEvent, TickRecord};
-use crate::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
 use crate::timeline::Cue;
+use balbot_core::plant::counters::PlantCounters;
+use balbot_core::plant::records::{PlantEvent, TickRecord};
+use balbot_core::plant::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
@@ -49,7 +49,7 @@ const LOCKSTEP_ANSWER_TIMEOUT_NS: u64 = 5_000_000_000;
 /// the RT throttling budget) [ns]. Covers a VM's typical timer
 /// wake-up latency.
 pub const DEFAULT_SPIN_MARGIN_NS: u64 = 200_000;
-pub use crate::tick::DEFAULT_APPLY_MARGIN_NS;
+pub use balbot_core::plant::tick::DEFAULT_APPLY_MARGIN_NS;
 /// How long a lockstep plant waits for its record writer before it drops
 /// a row (a writer that stopped draining: its error is reported).
 const LOCKSTEP_WRITER_PATIENCE: std::time::Duration = std::time::Duration::from_secs(5);
@@ -502,7 +502,7 @@ impl<B: Backend> PlantLoop<B> {
     /// Returns the publish time [ns].
     fn publish(
         &mut self,
-        header: &crate::tick::StateHeader,
+        header: &balbot_core::plant::tick::StateHeader,
         state: &balbot_model::RobotState,
     ) -> Result<u64, PlantError> {
         let state_pub = &self.ports.state;

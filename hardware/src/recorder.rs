@@ -8,8 +8,8 @@
 //! recorded whole with `balbot record` (MCAP).
 
 use crate::process::{PlantSinks, EVENT_RING_CAPACITY};
-use crate::records::PlantEvent;
 use crate::timeline::Header;
+use balbot_core::plant::records::PlantEvent;
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::io::{self, Write};
 use std::path::Path;

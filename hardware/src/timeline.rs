@@ -7,7 +7,7 @@
 //! they are stored is the recorder's (balbot-records writes
 //! `plant-timeline.csv`).
 
-use crate::tick::TickConfig;
+use balbot_core::plant::tick::TickConfig;
 use serde::{Deserialize, Serialize};
 
 /// One input to the tick core.

@@ -4,9 +4,9 @@
 //! what the drives get and what is counted. Each test is one row of the
 //! behaviour table in docs/wire.md; the row's number is in the test's name.
 
-use balbot_hardware::records::PlantEvent;
-use balbot_hardware::tick::{Output, PlantTick, StateHeader, TickConfig, Wait};
-use balbot_hardware::watchdog::{Resume, WatchdogConfig};
+use balbot_core::plant::records::PlantEvent;
+use balbot_core::plant::tick::{Output, PlantTick, StateHeader, TickConfig, Wait};
+use balbot_core::plant::watchdog::{Resume, WatchdogConfig};
 use balbot_hardware::Applied;
 use balbot_model::{ApplyMode, RobotState};
 use balbot_wire::{state_flags as sf, torque_flags, TorqueCommand, FUTURE_TOLERANCE_NS, NO_COMMAND};
@@ -304,7 +304,7 @@ fn row14_answers_to_older_states_are_late_to_unpublished_ones_foreign_repeats_du
     s.core.on_torque(now + 2, &answer(7, 9.0, now + 2));
     s.core.on_torque(now + 3, &answer(2, 0.3, now + 3));
     s.core.on_torque(now + 4, &answer(2, 0.9, now + 4));
-    assert_eq!(s.core.decide(now + 4), balbot_hardware::tick::Decision { command_nm: Vector2::repeat(0.3), seq: 2 });
+    assert_eq!(s.core.decide(now + 4), balbot_core::plant::tick::Decision { command_nm: Vector2::repeat(0.3), seq: 2 });
     let c = s.core.counters();
     assert_eq!((c.late_answers, c.foreign_answers, c.duplicate_answers), (1, 1, 1));
 }

@@ -3,9 +3,9 @@
 
 use crate::timeline::{TimelineWriter, TIMELINE_CSV};
 use crate::trajectory;
+use balbot_core::plant::records::{PlantEvent, TickRecord};
 use balbot_hardware::process::{PlantSinks, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
 use balbot_hardware::recorder::{EventTeller, Recorder, RunInfo};
-use balbot_hardware::records::{PlantEvent, TickRecord};
 use balbot_model::{Actuation, Model, Push};
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::fs::File;
@@ -99,7 +99,7 @@ impl Recorder for CsvRecorder {
 }
 
 /// `plant-events.csv` read back.
-pub fn read_events(path: &Path) -> Result<Vec<balbot_hardware::records::EventRow>, csv::Error> {
+pub fn read_events(path: &Path) -> Result<Vec<balbot_core::plant::records::EventRow>, csv::Error> {
     csv::Reader::from_path(path)?.deserialize().collect()
 }
 

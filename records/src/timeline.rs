@@ -162,7 +162,7 @@ pub fn read(path: &Path) -> Result<Timeline, TimelineError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use balbot_hardware::tick::TickConfig;
+    use balbot_core::plant::tick::TickConfig;
     use balbot_model::ApplyMode;
 
     fn header() -> Header {

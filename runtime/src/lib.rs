@@ -7,10 +7,8 @@
 
 pub mod alloc_audit;
 pub mod arg;
-pub mod counters;
 pub mod cpu;
 pub mod latency;
-pub mod outbox;
 pub mod pairing;
 pub mod process_tree;
 pub mod realtime;

@@ -14,7 +14,7 @@ pub mod peer;
 pub use cli::{run, CheckPlantArgs};
 
 use anyhow::{Context, Result};
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_wire::services::ServiceNames;
 use balbot_wire::{state_flags, NO_COMMAND};

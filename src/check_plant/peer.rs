@@ -4,7 +4,7 @@
 //! with torques the check chooses) or stays silent, and keeps every state.
 
 use anyhow::{anyhow, bail, Context, Result};
-use balbot_controller::Controller;
+use balbot_core::control::Controller;
 use balbot_model::RobotState;
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::ports::ControllerPorts;

@@ -10,7 +10,13 @@
 //! without one the controller stops the robot and holds where it stopped.
 //! Layout in `docs/wire.md`, pinned below and by `tests/c_header.rs`.
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
+
+/// Commands a subscriber (the controller) may queue between two of its
+/// ticks, and what a controller that starts late still gets: a script's
+/// whole look-ahead (the controller's goal queue holds as many).
+pub const COMMAND_BUFFER: usize = 64;
 
 /// iceoryx2 type name of [`MotionCommand`]; versioned apart from the
 /// plant's wire (a commander is not an adapter).
@@ -35,8 +41,8 @@ pub mod command_flags {
 
 /// One motion command, commander → controller. 72 bytes, no padding.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::MotionCommand::v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("balbot::MotionCommand::v1"))]
 pub struct MotionCommand {
     /// Increases with every command the commander sends (keep-alives too).
     pub seq: u64,

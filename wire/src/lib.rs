@@ -70,17 +70,22 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+#[cfg(feature = "ipc")]
 pub mod clock;
 mod command;
+#[cfg(feature = "ipc")]
 pub mod iceoryx;
+#[cfg(feature = "ipc")]
 pub mod ports;
 pub mod refusal;
 mod samples;
+#[cfg(feature = "ipc")]
 pub mod services;
 mod stats;
+#[cfg(feature = "ipc")]
 pub mod wait;
 
-pub use command::{command_flags, motion_mode, MotionCommand, COMMAND_TYPE_NAME};
+pub use command::{command_flags, motion_mode, MotionCommand, COMMAND_BUFFER, COMMAND_TYPE_NAME};
 pub use samples::{
     drive_status, ns_to_s, plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS,
     NO_COMMAND, STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,

@@ -17,9 +17,13 @@
 //! before it (wire 3 included), and programs that do not use balbot's wire
 //! or the Python kit, are refused without saying so.
 
+#[cfg(feature = "ipc")]
 use iceoryx2::node::Node;
+#[cfg(feature = "ipc")]
 use iceoryx2::port::listener::Listener;
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::*;
+#[cfg(feature = "ipc")]
 use iceoryx2::service::port_factory::event;
 
 /// The event's name under the instance: `balbot/<instance>/refused`.
@@ -139,6 +143,7 @@ pub fn event_name_for(service_name: &str) -> Option<String> {
     Some(format!("{root}/{instance}/{REFUSED_SUFFIX}"))
 }
 
+#[cfg(feature = "ipc")]
 /// Open (or create) the refusal event of the instance `service_name` is under.
 pub fn refusal_event<S: iceoryx2::service::Service>(
     node: &Node<S>,
@@ -158,6 +163,7 @@ pub fn refusal_event<S: iceoryx2::service::Service>(
         .ok()
 }
 
+#[cfg(feature = "ipc")]
 /// Tell the instance's listeners this process was refused by `service_name`.
 /// Best effort, during set-up only: the process is about to exit with the
 /// refusal as its error either way.
@@ -170,12 +176,14 @@ pub fn announce<S: iceoryx2::service::Service>(node: &Node<S>, service_name: &st
     }
 }
 
+#[cfg(feature = "ipc")]
 /// Hears the refusals of one instance.
 pub struct RefusalListener {
     listener: Listener<ipc::Service>,
     _event: event::PortFactory<ipc::Service>,
 }
 
+#[cfg(feature = "ipc")]
 impl RefusalListener {
     /// Listen to `names`' instance (None: the event cannot be opened, e.g.
     /// a future version changed its settings; refusals then go unheard).

@@ -8,6 +8,7 @@
 //! version gets `IncompatibleTypes` instead of misread bytes. Bump the
 //! version with any layout or meaning change.
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Wire version carried in both type names.
@@ -90,8 +91,8 @@ pub const FUTURE_TOLERANCE_NS: u64 = 1_000_000;
 /// Plant → controller, once per tick: the robot's state and what its drives
 /// did over the last period. 136 bytes, alignment 8.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::StateSample::v3")]
+#[derive(Debug, Clone, Copy, PartialEq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("balbot::StateSample::v3"))]
 pub struct StateSample {
     /// Tick number from 0, increasing by one (more only where `SKIPPED`).
     pub seq: u64,
@@ -123,8 +124,8 @@ pub struct StateSample {
 /// Controller → plant, once per state. 128 bytes, alignment 8: the v2
 /// prefix (80 bytes) and the outer loops' reference.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::TorqueCommand::v3")]
+#[derive(Debug, Clone, Copy, PartialEq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("balbot::TorqueCommand::v3"))]
 pub struct TorqueCommand {
     /// `seq` of the state this answers.
     pub seq: u64,

@@ -48,10 +48,7 @@ pub const WIRE_ATTRIBUTE_KEY: &str = "balbot.wire";
 /// carry their own).
 pub const WIRE_ATTRIBUTE_VALUE: &str = "1";
 
-/// Commands a subscriber (the controller) may queue between two of its
-/// ticks, and what a controller that starts late still gets: a script's
-/// whole look-ahead (the controller's goal queue holds as many).
-pub const COMMAND_BUFFER: usize = 64;
+pub use crate::command::COMMAND_BUFFER;
 
 /// The state service (`balbot/<instance>/state`).
 pub type StateService = publish_subscribe::PortFactory<ipc::Service, StateSample, ()>;

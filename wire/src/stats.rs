@@ -4,6 +4,7 @@
 //! through a lock-free ring), so watching a robot costs its loop nothing.
 //! Layout in `docs/wire.md`, pinned below.
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
 /// iceoryx2 type name of [`StatsSample`].
@@ -20,8 +21,8 @@ pub mod stats_role {
 /// Percentiles of one latency over the last completed second and since the
 /// start: p50, p99, p99.9, max [ns]; all 0 when nothing was measured.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::LatencyStats::v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("balbot::LatencyStats::v1"))]
 pub struct LatencyStats {
     /// p50, p99, p99.9, max over the last completed second [ns].
     pub last_second_ns: [u64; 4],
@@ -31,8 +32,8 @@ pub struct LatencyStats {
 
 /// One stats sample. 288 bytes, alignment 8.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
-#[type_name("balbot::StatsSample::v1")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, bytemuck::Pod, bytemuck::Zeroable)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("balbot::StatsSample::v1"))]
 pub struct StatsSample {
     /// Counts up with every sample of this publisher.
     pub seq: u64,

@@ -16,7 +16,7 @@
 //! the controller's own rule ([`goal_of`]), so both agree.
 
 use crate::message::{DropCounts, RemoteCommand};
-use balbot_controller::motion::intake::{goal_of, Rejection};
+use balbot_core::control::motion::intake::{goal_of, Rejection};
 use balbot_model::motion::MotionLimits;
 
 /// Clients remembered at once; the one silent longest is forgotten first.

@@ -154,7 +154,7 @@ fn restart_of(
         return Restart::Nothing;
     }
     let gap_ns = answer.receive_time_ns.saturating_sub(prev.1.receive_time_ns);
-    if gap_ns > balbot_controller::tick::GOAL_MEMORY_NS {
+    if gap_ns > balbot_core::control::tick::GOAL_MEMORY_NS {
         Restart::Everything
     } else {
         Restart::Law

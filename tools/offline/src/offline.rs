@@ -9,13 +9,13 @@
 //! computed from state k is applied at tick k + 1). *Continuous* mode evaluates the law at every integrator stage and
 //! integrates η_r with the state, as the paper's Simulink model ran.
 
-use balbot_controller::counters::ControllerCounters;
-use balbot_controller::tick::{ControllerRules, ControllerTick};
-use balbot_controller::{Controller, Law, LawOutput};
-use balbot_hardware::counters::PlantCounters;
-use balbot_hardware::records::TickRecord;
-use balbot_hardware::tick::{Output, PlantTick, TickConfig};
-use balbot_hardware::trace::ControlTrace;
+use balbot_core::control::counters::ControllerCounters;
+use balbot_core::control::tick::{ControllerRules, ControllerTick};
+use balbot_core::control::{Controller, Law, LawOutput};
+use balbot_core::plant::counters::PlantCounters;
+use balbot_core::plant::records::TickRecord;
+use balbot_core::plant::tick::{Output, PlantTick, TickConfig};
+use balbot_core::plant::trace::ControlTrace;
 use balbot_hardware::Backend;
 use balbot_model::scenario::OpenLoopSpec;
 use balbot_model::state::STATE_DIM;
@@ -43,7 +43,7 @@ pub enum OfflineError {
     #[error("{0}: duration 0 runs until stopped, which only the two processes can (`balbot run`); give a duration")]
     Unbounded(String),
     #[error("{0}: {1}")]
-    Design(String, balbot_controller::lqr::LqrError),
+    Design(String, balbot_core::control::lqr::LqrError),
 }
 
 /// A whole offline run: its rows and both sides' counters.

@@ -14,9 +14,9 @@
 //! outage the flag reports.
 
 use crate::offline::SimRun;
-use balbot_controller::tick::{ControllerRules, ControllerTick};
-use balbot_controller::Controller;
-use balbot_hardware::tick::{Output, PlantTick};
+use balbot_core::control::tick::{ControllerRules, ControllerTick};
+use balbot_core::control::Controller;
+use balbot_core::plant::tick::{Output, PlantTick};
 use balbot_hardware::timeline::Cue;
 use balbot_hardware::Backend;
 use balbot_model::{Model, Scenario};
@@ -34,7 +34,7 @@ pub enum RetimeError {
     #[error("{file}: an open-loop scenario has no controller to replay", file = .0)]
     OpenLoop(String),
     #[error("{file}: {0}", file = .1)]
-    Design(balbot_controller::lqr::LqrError, String),
+    Design(balbot_core::control::lqr::LqrError, String),
     #[error("{file}: cue {index} ({cue:?}) out of order: {why}")]
     Order { file: String, index: usize, cue: Cue, why: &'static str },
 }
@@ -193,7 +193,7 @@ impl Comparison {
 pub fn compare(
     dir: &std::path::Path,
     replayed: &std::path::Path,
-    counters: &balbot_hardware::counters::PlantCounters,
+    counters: &balbot_core::plant::counters::PlantCounters,
 ) -> anyhow::Result<Comparison> {
     use anyhow::Context as _;
     let recorded_csv = dir.join(balbot_records::files::TRAJECTORY_CSV);
@@ -222,7 +222,7 @@ pub fn compare(
         .with_context(|| format!("reading {}", stats.display()))?
         .stats
         .counters;
-    let own = balbot_hardware::counters::PlantCounters {
+    let own = balbot_core::plant::counters::PlantCounters {
         dropped_records: recorded.dropped_records,
         dropped_events: recorded.dropped_events,
         ..counters.clone()

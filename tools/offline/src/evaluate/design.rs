@@ -4,7 +4,7 @@
 
 use super::matrix::Robot;
 use anyhow::{Context, Result};
-use balbot_controller::lqr::{design, LqrDesign};
+use balbot_core::control::lqr::{design, LqrDesign};
 use balbot_model::{Actuation, LqrWeights, Model, RobotParams};
 use nalgebra::{Complex, DMatrix};
 
@@ -22,7 +22,7 @@ pub struct RobotDesign {
     pub yaw_eig: Vec<Complex<f64>>,
 }
 
-fn eig<const N: usize>(c: &balbot_controller::lqr::Channel<N>) -> Vec<Complex<f64>> {
+fn eig<const N: usize>(c: &balbot_core::control::lqr::Channel<N>) -> Vec<Complex<f64>> {
     let closed = c.a - c.b * c.k.transpose();
     DMatrix::from_column_slice(N, N, closed.as_slice()).complex_eigenvalues().iter().copied().collect()
 }

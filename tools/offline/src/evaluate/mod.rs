@@ -11,7 +11,7 @@ pub mod report;
 
 use crate::offline::simulate_run;
 use anyhow::{Context, Result};
-use balbot_controller::analytic::tilt_error;
+use balbot_core::control::analytic::tilt_error;
 use balbot_model::{ControllerKind, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 use matrix::{Cell, Mismatch, Reference};

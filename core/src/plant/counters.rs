@@ -1,8 +1,8 @@
 //! What the plant counts over a run, defined once: the tick core
-//! ([`crate::tick::PlantTick`]) counts, the stats file stores, the launcher
+//! ([`crate::plant::tick::PlantTick`]) counts, the stats file stores, the launcher
 //! merges sessions and the reports print from this one list.
 
-balbot_runtime::counters! {
+crate::counters! {
     /// Counters of one plant session.
     pub struct PlantCounters {
         /// States published (ticks + 1 for a full run, less skipped ticks).

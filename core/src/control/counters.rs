@@ -1,8 +1,8 @@
 //! What the controller counts over a run, defined once: the tick core
-//! ([`crate::tick::ControllerTick`]) counts, the stats file stores, the
+//! ([`crate::control::tick::ControllerTick`]) counts, the stats file stores, the
 //! launcher merges sessions and the reports print from this one list.
 
-balbot_runtime::counters! {
+crate::counters! {
     /// Counters of one controller session.
     pub struct ControllerCounters {
         sum states_received: u64,

@@ -12,13 +12,13 @@
 //! [`ControllerTick::outage_deadline_ns`] at the latest. What it should
 //! print comes out of [`ControllerTick::drain`].
 
-use crate::controller::Controller;
-use crate::counters::ControllerCounters;
-use crate::law::{LawOutput, LawStatus};
-use crate::motion::{Intake, Rejection};
-use crate::screen::{gap, screen, Screening};
+use crate::control::controller::Controller;
+use crate::control::counters::ControllerCounters;
+use crate::control::law::{LawOutput, LawStatus};
+use crate::control::motion::{Intake, Rejection};
+use crate::control::screen::{gap, screen, Screening};
+use crate::outbox::Outbox;
 use balbot_model::RobotState;
-use balbot_runtime::outbox::Outbox;
 use balbot_wire::{state_flags, torque_flags, MotionCommand, StateSample, TorqueCommand};
 
 /// The longest outage after which the outer loops keep their goal [ns].
@@ -51,7 +51,7 @@ impl ControllerRules {
 
 /// Commands one state takes at most: the subscriber's whole buffer, so a
 /// burst never outlives one tick and the work per tick stays bounded.
-pub const MAX_COMMANDS_PER_STATE: usize = balbot_wire::services::COMMAND_BUFFER;
+pub const MAX_COMMANDS_PER_STATE: usize = balbot_wire::COMMAND_BUFFER;
 
 /// Events one call can produce, with room to spare.
 const OUTBOX: usize = 8;

@@ -23,14 +23,14 @@
 //! the counts. What the driver should record or measure comes out of
 //! [`PlantTick::drain`] after each call.
 
-use crate::backend::Applied;
-use crate::command::{judge, Verdict};
-use crate::counters::PlantCounters;
-use crate::records::{PlantEvent, TickRecord};
-use crate::trace::ControlTrace;
-use crate::watchdog::{Transition, Watchdog, WatchdogConfig};
+use crate::outbox::Outbox;
+use crate::plant::command::{judge, Verdict};
+use crate::plant::counters::PlantCounters;
+use crate::plant::records::{PlantEvent, TickRecord};
+use crate::plant::trace::ControlTrace;
+use crate::plant::watchdog::{Transition, Watchdog, WatchdogConfig};
+use crate::plant::Applied;
 use balbot_model::{ApplyMode, RobotState};
-use balbot_runtime::outbox::Outbox;
 use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, NO_COMMAND};
 use nalgebra::Vector2;
 

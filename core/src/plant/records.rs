@@ -3,7 +3,7 @@
 //! thread turns it into files (contact forces included) off the tick.
 //! A tick's `trajectory.csv` row is balbot-records'.
 
-use crate::trace::ControlTrace;
+use crate::plant::trace::ControlTrace;
 use balbot_model::RobotState;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

@@ -1,5 +1,5 @@
 //! The LQR baseline as a sampled controller: the reference it regulates to
-//! and the law of [`crate::lqr`] around it, stepped once per period like
+//! and the law of [`crate::control::lqr`] around it, stepped once per period like
 //! the paper's law, with no allocation and no clock.
 //!
 //! Two sources of reference, as for the paper's law:
@@ -12,7 +12,7 @@
 //!   as η_r is) into φ̄̇_ref, φ̄_ref. Then u_f = u_ff − K_f (x_f − x_ref):
 //!   exact tracking for the linear model, the paper's claim under test for
 //!   the real one. α_d ≡ 0 reduces it to holding the start position.
-//! - **the outer loops** ([`crate::motion::Motion`]): their reference path
+//! - **the outer loops** ([`crate::control::motion::Motion`]): their reference path
 //!   and the robot's errors from it, as the NXTway-GS's design takes a
 //!   speed and a turn: φ̄_ref = φ̄ + e_x/r, φ̄̇_ref = v_ref cos e_θ / r,
 //!   θ_ref = θ + e_θ, θ̇_ref = ω_ref + k_y v_ref e_y (the cross-track
@@ -21,9 +21,9 @@
 //!   lean α_ref and torque u_ff that give φ̄̈ = a_ff/r with α̈ = 0 (the
 //!   linearised form of the paper law's lean map).
 
-use crate::law::{LawOutput, LawStatus};
-use crate::lqr::{LqrDesign, LqrLaw, LqrReference};
-use crate::motion::Tracking;
+use crate::control::law::{LawOutput, LawStatus};
+use crate::control::lqr::{LqrDesign, LqrLaw, LqrReference};
+use crate::control::motion::Tracking;
 use balbot_model::{Model, RobotState, WaveSample};
 use nalgebra::{Vector2, Vector4};
 
@@ -169,7 +169,7 @@ fn mean_wheel(s: &RobotState) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lqr::design;
+    use crate::control::lqr::design;
     use balbot_model::{Actuation, LqrWeights, RobotParams};
 
     fn controller() -> LqrController {

@@ -3,10 +3,10 @@
 //! Euler over the measured interval (consistent with the plant's
 //! zero-order hold of the torque), or the LQR baseline with its reference.
 
-use crate::baseline::LqrController;
-use crate::law::{Law, LawOutput, LawStatus};
-use crate::lqr::{design, LqrError};
-use crate::motion::{Motion, MotionOutput};
+use crate::control::baseline::LqrController;
+use crate::control::law::{Law, LawOutput, LawStatus};
+use crate::control::lqr::{design, LqrError};
+use crate::control::motion::{Motion, MotionOutput};
 use balbot_model::{ControllerKind, Model, RobotState, Scenario, WaveSample, Waveform};
 use nalgebra::Vector2;
 
