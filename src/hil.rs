@@ -33,8 +33,17 @@ pub struct Hil {
 
 impl Hil {
     /// Start the simulator of `scenario` under `out/hil` at `bitrate_bps`,
-    /// with `faults` to inject (its `--fault`).
-    pub fn start(kind: HilKind, scenario: &str, out: &Path, bitrate_bps: u32, faults: &[String]) -> Result<Self> {
+    /// with `faults` to inject (its `--fault`). With `priority` (a run with
+    /// `--rt`) it runs SCHED_FIFO like the loops: it stands in for drives,
+    /// which the host's load does not slow down.
+    pub fn start(
+        kind: HilKind,
+        scenario: &str,
+        out: &Path,
+        bitrate_bps: u32,
+        faults: &[String],
+        priority: Option<u8>,
+    ) -> Result<Self> {
         let HilKind::Odrive = kind;
         let dir = out.join("hil");
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -61,6 +70,9 @@ impl Hil {
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(dir.join("sim.log")).context("creating hil/sim.log")?);
         dies_with_launcher(&mut cmd);
+        if let Some(p) = priority {
+            real_time(&mut cmd, p);
+        }
         let mut child = cmd.spawn().context("starting balbot-odrive-sim")?;
         let started = Instant::now();
         while !(link.exists() && dev.join("iio:device0").exists()) {
@@ -122,4 +134,20 @@ fn adapter_config(link: &Path, iio: &Path, dev: &Path, bitrate_bps: u32) -> Stri
         iio.display(),
         dev.display()
     )
+}
+
+/// Run the child SCHED_FIFO at `priority`, all its threads (they inherit it).
+fn real_time(cmd: &mut Command, priority: u8) {
+    use std::os::unix::process::CommandExt as _;
+    // SAFETY: between fork and exec only sched_setscheduler(2), which is
+    // async-signal-safe, on the child itself, with a parameter on its stack.
+    unsafe {
+        cmd.pre_exec(move || {
+            let param = libc::sched_param { sched_priority: i32::from(priority) };
+            if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
 }

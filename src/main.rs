@@ -262,7 +262,10 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     }
     let hil = args
         .hil
-        .map(|kind| balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate, &args.hil_fault))
+        .map(|kind| {
+            let priority = args.priority.or(args.rt.then_some(RT_PRIORITY));
+            balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate, &args.hil_fault, priority)
+        })
         .transpose()
         .context("--hil")?;
     let spec = LaunchSpec {

@@ -60,7 +60,11 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
     let file = scenario(dir.path());
     for rate in ["1000", "500"] {
         let out = dir.path().join(format!("run-{rate}"));
-        let o = hil_run(file.to_str().unwrap(), &["--rate", rate, "--duration", "6"], &format!("hil{rate}"), &out);
+        // --rt: the loops and the simulated drives SCHED_FIFO, as on a robot,
+        // so a busy machine's other work cannot starve them (its outages
+        // would drop the robot: that verdict is the benchmark's, not this).
+        let o =
+            hil_run(file.to_str().unwrap(), &["--rate", rate, "--duration", "6", "--rt"], &format!("hil{rate}"), &out);
         let said = common::stderr(&o);
         println!("--- {rate} Hz ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
         common::assert_success(&format!("balbot run --hil odrive at {rate} Hz"), &o);

@@ -56,7 +56,7 @@ pub fn run(args: &CheckPlantArgs) -> Result<()> {
     // With --hil, the adapter on its simulator (stopped when this ends).
     let hil = args
         .hil
-        .map(|kind| crate::hil::Hil::start(kind, &args.scenario, &args.log.with_extension("hil"), 1_000_000, &[]))
+        .map(|kind| crate::hil::Hil::start(kind, &args.scenario, &args.log.with_extension("hil"), 1_000_000, &[], None))
         .transpose()
         .context("--hil")?;
     let command = match &hil {

@@ -273,33 +273,45 @@ mod tests {
         let event = event_service(&node, &names.state_ready).unwrap();
         let listener = event.listener_builder().create().unwrap();
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let sent = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
         let flooder = {
-            let (stop, names) = (stop.clone(), names.clone());
+            let (stop, sent, names) = (stop.clone(), sent.clone(), names.clone());
             std::thread::spawn(move || {
                 let node = create_node("flooder", &names).unwrap();
                 let notifier = event_service(&node, &names.state_ready).unwrap().notifier_builder().create().unwrap();
-                let mut sent = 0u64;
                 while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                     let _ = notifier.notify();
-                    sent += 1;
+                    sent.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 }
-                sent
             })
         };
         let mut guard = FloodGuard::default();
         let (slice_ns, wait_ns) = (1_000_000, 20_000_000);
-        let deadline = monotonic_ns() + wait_ns;
-        let mut wakes = 0u64;
-        while guard.until(&EventWait::PRECISE, &listener, deadline, 0, slice_ns) != Wake::Deadline {
-            wakes += 1;
-        }
-        assert!(monotonic_ns() >= deadline, "ends at its deadline, not before");
-        stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        let sent = flooder.join().unwrap();
         let most = u64::from(SPURIOUS_WAKE_BUDGET) + wait_ns / slice_ns + 1;
-        println!("{sent} notifications, {wakes} wakes ({} flooded)", guard.flooded_waits());
-        assert!(sent > most * 10, "the flood ran ({sent} notifications)");
-        assert!(wakes <= most, "{wakes} wakes for a {wait_ns} ns wait, more than {most}");
+        // 20 ms waits, each bounded in wakes whatever the load (a busy
+        // machine only makes fewer), until the flooder has had the CPU to
+        // flood one (at most 10 s).
+        let started = monotonic_ns();
+        let (mut windows, mut sent_before) = (0u64, 0u64);
+        loop {
+            let before = sent.load(std::sync::atomic::Ordering::Relaxed);
+            let deadline = monotonic_ns() + wait_ns;
+            let mut wakes = 0u64;
+            while guard.until(&EventWait::PRECISE, &listener, deadline, 0, slice_ns) != Wake::Deadline {
+                wakes += 1;
+            }
+            assert!(monotonic_ns() >= deadline, "ends at its deadline, not before");
+            assert!(wakes <= most, "{wakes} wakes for a {wait_ns} ns wait, more than {most}");
+            windows += 1;
+            sent_before = sent.load(std::sync::atomic::Ordering::Relaxed) - before;
+            if (sent_before > most * 10 && guard.flooded_waits() > 0) || monotonic_ns() - started > 10_000_000_000 {
+                break;
+            }
+        }
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        flooder.join().unwrap();
+        println!("{sent_before} notifications in the last of {windows} waits ({} flooded)", guard.flooded_waits());
+        assert!(sent_before > most * 10, "the flood ran ({sent_before} notifications)");
         assert!(guard.flooded_waits() > 0);
         // Flooded, it sleeps to the expected time in one wake.
         let (expected, deadline) = (monotonic_ns() + 2_000_000, monotonic_ns() + 10_000_000);
