@@ -292,8 +292,8 @@ mod tests {
         // machine only makes fewer), until the flooder has had the CPU to
         // flood one (at most 10 s).
         let started = monotonic_ns();
-        let (mut windows, mut sent_before) = (0u64, 0u64);
-        loop {
+        let mut windows = 0u64;
+        let sent_before = loop {
             let before = sent.load(std::sync::atomic::Ordering::Relaxed);
             let deadline = monotonic_ns() + wait_ns;
             let mut wakes = 0u64;
@@ -303,11 +303,11 @@ mod tests {
             assert!(monotonic_ns() >= deadline, "ends at its deadline, not before");
             assert!(wakes <= most, "{wakes} wakes for a {wait_ns} ns wait, more than {most}");
             windows += 1;
-            sent_before = sent.load(std::sync::atomic::Ordering::Relaxed) - before;
-            if (sent_before > most * 10 && guard.flooded_waits() > 0) || monotonic_ns() - started > 10_000_000_000 {
-                break;
+            let in_window = sent.load(std::sync::atomic::Ordering::Relaxed) - before;
+            if (in_window > most * 10 && guard.flooded_waits() > 0) || monotonic_ns() - started > 10_000_000_000 {
+                break in_window;
             }
-        }
+        };
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         flooder.join().unwrap();
         println!("{sent_before} notifications in the last of {windows} waits ({} flooded)", guard.flooded_waits());
