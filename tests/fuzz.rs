@@ -371,10 +371,13 @@ fn every_parser_of_outside_input_survives_random_input() {
                 v_m_s: rng.gen_range(-1.0..1.0),
                 ..Default::default()
             };
-            let mut command =
-                rng.gen_bool(0.1).then(|| if rng.gen_bool(0.5) { goal } else { random_pod(&mut rng, goal) });
+            if let Some(command) =
+                rng.gen_bool(0.1).then(|| if rng.gen_bool(0.5) { goal } else { random_pod(&mut rng, goal) })
+            {
+                tick.on_command(1, &command);
+            }
             let receive_ns = if rng.gen_bool(0.95) { now_ns } else { rng.gen::<u64>() >> rng.gen_range(0..64) };
-            let answer = tick.on_state(receive_ns, 1, &state, || command.take());
+            let answer = tick.on_state(receive_ns, 1, &state);
             if let Some(a) = &answer {
                 nonfinite += u64::from(!a.command.tau_nm.iter().all(|t| t.is_finite()));
             }

@@ -70,3 +70,58 @@ fn a_timeline_of_another_scenario_or_a_truncated_one_is_refused_by_name() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("plant-timeline.csv: truncated"), "{}", stderr(&o));
 }
+
+/// A run driven live (`balbot drive --live`) and stopped by its operator
+/// (`balbot stop`) re-runs from its two timelines — the plant's, and the
+/// controller's with the commands and the stop only the controller saw —
+/// bit for bit. Without the controller's, the same replay differs.
+#[test]
+fn a_run_driven_live_and_stopped_by_its_operator_replays_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let inst = unique_instance("retime-live");
+    let out = dir.path().join("run");
+    let script = dir.path().join("live.toml");
+    std::fs::write(&script, "commands = [ { at_s = 0.5, v_m_s = 0.2 } ]\n").unwrap();
+    // --rt: so that a busy machine does not drop the robot (a fall would
+    // fail the run; the replay's verdict holds whatever the timing was).
+    let robot = spawn(
+        "balbot",
+        &["run", "hold-position-real", "--duration", "6", "--rt", "--instance", &inst, "--out", out.to_str().unwrap()],
+    );
+    let mut tick = Tick::attach(&inst);
+    assert!(wait_until(Duration::from_secs(30), || tick.poll().is_some()), "the robot runs");
+    let mut drive = spawn("balbot", &["drive", "--script", script.to_str().unwrap(), "--live", "--instance", &inst]);
+    assert!(
+        wait_until(Duration::from_secs(30), || tick.poll().is_some_and(|s| s.plant_time_s() > 2.5)),
+        "the run reached 2.5 s"
+    );
+    assert_success("balbot stop", &run("balbot", &["stop", "--instance", &inst]));
+    assert_success("balbot run", &finish(robot, Duration::from_secs(60)));
+    kill9(&mut drive);
+    let given = balbot_controller::timeline::read(&out.join("sessions/controller-0/controller-timeline.csv")).unwrap();
+    use balbot_controller::timeline::ControllerCue;
+    let commands = given.iter().filter(|c| matches!(c, ControllerCue::Command { .. })).count();
+    let stops = given.iter().filter(|c| matches!(c, ControllerCue::Stop { .. })).count();
+    println!("the controller was given {commands} commands and {stops} stop(s)");
+    assert!(commands > 0 && stops == 1, "the live drive and the stop are in the controller's timeline: {given:?}");
+    let timeline = out.join("sessions/plant-0/plant-timeline.csv");
+    let replay = |extra: &[&str]| {
+        let replayed = dir.path().join(format!("replayed{}", extra.len()));
+        let mut args = vec!["sim", "hold-position-real", "--timeline", timeline.to_str().unwrap()];
+        args.extend(extra);
+        args.extend(["--out", replayed.to_str().unwrap()]);
+        let o = run("balbot", &args);
+        (o.status.code(), format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o)))
+    };
+    let (code, said) = replay(&[]);
+    println!("{said}");
+    assert_eq!(code, Some(0), "the replay differs: {said}");
+    assert!(said.contains(" 0 differ; counters: all equal"), "{said}");
+    // Given nothing (a controller timeline with no cues), it differs: the commands moved the robot.
+    let empty = dir.path().join("empty.csv");
+    let text = std::fs::read_to_string(out.join("sessions/controller-0/controller-timeline.csv")).unwrap();
+    let mut lines = text.lines();
+    std::fs::write(&empty, format!("{}\n{}\nend,,,,,,,,,,,,\n", lines.next().unwrap(), lines.next().unwrap())).unwrap();
+    let (code, said) = replay(&["--controller-timeline", empty.to_str().unwrap()]);
+    assert_eq!(code, Some(1), "without the commands the replay must differ: {said}");
+}

@@ -45,6 +45,10 @@ fn run(args: ControllerArgs) -> Result<()> {
     let stop = termination_flag().context("installing signal handlers")?;
     // The message writer first: it must not inherit the loop's real-time set-up.
     let events = output::event_sink("balbot-controller").context("starting the message writer")?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let timeline_csv = args.out.join(balbot_controller::timeline::TIMELINE_CSV);
+    let timeline = balbot_controller::timeline::sink(&timeline_csv)
+        .with_context(|| format!("starting the timeline writer ({})", timeline_csv.display()))?;
     // Before the ports exist: the plant starts its clock once our torque
     // publisher appears, so we must be ready by then.
     let rt = args.rt.apply("balbot-controller", args.wait == WaitMode::Spin);
@@ -61,7 +65,7 @@ fn run(args: ControllerArgs) -> Result<()> {
     };
     let stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::CONTROLLER)
         .context("starting the stats writer")?;
-    let mut lp = ControllerLoop::new(cfg, controller, events)?.with_stats(stats);
+    let mut lp = ControllerLoop::new(cfg, controller, events)?.with_stats(stats).with_timeline(timeline);
     let consent = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, std::sync::Arc::clone(&consent))
         .context("installing SIGUSR1")?;

@@ -10,6 +10,7 @@
 //! through a lock-free ring and are printed by a writer thread, never from
 //! the loop.
 
+use crate::timeline::ControllerCue;
 use balbot_core::control::controller::Controller;
 use balbot_core::control::counters::ControllerCounters;
 use balbot_core::control::screen::spin_resume_ns;
@@ -163,6 +164,8 @@ pub struct ControllerLoop {
     commands: Option<Commands>,
     /// Per-state timings to the stats service's writer.
     stats_sink: RecordSink<TickTiming>,
+    /// Every command and stop given to the core ([`crate::timeline`]).
+    timeline: RecordSink<ControllerCue>,
     /// Which plant the controller serves.
     peer: Peer,
     /// The operator's word (SIGUSR1) to pair with the next plant.
@@ -176,11 +179,12 @@ pub struct ControllerLoop {
     /// The node of the stop listener and the command subscriber.
     _operator_node: iceoryx2::node::Node<ipc::Service>,
     stop_flag: Option<std::sync::Arc<AtomicBool>>,
-    /// The commander that drove when the operator stopped: no longer obeyed.
-    revoked: Option<u128>,
     /// When the loop next looks for refused peers (CLOCK_MONOTONIC) [ns].
     next_refusal_check_ns: u64,
 }
+
+/// How long the end of the timeline may wait for room in its ring.
+const TIMELINE_END_PATIENCE: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// A commander already connected gets to hand over what it has (a
 /// script's planned goals, a teleop's current one) before the plant's clock
@@ -270,6 +274,7 @@ impl ControllerLoop {
             next_state_ns: 0,
             commands,
             stats_sink: RecordSink::discard(64)?,
+            timeline: RecordSink::discard(64)?,
             peer: Peer::new(pair),
             consent: None,
             intrusion: false,
@@ -277,7 +282,6 @@ impl ControllerLoop {
             _stop_service: stop_service,
             _operator_node: node,
             stop_flag: None,
-            revoked: None,
             next_refusal_check_ns: 0,
         })
     }
@@ -290,7 +294,7 @@ impl ControllerLoop {
     pub fn run(&mut self, stop: &AtomicBool) -> Result<(), ControllerError> {
         loop {
             if stop.load(Ordering::Relaxed) {
-                self.core.counters_mut().stopped_by_signal = true;
+                self.core.on_terminated();
                 break;
             }
             if let Step::Served(Served::Answered { final_state: true, .. }) = self.step()? {
@@ -330,9 +334,15 @@ impl ControllerLoop {
 
     /// Stop the event writer; returns its first write error.
     pub fn finish_records(&mut self) -> Option<String> {
-        self.core.counters_mut().dropped_records = self.events.dropped();
+        self.core.on_records_dropped(self.events.dropped());
+        self.stats.revoked_commands = self.core.revoked_commands();
         self.stats.counters = self.core.counters().clone();
-        self.events.finish().error
+        // A timeline that lost cues cannot replay the run: it gets no end row.
+        if self.timeline.dropped() == 0 {
+            self.timeline.push_waiting(ControllerCue::End, TIMELINE_END_PATIENCE);
+        }
+        let timeline = self.timeline.finish();
+        self.events.finish().error.or(timeline.error)
     }
 
     pub fn in_outage(&self) -> bool {
@@ -386,18 +396,10 @@ impl ControllerLoop {
         // The plant's next state, a slice after its tick: flooded, the wait wakes once for it.
         let slice_ns = self.period_ns / FLOOD_SLICES_PER_PERIOD;
         self.next_state_ns = sample.publish_time_ns.saturating_add(self.period_ns + slice_ns);
-        self.take_stop_request();
+        self.take_stop_request(sample.seq);
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
-        let subscriber = self.commands.as_ref().map(|c| &c.subscriber);
-        let (revoked, dropped) = (self.revoked, &mut self.stats.revoked_commands);
-        let next_command = || loop {
-            match subscriber.map(|s| s.receive()) {
-                Some(Ok(Some(c))) if revoked == Some(c.origin().value()) => *dropped += 1,
-                Some(Ok(Some(c))) => return Some(*c),
-                _ => return None,
-            }
-        };
-        let answer = self.core.on_state(receive_ns, origin.value(), &sample, next_command);
+        self.take_commands(sample.seq);
+        let answer = self.core.on_state(receive_ns, origin.value(), &sample);
         let compute_ns = monotonic_ns().saturating_sub(receive_ns);
         self.forward_events();
         let Some(answer) = answer else { return Ok(Some(Served::Ignored)) };
@@ -435,14 +437,26 @@ impl ControllerLoop {
     /// An operator's stop, by event or by signal: the core stops at this
     /// state; the commander driving now is no longer obeyed (a new one,
     /// once its process is gone and the slot free, may drive again).
-    fn take_stop_request(&mut self) {
+    fn take_stop_request(&mut self, before_seq: u64) {
         let mut asked = self.stop_flag.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed));
         // Drain every notification (a flood costs one call, not one per event).
         let _ = self.stop_listener.try_wait(|_| asked = true);
         if asked {
-            self.core.request_stop();
             let commander = self.commands.as_ref().and_then(|c| balbot_wire::ports::first_publisher(&c._service));
-            self.revoked = commander.map(|p| p.id).or(self.revoked);
+            let commander = commander.map(|p| p.id);
+            self.core.request_stop(commander);
+            self.timeline.push(ControllerCue::Stop { before_seq, commander });
+        }
+    }
+
+    /// Every motion command waiting, to the core (at most the service's
+    /// buffer: one call past the last finds nothing).
+    fn take_commands(&mut self, before_seq: u64) {
+        let Some(c) = &self.commands else { return };
+        while let Ok(Some(command)) = c.subscriber.receive() {
+            let origin = command.origin().value();
+            self.core.on_command(origin, &command);
+            self.timeline.push(ControllerCue::Command { before_seq, origin, command: *command });
         }
     }
 
@@ -482,6 +496,11 @@ impl ControllerLoop {
     /// sets one up; tests leave the discarding one).
     pub fn with_stats(mut self, sink: RecordSink<TickTiming>) -> Self {
         self.stats_sink = sink;
+        self
+    }
+
+    pub fn with_timeline(mut self, sink: RecordSink<ControllerCue>) -> Self {
+        self.timeline = sink;
         self
     }
 

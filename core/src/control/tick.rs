@@ -156,7 +156,48 @@ pub struct ControllerTick {
     in_outage: bool,
     /// The operator asked for a stop, taken at the next accepted state.
     stop_requested: bool,
+    /// The commander that drove when the operator stopped: no longer obeyed.
+    revoked: Option<u128>,
+    /// Commands from it, dropped since the start.
+    revoked_commands: u64,
+    /// Commands given and not yet taken (they are taken at an accepted
+    /// state), oldest first; full, the oldest goes — as the command
+    /// service's own buffer of as many drops its oldest.
+    pending: Pending,
     outbox: Outbox<ControllerEvent, OUTBOX>,
+}
+
+/// A fixed ring of the commands waiting for an accepted state.
+#[derive(Debug, Clone)]
+struct Pending {
+    slots: [MotionCommand; MAX_COMMANDS_PER_STATE],
+    head: usize,
+    len: usize,
+}
+
+impl Pending {
+    fn new() -> Self {
+        Self { slots: [MotionCommand::default(); MAX_COMMANDS_PER_STATE], head: 0, len: 0 }
+    }
+
+    fn push(&mut self, command: MotionCommand) {
+        if self.len == MAX_COMMANDS_PER_STATE {
+            self.head = (self.head + 1) % MAX_COMMANDS_PER_STATE;
+            self.len -= 1;
+        }
+        self.slots[(self.head + self.len) % MAX_COMMANDS_PER_STATE] = command;
+        self.len += 1;
+    }
+
+    fn pop(&mut self) -> Option<MotionCommand> {
+        if self.len == 0 {
+            return None;
+        }
+        let command = self.slots[self.head];
+        self.head = (self.head + 1) % MAX_COMMANDS_PER_STATE;
+        self.len -= 1;
+        Some(command)
+    }
 }
 
 impl ControllerTick {
@@ -174,6 +215,9 @@ impl ControllerTick {
             lockstep: false,
             in_outage: false,
             stop_requested: false,
+            revoked: None,
+            revoked_commands: 0,
+            pending: Pending::new(),
             outbox: Outbox::default(),
         }
     }
@@ -186,16 +230,39 @@ impl ControllerTick {
         &self.counters
     }
 
-    /// For the driver's own counters (the event ring's drops, a stop).
-    pub fn counters_mut(&mut self) -> &mut ControllerCounters {
-        &mut self.counters
+    /// The process was told to end (SIGINT, SIGTERM) before the run did.
+    pub fn on_terminated(&mut self) {
+        self.counters.stopped_by_signal = true;
+    }
+
+    /// The driver's event ring dropped `dropped` records so far.
+    pub fn on_records_dropped(&mut self, dropped: u64) {
+        self.counters.dropped_records = dropped;
     }
 
     /// The operator's stop: at the next accepted state the robot stops
     /// (shaped) and holds. It can only stop: goals waiting are dropped, and
-    /// nothing here moves the robot.
-    pub fn request_stop(&mut self) {
+    /// nothing here moves the robot. `commander`, the publisher connected
+    /// to the command service now, is no longer obeyed (a new one may
+    /// drive again).
+    pub fn request_stop(&mut self, commander: Option<u128>) {
         self.stop_requested = true;
+        self.revoked = commander.or(self.revoked);
+    }
+
+    /// A motion command from publisher `origin`, taken at the next accepted
+    /// state; dropped if the operator's stop revoked its commander.
+    pub fn on_command(&mut self, origin: u128, command: &MotionCommand) {
+        if self.revoked == Some(origin) {
+            self.revoked_commands += 1;
+            return;
+        }
+        self.pending.push(*command);
+    }
+
+    /// Commands dropped because the operator's stop revoked their commander.
+    pub fn revoked_commands(&self) -> u64 {
+        self.revoked_commands
     }
 
     /// The outer loops run: motion commands are taken.
@@ -234,18 +301,12 @@ impl ControllerTick {
     }
 
     /// One state, received at `receive_ns` from publisher `origin`:
-    /// screened, the motion commands `commands` yields taken (accepted
-    /// states only), the law run. None for a stale state (not answered).
-    pub fn on_state(
-        &mut self,
-        receive_ns: u64,
-        origin: u128,
-        sample: &StateSample,
-        commands: impl FnMut() -> Option<MotionCommand>,
-    ) -> Option<Answer> {
+    /// screened, the commands given since taken (accepted states only),
+    /// the law run. None for a stale state (not answered).
+    pub fn on_state(&mut self, receive_ns: u64, origin: u128, sample: &StateSample) -> Option<Answer> {
         self.counters.states_received += 1;
         let screening = self.admit(sample, origin, receive_ns)?;
-        let (out, flags) = self.evaluate(sample, screening, receive_ns, commands);
+        let (out, flags) = self.evaluate(sample, screening, receive_ns);
         let command = self.answer(sample, receive_ns, &out, flags);
         self.counters.torques_published += 1;
         self.counters.final_seen |= sample.has(state_flags::FINAL);
@@ -325,19 +386,13 @@ impl ControllerTick {
 
     /// The law on an accepted state, zero torque otherwise: its output and
     /// the torque flags that say why.
-    fn evaluate(
-        &mut self,
-        sample: &StateSample,
-        verdict: Screening,
-        receive_ns: u64,
-        commands: impl FnMut() -> Option<MotionCommand>,
-    ) -> (LawOutput, u32) {
+    fn evaluate(&mut self, sample: &StateSample, verdict: Screening, receive_ns: u64) -> (LawOutput, u32) {
         let mut flags = 0;
         let was_initialised = self.controller.is_initialised();
         let out = match verdict {
             Screening::Accept => {
                 let state = RobotState::from_arrays(&sample.q, &sample.eta, sample.alpha_dot);
-                self.take_commands(sample, receive_ns, commands);
+                self.take_commands(sample, receive_ns);
                 if core::mem::take(&mut self.stop_requested) {
                     self.controller.stop();
                     self.counters.operator_stops += 1;
@@ -378,17 +433,11 @@ impl ControllerTick {
     }
 
     /// Every waiting motion command into the outer loops, then the deadman.
-    fn take_commands(
-        &mut self,
-        sample: &StateSample,
-        receive_ns: u64,
-        mut commands: impl FnMut() -> Option<MotionCommand>,
-    ) {
+    fn take_commands(&mut self, sample: &StateSample, receive_ns: u64) {
         let (Some(intake), Some(motion)) = (&mut self.intake, self.controller.motion_mut()) else { return };
         let t_s = sample.plant_time_s();
         let mut told = 0;
-        for _ in 0..MAX_COMMANDS_PER_STATE {
-            let Some(cmd) = commands() else { break };
+        while let Some(cmd) = self.pending.pop() {
             if let Err(why) = intake.take(&cmd, receive_ns, t_s, motion) {
                 // The first few of a burst are worth a line; the count says the rest.
                 if told < MAX_REJECTIONS_TOLD {

@@ -80,7 +80,7 @@ enum Answerer {
 impl Answerer {
     fn answer(&mut self, now_ns: u64, sample: &StateSample) -> Option<TorqueCommand> {
         let command = match self {
-            Answerer::Law(c) => c.on_state(now_ns, 0, sample, || None)?.command,
+            Answerer::Law(c) => c.on_state(now_ns, 0, sample)?.command,
             Answerer::OpenLoop(ol) => TorqueCommand {
                 seq: sample.seq,
                 tau_nm: ol.torque_nm(sample.plant_time_s()).into(),

@@ -14,6 +14,7 @@
 //! outage the flag reports.
 
 use crate::offline::SimRun;
+use balbot_controller::timeline::ControllerCue;
 use balbot_core::control::tick::{ControllerRules, ControllerTick};
 use balbot_core::control::Controller;
 use balbot_core::plant::tick::{Output, PlantTick};
@@ -57,8 +58,15 @@ pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<S
     Ok(s)
 }
 
-/// Re-run `timeline` on `scenario` (see [`scenario_of`]).
-pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<SimRun, RetimeError> {
+/// Re-run `timeline` on `scenario` (see [`scenario_of`]); `given`, the
+/// controller's own timeline, holds the commands and stops its driver gave
+/// it (empty: none were), each before the state it names.
+pub fn replay(
+    scenario: &Scenario,
+    timeline: &Timeline,
+    given: &[ControllerCue],
+    file: &str,
+) -> Result<SimRun, RetimeError> {
     let controller = Controller::for_scenario(scenario)
         .map_err(|e| RetimeError::Design(e, file.into()))?
         .ok_or_else(|| RetimeError::OpenLoop(file.into()))?;
@@ -72,6 +80,7 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
     let mut answers: HashMap<u64, TorqueCommand> = HashMap::new();
     let mut rows = Vec::new();
     let mut seq = None;
+    let mut given = given.iter().peekable();
     for (index, cue) in timeline.cues.iter().enumerate() {
         let order = |why| RetimeError::Order { file: file.into(), index, cue: *cue, why };
         match *cue {
@@ -92,6 +101,9 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
                 let command = match (answers.get(&answered), published.get(&answered)) {
                     (Some(again), _) => *again,
                     (None, Some(state)) => {
+                        while let Some(g) = given.next_if(|g| g.before_seq().is_none_or(|s| s <= state.seq)) {
+                            give(&mut ctl, g);
+                        }
                         let c = answer(&mut ctl, state, receive_time_ns, flags);
                         answers.insert(answered, c);
                         c
@@ -120,6 +132,15 @@ pub fn replay(scenario: &Scenario, timeline: &Timeline, file: &str) -> Result<Si
     Ok(SimRun { rows, plant: plant.counters().clone(), controller: Some(ctl.counters().clone()) })
 }
 
+/// What the controller's driver gave its core before a state.
+fn give(ctl: &mut ControllerTick, cue: &ControllerCue) {
+    match *cue {
+        ControllerCue::Command { origin, command, .. } => ctl.on_command(origin, &command),
+        ControllerCue::Stop { commander, .. } => ctl.request_stop(commander),
+        ControllerCue::Nothing | ControllerCue::End => {}
+    }
+}
+
 /// The replayed controller's answer to `state`, taken at `receive_ns`; an
 /// outage the recorded answer's REINITIALISED reports, and the replay
 /// would not have had, is given to it first.
@@ -128,12 +149,12 @@ fn answer(ctl: &mut ControllerTick, state: &StateSample, receive_ns: u64, record
     // Only an answer the record says restarted may need the outage: keep
     // the controller as it was for those alone.
     let before = reinitialised(recorded_flags).then(|| ctl.clone());
-    let Some(a) = ctl.on_state(receive_ns, 0, state, || None) else { return TorqueCommand::default() };
+    let Some(a) = ctl.on_state(receive_ns, 0, state) else { return TorqueCommand::default() };
     let command = match before {
         Some(before) if !reinitialised(a.command.flags) => {
             *ctl = before;
             ctl.on_silence(u64::MAX);
-            ctl.on_state(receive_ns, 0, state, || None).map_or(a.command, |again| again.command)
+            ctl.on_state(receive_ns, 0, state).map_or(a.command, |again| again.command)
         }
         _ => a.command,
     };

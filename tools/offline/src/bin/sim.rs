@@ -33,13 +33,20 @@ struct Cli {
     /// plant-stats.toml beside it. Exit 1 when they differ.
     #[arg(long, conflicts_with_all = ["duration", "apply"])]
     timeline: Option<PathBuf>,
+    /// With --timeline: the controller's own timeline (the commands and
+    /// stops it was given). Default: the `controller-timeline.csv` of the
+    /// run's one controller session, where `balbot run` left it beside the
+    /// plant's (`sessions/controller-0`); none there, the controller is
+    /// replayed as given nothing.
+    #[arg(long, requires = "timeline")]
+    controller_timeline: Option<PathBuf>,
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     balbot_runtime::say::guard_std_streams();
     let result = match &cli.timeline {
-        Some(timeline) => retime(&cli.scenario, timeline, &cli.out),
+        Some(timeline) => retime(&cli.scenario, timeline, cli.controller_timeline.as_deref(), &cli.out),
         None => sim(&cli.scenario, cli.duration, cli.apply, &cli.out),
     };
     match result {
@@ -73,11 +80,20 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
 }
 
 /// `balbot sim --timeline`: replay, write, compare with the run beside it.
-fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
+fn retime(name: &str, file: &Path, controller: Option<&Path>, out: &Path) -> Result<()> {
     let shown = file.display().to_string();
     let timeline = balbot_records::timeline::read(file)?;
     let scenario = retime::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
-    let run = retime::replay(&scenario, &timeline, &shown)?;
+    let controller = controller.map(Path::to_path_buf).or_else(|| beside(file));
+    let given = match &controller {
+        Some(path) => {
+            let cues = balbot_controller::timeline::read(path)?;
+            balbot_runtime::say!("the controller was given {} commands and stops ({})", cues.len(), path.display());
+            cues
+        }
+        None => Vec::new(),
+    };
+    let run = retime::replay(&scenario, &timeline, &given, &shown)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let replayed = out.join("trajectory.csv");
     trajectory::write_csv(&replayed, &run.rows).context("writing trajectory.csv")?;
@@ -96,4 +112,20 @@ fn retime(name: &str, file: &Path, out: &Path) -> Result<()> {
     balbot_runtime::say!("{verdict}");
     balbot_runtime::say!("wrote {}", out.display());
     verdict.into_result()
+}
+
+/// The controller timeline `balbot run` left beside the plant timeline
+/// `file` (`sessions/plant-0/`), if the run had one controller session.
+fn beside(file: &Path) -> Option<PathBuf> {
+    let sessions = file.parent()?.parent()?;
+    let controllers: Vec<PathBuf> = std::fs::read_dir(sessions)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("controller-")))
+        .collect();
+    match controllers.as_slice() {
+        [one] => Some(one.join(balbot_controller::timeline::TIMELINE_CSV)).filter(|p| p.is_file()),
+        _ => None,
+    }
 }

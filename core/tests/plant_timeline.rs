@@ -7,7 +7,7 @@
 use balbot_core::plant::records::PlantEvent;
 use balbot_core::plant::tick::{Output, PlantTick, StateHeader, TickConfig, Wait};
 use balbot_core::plant::watchdog::{Resume, WatchdogConfig};
-use balbot_hardware::Applied;
+use balbot_core::plant::Applied;
 use balbot_model::{ApplyMode, RobotState};
 use balbot_wire::{state_flags as sf, torque_flags, TorqueCommand, FUTURE_TOLERANCE_NS, NO_COMMAND};
 use nalgebra::Vector2;

@@ -11,6 +11,7 @@ use balbot_wire::{motion_mode, state_flags as sf, torque_flags as tf, MotionComm
 
 const PERIOD: u64 = 1_000_000;
 const PLANT: u128 = 1;
+const COMMANDER: u128 = 2;
 
 fn core(scenario: &str) -> ControllerTick {
     let scenario = Scenario::load(scenario).unwrap();
@@ -30,7 +31,7 @@ fn state(seq: u64) -> StateSample {
 }
 
 fn serve(c: &mut ControllerTick, s: &StateSample) -> Option<balbot_core::control::tick::Answer> {
-    c.on_state(s.publish_time_ns + 10_000, PLANT, s, || None)
+    c.on_state(s.publish_time_ns + 10_000, PLANT, s)
 }
 
 fn events(c: &mut ControllerTick) -> Vec<ControllerEvent> {
@@ -84,7 +85,7 @@ fn c04_a_non_finite_state_gets_zero_torque_and_input_rejected() {
 fn c05_a_state_stamped_from_the_future_or_with_a_bad_period_is_rejected() {
     let mut c = core("balance-body");
     let s = StateSample { publish_time_ns: 10 * PERIOD, ..state(0) };
-    let a = c.on_state(0, PLANT, &s, || None).unwrap();
+    let a = c.on_state(0, PLANT, &s).unwrap();
     assert_eq!(a.screening, Screening::FromFuture);
     let a = serve(&mut c, &StateSample { period_ns: 10, ..state(1) }).unwrap();
     assert_eq!(a.screening, Screening::BadPeriod);
@@ -120,7 +121,7 @@ fn c07_eta_r_is_reinitialised_on_every_safe_mode_state() {
 fn c08_a_new_plant_starts_a_new_session_its_seq_from_anywhere() {
     let mut c = core("balance-body");
     serve(&mut c, &state(100)).unwrap();
-    let a = c.on_state(10_000, PLANT + 1, &state(0), || None).unwrap();
+    let a = c.on_state(10_000, PLANT + 1, &state(0)).unwrap();
     assert!(a.command.flags & tf::REINITIALISED != 0);
     assert_eq!(c.counters().new_sessions, 1);
     assert_eq!(events(&mut c), vec![ControllerEvent::NewSession { count: 1 }]);
@@ -189,9 +190,10 @@ fn velocity(seq: u64, v: f64, publish_ns: u64) -> MotionCommand {
 fn c11_commands_are_taken_on_accepted_states_and_a_repeated_or_stale_one_is_rejected() {
     let mut c = core("hold-position-real");
     assert!(c.takes_commands());
-    let mut queue = vec![velocity(1, 0.1, 1000), velocity(1, 0.1, 1000), velocity(0, 0.1, 500)];
-    queue.reverse();
-    c.on_state(10_000, PLANT, &state(0), || queue.pop()).unwrap();
+    for command in [velocity(1, 0.1, 1000), velocity(1, 0.1, 1000), velocity(0, 0.1, 500)].iter() {
+        c.on_command(COMMANDER, command);
+    }
+    c.on_state(10_000, PLANT, &state(0)).unwrap();
     assert_eq!((c.counters().commands_taken, c.counters().commands_rejected), (1, 2));
     let e = events(&mut c);
     assert!(matches!(e[0], ControllerEvent::CommandRejected { seq: 1, .. }), "{e:?}");
@@ -201,14 +203,14 @@ fn c11_commands_are_taken_on_accepted_states_and_a_repeated_or_stale_one_is_reje
 fn c12_the_deadman_stops_the_robot_at_exactly_its_timeout_in_plant_time() {
     let mut c = core("hold-position-real");
     let timeout_ticks = (ControllerRules::DEFAULT.command_timeout_s * 1e9) as u64 / PERIOD;
-    let mut first = Some(velocity(1, 0.1, 1000));
-    c.on_state(10_000, PLANT, &state(0), || first.take()).unwrap();
+    c.on_command(COMMANDER, &velocity(1, 0.1, 1000));
+    c.on_state(10_000, PLANT, &state(0)).unwrap();
     for seq in 1..=timeout_ticks {
-        c.on_state(seq * PERIOD + 10_000, PLANT, &state(seq), || None).unwrap();
+        c.on_state(seq * PERIOD + 10_000, PLANT, &state(seq)).unwrap();
     }
     assert_eq!(c.counters().deadman_stops, 0, "silent for exactly the timeout: not yet");
     let t = timeout_ticks + 1;
-    c.on_state(t * PERIOD + 10_000, PLANT, &state(t), || None).unwrap();
+    c.on_state(t * PERIOD + 10_000, PLANT, &state(t)).unwrap();
     assert_eq!(c.counters().deadman_stops, 1);
     assert!(events(&mut c).iter().any(|e| matches!(e, ControllerEvent::Deadman { .. })));
 }
@@ -222,4 +224,31 @@ fn c13_only_finite_torques_leave_the_controller() {
         let a = serve(&mut c, &s).unwrap();
         assert!(a.command.tau_nm.iter().all(|t| t.is_finite()), "state {seq}");
     }
+}
+
+#[test]
+fn c13_after_the_operators_stop_its_commander_is_no_longer_obeyed_and_a_new_one_is() {
+    let mut c = core("hold-position-real");
+    c.on_command(COMMANDER, &velocity(1, 0.2, 1000));
+    c.on_state(10_000, PLANT, &state(0)).unwrap();
+    assert_eq!(c.counters().commands_taken, 1);
+    c.request_stop(Some(COMMANDER));
+    c.on_command(COMMANDER, &velocity(2, 0.2, PERIOD + 1000));
+    c.on_state(PERIOD + 10_000, PLANT, &state(1)).unwrap();
+    assert_eq!((c.counters().commands_taken, c.counters().operator_stops, c.revoked_commands()), (1, 1, 1));
+    c.on_command(COMMANDER + 1, &velocity(3, 0.1, 2 * PERIOD + 1000));
+    c.on_state(2 * PERIOD + 10_000, PLANT, &state(2)).unwrap();
+    assert_eq!((c.counters().commands_taken, c.revoked_commands()), (2, 1), "a new commander drives again");
+}
+
+#[test]
+fn c14_a_command_waits_through_a_rejected_state_for_an_accepted_one() {
+    let mut c = core("hold-position-real");
+    c.on_command(COMMANDER, &velocity(1, 0.1, 1000));
+    let mut bad = state(0);
+    bad.q[5] = f64::NAN;
+    c.on_state(10_000, PLANT, &bad).unwrap();
+    assert_eq!(c.counters().commands_taken, 0, "not taken on a rejected state");
+    c.on_state(PERIOD + 10_000, PLANT, &state(1)).unwrap();
+    assert_eq!(c.counters().commands_taken, 1, "taken at the next accepted one");
 }
