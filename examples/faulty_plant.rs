@@ -119,7 +119,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("faulty_plant: error: {e:#}");
-            std::process::ExitCode::from(2)
+            balbot_wire::exit::Exit::BadInput.into()
         }
     }
 }

@@ -312,46 +312,44 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     balbot_runtime::say!("wrote {}", args.out.display());
     if let Some(why) = outcome.failure {
         balbot_runtime::tell!("balbot: error: {why}");
-        std::process::exit(i32::from(outcome.exit_code));
+        std::process::exit(outcome.exit.code());
     }
     let plant = balbot_records::files::PlantStatsFile::read(&args.out.join(balbot_records::files::STATS_TOML));
     let controller =
         balbot_controller::output::ControllerStatsFile::read(&args.out.join(balbot_controller::output::STATS_TOML));
     let intruder_states = controller.map_or(0, |c| c.stats.intruder_states);
-    if let Some((code, why)) = plant.ok().and_then(|p| run_verdict(&p.stats, intruder_states)) {
+    if let Some((exit, why)) = plant.ok().and_then(|p| run_verdict(&p.stats, intruder_states)) {
         balbot_runtime::tell!("balbot: error: {why}");
-        std::process::exit(code);
+        std::process::exit(exit.code());
     }
     Ok(())
 }
 
-use balbot_harness::exit::{
-    DRIVE_FAULT as EXIT_DRIVE_FAULT, ENDED_SAFE as EXIT_ENDED_SAFE, FELL as EXIT_FELL, INTRUDER as EXIT_INTRUDER,
-};
+use balbot_harness::exit::Exit;
 
 /// The exit status and its reason for a run whose processes all did their
 /// job, from what the plant counted; None: the run went well.
-fn run_verdict(stats: &balbot_hardware::process::PlantStats, intruder_states: u64) -> Option<(i32, String)> {
+fn run_verdict(stats: &balbot_hardware::process::PlantStats, intruder_states: u64) -> Option<(Exit, String)> {
     let c = &stats.counters;
     if c.intruder_torques > 0 {
         let n = c.intruder_torques;
         return Some((
-            EXIT_INTRUDER,
+            Exit::Intruder,
             format!("{n} torque samples came from a foreign publisher (never applied; see report.txt)"),
         ));
     }
     if intruder_states > 0 {
         return Some((
-            EXIT_INTRUDER,
+            Exit::Intruder,
             format!("{intruder_states} states came from a foreign publisher (never answered; see report.txt)"),
         ));
     }
     if c.fallen_ticks > 0 {
-        return Some((EXIT_FELL, format!("the robot fell ({} ticks beyond the fall limit)", c.fallen_ticks)));
+        return Some((Exit::Fell, format!("the robot fell ({} ticks beyond the fall limit)", c.fallen_ticks)));
     }
     if let Some(first) = stats.first_drive_fault_tick {
         return Some((
-            EXIT_DRIVE_FAULT,
+            Exit::DriveFault,
             format!(
                 "the drives were in fault for {} ticks from tick {first} (no torque; the adapter's messages say why)",
                 stats.drive_fault_ticks
@@ -359,7 +357,7 @@ fn run_verdict(stats: &balbot_hardware::process::PlantStats, intruder_states: u6
         ));
     }
     if c.safe_mode_entries > c.safe_mode_exits {
-        return Some((EXIT_ENDED_SAFE, "the run ended in safe mode (no valid torque at its end)".to_string()));
+        return Some((Exit::EndedSafe, "the run ended in safe mode (no valid torque at its end)".to_string()));
     }
     None
 }

@@ -10,6 +10,7 @@ use crate::observer::Observer;
 use crate::status::StatusLine;
 use anyhow::Result;
 use balbot_harness::child::{describe, terminate};
+use balbot_harness::exit::Exit;
 use balbot_wire::clock::monotonic_ns;
 use std::process::{Child, ExitStatus};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,8 +25,6 @@ const FIRST_BACKOFF: Duration = Duration::from_millis(50);
 const MAX_BACKOFF: Duration = Duration::from_secs(2);
 /// How often the supervisor looks at its children.
 const POLL: Duration = Duration::from_millis(5);
-/// Exit status of a child that refused its configuration.
-const CONFIG_ERROR: i32 = 2;
 
 /// One thing the supervisor saw or did, at CLOCK_MONOTONIC `at_ns`.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,7 +45,7 @@ pub struct Outcome {
     /// None when it reached its end or its stop signal.
     pub failure: Option<String>,
     /// The exit status `balbot run` should end with.
-    pub exit_code: u8,
+    pub exit: Exit,
 }
 
 struct Supervisor<'a> {
@@ -56,7 +55,7 @@ struct Supervisor<'a> {
     happenings: Vec<Happening>,
     restarts: u32,
     started: [u32; 2],
-    failure: Option<(String, u8)>,
+    failure: Option<(String, Exit)>,
     /// Ticks the plant sessions so far covered (for the next one's duration),
     /// and how many of the observer's plant sessions that counts.
     ticks_done: u64,
@@ -105,16 +104,19 @@ impl Supervisor<'_> {
             ),
         };
         self.note(format!("{} (session {session}) died {at}: {}", self.program(role), describe(&status)));
-        if status.code() == Some(balbot_harness::exit::SLOT_HELD) {
+        let exit = status.code().and_then(Exit::of);
+        if exit == Some(Exit::SlotHeld) {
             self.note(format!(
                 "{}'s publisher slot is held by another process (its message above names it): \
                  retrying with back-off while the respawn budget lasts",
                 self.program(role)
             ));
         }
-        if status.code() == Some(CONFIG_ERROR) {
-            self.failure =
-                Some((format!("{} refused its configuration (exit 2); see its message above", self.program(role)), 2));
+        if exit == Some(Exit::BadInput) {
+            self.failure = Some((
+                format!("{} refused its configuration (exit 2); see its message above", self.program(role)),
+                Exit::BadInput,
+            ));
             return Ok(None);
         }
         if self.restarts >= self.spec.respawn {
@@ -125,7 +127,7 @@ impl Supervisor<'_> {
                     describe(&status),
                     self.spec.respawn
                 ),
-                1,
+                Exit::Failed,
             ));
             return Ok(None);
         }
@@ -252,9 +254,9 @@ pub fn supervise(
         }
     }
     sup.status.finish();
-    let (failure, exit_code) = match sup.failure.take() {
-        Some((why, code)) => (Some(why), code),
-        None => (None, 0),
+    let (failure, exit) = match sup.failure.take() {
+        Some((why, exit)) => (Some(why), exit),
+        None => (None, Exit::Ok),
     };
     Ok(Outcome {
         happenings: sup.happenings,
@@ -262,6 +264,6 @@ pub fn supervise(
         controller_sessions: sup.started[1],
         restarts: sup.restarts,
         failure,
-        exit_code,
+        exit,
     })
 }

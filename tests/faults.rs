@@ -409,14 +409,14 @@ fn second_controller_and_second_plant_are_refused() {
     assert!(wait_until(Duration::from_secs(10), || probe.controller_connected()));
 
     let o = run("balbot-controller", &["balance-body", "--instance", &inst, "--out", &out("c2")]);
-    assert_eq!(o.status.code(), Some(balbot_harness::exit::SLOT_HELD));
+    assert_eq!(o.status.code(), Some(balbot_harness::exit::Exit::SlotHeld.code()));
     let named = format!("another controller (pid {}) already publishes torques for robot instance", first.id());
     assert!(stderr(&o).contains(&named), "the holder is named: {}", stderr(&o));
 
     let plant = spawn("balbot-plant", &["balance-body", "--instance", &inst, "--duration", "3", "--out", &out("p1")]);
     assert!(wait_until(Duration::from_secs(10), || probe.plant_connected()));
     let o = run("balbot-plant", &["balance-body", "--instance", &inst, "--out", &out("p2")]);
-    assert_eq!(o.status.code(), Some(balbot_harness::exit::SLOT_HELD));
+    assert_eq!(o.status.code(), Some(balbot_harness::exit::Exit::SlotHeld.code()));
     let named = format!("another plant or hardware adapter (pid {}) already publishes state", plant.id());
     assert!(stderr(&o).contains(&named), "the holder is named: {}", stderr(&o));
 

@@ -34,7 +34,7 @@ fn private_dir() -> tempfile::TempDir {
 
 fn refused(o: &Output, what: &str, root: &Path, reason: &str) {
     let said = common::stderr(o);
-    assert_eq!(o.status.code(), Some(exit::BAD_INPUT), "{what}: {said}");
+    assert_eq!(o.status.code(), Some(exit::Exit::BadInput.code()), "{what}: {said}");
     assert!(
         said.contains(&root.display().to_string()) && said.contains(reason),
         "{what} must name the root and why: {said}"

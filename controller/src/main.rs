@@ -9,6 +9,7 @@ use balbot_core::control::Controller;
 use balbot_model::Scenario;
 use balbot_runtime::realtime::{rss_kb, termination_flag};
 use balbot_runtime::WaitMode;
+use balbot_wire::exit::Exit;
 use balbot_wire::services::ServiceNames;
 use clap::Parser;
 
@@ -18,20 +19,20 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("balbot-controller: error: {e:#}");
-            std::process::ExitCode::from(exit_code(&e))
+            exit_code(&e).into()
         }
     }
 }
 
-/// A held torque slot is worth a retry (status 6); anything else is set-up (2).
-fn exit_code(e: &anyhow::Error) -> u8 {
+/// A held torque slot is worth a retry; anything else is set-up.
+fn exit_code(e: &anyhow::Error) -> Exit {
     use balbot_controller::process::ControllerError;
-    use balbot_wire::ports::{PortError, SETUP_EXIT};
+    use balbot_wire::ports::PortError;
     let port = e.chain().find_map(|c| match c.downcast_ref::<ControllerError>() {
         Some(ControllerError::Ports(p)) => Some(p),
         _ => c.downcast_ref::<PortError>(),
     });
-    port.map_or(SETUP_EXIT, PortError::exit_code)
+    port.map_or(Exit::BadInput, PortError::exit)
 }
 
 fn run(args: ControllerArgs) -> Result<()> {

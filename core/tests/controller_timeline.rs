@@ -227,7 +227,7 @@ fn c13_only_finite_torques_leave_the_controller() {
 }
 
 #[test]
-fn c13_after_the_operators_stop_its_commander_is_no_longer_obeyed_and_a_new_one_is() {
+fn c14_after_the_operators_stop_its_commander_is_no_longer_obeyed_and_a_new_one_is() {
     let mut c = core("hold-position-real");
     c.on_command(COMMANDER, &velocity(1, 0.2, 1000));
     c.on_state(10_000, PLANT, &state(0)).unwrap();
@@ -242,7 +242,7 @@ fn c13_after_the_operators_stop_its_commander_is_no_longer_obeyed_and_a_new_one_
 }
 
 #[test]
-fn c14_a_command_waits_through_a_rejected_state_for_an_accepted_one() {
+fn c15_a_command_waits_through_a_rejected_state_for_an_accepted_one() {
     let mut c = core("hold-position-real");
     c.on_command(COMMANDER, &velocity(1, 0.1, 1000));
     let mut bad = state(0);

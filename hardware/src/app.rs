@@ -16,6 +16,7 @@ use balbot_core::plant::watchdog::{Resume, SafeAction, WatchdogConfig};
 use balbot_model::Scenario;
 use balbot_runtime::realtime::{rss_kb, termination_flag};
 use balbot_runtime::WaitMode;
+use balbot_wire::exit::Exit;
 use balbot_wire::services::ServiceNames;
 use clap::Parser;
 use std::sync::atomic::AtomicBool;
@@ -34,22 +35,23 @@ pub fn main_with<B: Backend>(
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("{program}: error: {e:#}");
-            std::process::ExitCode::from(exit_code(&e))
+            exit_code(&e).into()
         }
     }
 }
 
 /// The exit status for the error that ended a plant process: a held state
-/// slot is worth a retry (status 6); anything else is set-up (2). For an
-/// adapter with its own `main` (its own options around [`PlantArgs`]).
-pub fn exit_code(e: &anyhow::Error) -> u8 {
+/// slot is worth a retry ([`Exit::SlotHeld`]); anything else is set-up
+/// ([`Exit::BadInput`]). For an adapter with its own `main` (its own
+/// options around [`PlantArgs`]).
+pub fn exit_code(e: &anyhow::Error) -> Exit {
     use crate::process::PlantError;
-    use balbot_wire::ports::{PortError, SETUP_EXIT};
+    use balbot_wire::ports::PortError;
     let port = e.chain().find_map(|c| match c.downcast_ref::<PlantError>() {
         Some(PlantError::Ports(p)) => Some(p),
         _ => c.downcast_ref::<PortError>(),
     });
-    port.map_or(SETUP_EXIT, PortError::exit_code)
+    port.map_or(Exit::BadInput, PortError::exit)
 }
 
 /// Microseconds (validated by the parser) to nanoseconds.

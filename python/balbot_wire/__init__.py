@@ -407,7 +407,7 @@ def open_command_service(node, names: ServiceNames):
 
 
 #: Exit status when another process holds the publisher slot: a supervisor
-#: retries it (``balbot_wire::ports::SLOT_HELD_EXIT``); other set-up errors exit 2.
+#: retries it (``balbot_wire::exit::Exit::SlotHeld``); other set-up errors exit 2.
 SLOT_HELD_EXIT = 6
 SETUP_EXIT = 2
 

@@ -5,13 +5,17 @@
 //! allocations, which must be none; glibc serves the pattern (one block
 //! allocated and freed per sample) from its per-thread cache, lock-free.
 //!
-//! The marker is a thread-local counter: a few instructions, no allocation.
-//! [`Counting`] is the allocator the no-allocation tests install, counting
-//! a thread's own allocations and those inside [`upstream`] apart (a test
-//! may mark its stand-in hardware's work so too).
+//! A test double: only with the `alloc-audit` feature, which the
+//! no-allocation tests turn on (a dev-dependency), is the marker a
+//! thread-local counter and [`Counting`] there — the allocator those tests
+//! install, counting a thread's own allocations and those inside
+//! [`upstream`] apart (a test may mark its stand-in hardware's work so
+//! too). A robot's build has neither: [`upstream`] is the call itself.
 
+#[cfg(feature = "alloc-audit")]
 use std::cell::Cell;
 
+#[cfg(feature = "alloc-audit")]
 thread_local! {
     static DEPTH: Cell<u32> = const { Cell::new(0) };
 }
@@ -19,18 +23,22 @@ thread_local! {
 /// Run `f` (an iceoryx2 call) marked as upstream code.
 #[inline]
 pub fn upstream<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(feature = "alloc-audit")]
     DEPTH.with(|d| d.set(d.get() + 1));
     let r = f();
+    #[cfg(feature = "alloc-audit")]
     DEPTH.with(|d| d.set(d.get() - 1));
     r
 }
 
 /// The calling thread is inside [`upstream`] (for counting allocators).
 #[inline]
+#[cfg(feature = "alloc-audit")]
 pub fn in_upstream() -> bool {
     DEPTH.try_with(|d| d.get() > 0).unwrap_or(false)
 }
 
+#[cfg(feature = "alloc-audit")]
 thread_local! {
     static AUDITED: Cell<bool> = const { Cell::new(false) };
     static OWN: Cell<u64> = const { Cell::new(0) };
@@ -41,8 +49,10 @@ thread_local! {
 /// (`#[global_allocator] static A: Counting = Counting;`): on a thread that
 /// switched [`audit`] on, it counts every allocation, those inside
 /// [`upstream`] apart. Everything is passed on to the system allocator.
+#[cfg(feature = "alloc-audit")]
 pub struct Counting;
 
+#[cfg(feature = "alloc-audit")]
 fn count() {
     // try_with: the allocator also runs while thread-locals are torn down.
     if AUDITED.try_with(Cell::get).unwrap_or(false) {
@@ -51,6 +61,7 @@ fn count() {
     }
 }
 
+#[cfg(feature = "alloc-audit")]
 // SAFETY: every call is passed on unchanged to the system allocator, which
 // upholds GlobalAlloc's contract; counting touches only thread-locals.
 unsafe impl std::alloc::GlobalAlloc for Counting {
@@ -72,6 +83,7 @@ unsafe impl std::alloc::GlobalAlloc for Counting {
 
 /// Count (or stop counting) this thread's allocations under [`Counting`];
 /// returns this thread's counts so far: (own, upstream).
+#[cfg(feature = "alloc-audit")]
 pub fn audit(on: bool) -> (u64, u64) {
     AUDITED.with(|a| a.set(on));
     (OWN.with(Cell::get), UPSTREAM.with(Cell::get))

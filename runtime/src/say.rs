@@ -57,14 +57,10 @@ pub fn tool_main<E: std::fmt::Display>(tool: &str, work: impl FnOnce() -> Result
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             crate::tell!("{tool}: error: {e:#}");
-            std::process::ExitCode::from(TOOL_ERROR_EXIT)
+            balbot_wire::exit::Exit::BadInput.into()
         }
     }
 }
-
-/// The exit status of a tool's error (bad input or set-up): the value of
-/// `balbot_harness::exit::BAD_INPUT`.
-pub const TOOL_ERROR_EXIT: u8 = 2;
 
 #[cfg(test)]
 mod tests {

@@ -73,6 +73,7 @@
 #[cfg(feature = "ipc")]
 pub mod clock;
 mod command;
+pub mod exit;
 #[cfg(feature = "ipc")]
 pub mod iceoryx;
 #[cfg(feature = "ipc")]

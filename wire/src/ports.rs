@@ -4,6 +4,7 @@
 //! before it publishes; a plant refuses to be the second one).
 
 use crate::command::MotionCommand;
+use crate::exit::Exit;
 use crate::samples::{StateSample, TorqueCommand};
 use crate::services::{self, EventService, ServiceError, ServiceNames, StateService, TorqueService};
 use iceoryx2::node::Node;
@@ -12,15 +13,6 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory};
-
-/// The exit status of a process whose publisher slot another process
-/// holds (a plant's state slot, a controller's torque slot): not a bad
-/// configuration but a wait — a supervisor retries it with back-off once
-/// the holder, named in the message, may be gone. Any other set-up error
-/// exits 2.
-pub const SLOT_HELD_EXIT: u8 = 6;
-/// The exit status of a set-up error that retrying cannot mend.
-pub const SETUP_EXIT: u8 = 2;
 
 /// Why a role's ports could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -70,11 +62,13 @@ pub enum PortError {
 
 /// " (pid N)" for a known holder of a slot.
 impl PortError {
-    /// [`SLOT_HELD_EXIT`] for a held slot, [`SETUP_EXIT`] otherwise.
-    pub fn exit_code(&self) -> u8 {
+    /// [`Exit::SlotHeld`] for a held slot (not a bad configuration but a
+    /// wait: a supervisor retries it with back-off once the holder, named
+    /// in the message, may be gone), [`Exit::BadInput`] otherwise.
+    pub fn exit(&self) -> Exit {
         match self {
-            PortError::SecondPlant { .. } | PortError::SecondController { .. } => SLOT_HELD_EXIT,
-            _ => SETUP_EXIT,
+            PortError::SecondPlant { .. } | PortError::SecondController { .. } => Exit::SlotHeld,
+            _ => Exit::BadInput,
         }
     }
 }

@@ -80,7 +80,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("balbot-odrive-sim: error: {e:#}");
-            std::process::ExitCode::from(2)
+            balbot_wire::exit::Exit::BadInput.into()
         }
     }
 }

@@ -8,13 +8,13 @@ use std::time::Duration;
 fn main() -> std::process::ExitCode {
     let Some(addr) = std::env::args().nth(1) else {
         balbot_runtime::tell!("usage: balbot-foxglove-client HOST:PORT");
-        return std::process::ExitCode::from(2);
+        return balbot_wire::exit::Exit::BadInput.into();
     };
     match client(&addr) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("balbot-foxglove-client: error: {e:#}");
-            std::process::ExitCode::from(2)
+            balbot_wire::exit::Exit::BadInput.into()
         }
     }
 }

@@ -353,7 +353,7 @@ mod tests {
 
     #[test]
     fn the_deployed_bridge_configuration_reads_and_allows_commanding() {
-        let file = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/zenoh/bridge.json5"));
+        let file = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../deploy/zenoh/bridge.json5"));
         let listen = Endpoint::Listen(DEFAULT_LISTEN.into());
         let c = config(Some(file), Role::Bridge, &listen).unwrap();
         check_commanding(&c, Some(file), &listen).unwrap();

@@ -33,7 +33,7 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             balbot_runtime::tell!("balbot-odrive: error: {e:#}");
-            std::process::ExitCode::from(app::exit_code(&e))
+            app::exit_code(&e).into()
         }
     }
 }

@@ -55,7 +55,7 @@ fn replay(cli: &Cli) -> Result<()> {
         balbot_runtime::say!("first difference: {first}");
     }
     if o.differ > 0 || o.compared == 0 {
-        std::process::exit(1);
+        std::process::exit(balbot_wire::exit::Exit::Failed.code());
     }
     Ok(())
 }

@@ -54,11 +54,11 @@ fn main() -> std::process::ExitCode {
         // The replay ran and differs from the run: the verdict, not an error.
         Err(e) if e.downcast_ref::<retime::Differs>().is_some() => {
             balbot_runtime::tell!("balbot: {e:#}");
-            std::process::ExitCode::from(1)
+            balbot_wire::exit::Exit::Failed.into()
         }
         Err(e) => {
             balbot_runtime::tell!("balbot sim: error: {e:#}");
-            std::process::ExitCode::from(balbot_runtime::say::TOOL_ERROR_EXIT)
+            balbot_wire::exit::Exit::BadInput.into()
         }
     }
 }
