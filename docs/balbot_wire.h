@@ -1,6 +1,6 @@
 /*
- * balbot wire contract, version 3 — C view of wire/src/samples.rs and
- * wire/src/command.rs.
+ * balbot wire contract, version 3 — C view of interfaces/wire/src/samples.rs and
+ * interfaces/wire/src/command.rs.
  *
  * Two fixed-size samples exchanged through iceoryx2 publish-subscribe
  * services (see docs/wire.md for service names, QoS and the per-tick

@@ -1,7 +1,7 @@
 //! A plant that breaks one point of the contract on purpose, for the
 //! conformance checker's own tests (`tests/check_plant.rs`): a check that
 //! never fails proves nothing. Not a starting point for an adapter — that is
-//! `balbot-loopback` or `balbot-adapter-template`.
+//! `balbot-loopback` or the `adapter_template` example.
 //!
 //! `faulty_plant FAULT SCENARIO [plant options]`, FAULT one of:
 //! - `ignore-torques`: the drives deliver nothing, whatever they are sent;
@@ -16,12 +16,12 @@
 //!   publishes a failed read as it is).
 
 use anyhow::{bail, Result};
-use balbot_hardware::backend::{Backend, BackendError};
-use balbot_hardware::cli::PlantArgs;
 use balbot_hardware::nalgebra::Vector2;
-use balbot_hardware::process::PlantError;
-use balbot_hardware::wire::ports::PortError;
-use balbot_hardware::{app, Applied, RobotState};
+use balbot_hardware::{Backend, BackendError};
+use balbot_plant::cli::PlantArgs;
+use balbot_plant::process::PlantError;
+use balbot_plant::wire::ports::PortError;
+use balbot_plant::{app, Applied, RobotState};
 use clap::Parser;
 
 #[derive(Clone, Copy, PartialEq)]

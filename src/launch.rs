@@ -3,7 +3,10 @@
 //! own so a restarted process never overwrites what the dead one recorded.
 
 use anyhow::{Context, Result};
+use balbot_controller::cli::ControllerArgs;
 use balbot_model::ApplyMode;
+use balbot_plant::cli::PlantArgs;
+use balbot_runtime::pairing::PairRule;
 use balbot_runtime::WaitMode;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
@@ -92,25 +95,6 @@ pub fn sibling_binary(name: &str) -> Result<PathBuf> {
     balbot_harness::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
-fn common_args(spec: &LaunchSpec, cmd: &mut Command, cpu: Option<usize>, out: &Path) {
-    cmd.arg(&spec.scenario)
-        .arg("--instance")
-        .arg(&spec.instance)
-        .arg("--wait")
-        .arg(spec.wait.name())
-        .arg("--out")
-        .arg(out);
-    if let Some(p) = spec.priority {
-        cmd.arg("--priority").arg(p.to_string());
-    }
-    if let Some(c) = cpu {
-        cmd.arg("--cpu").arg(c.to_string());
-    }
-    if let Some(f) = spec.safety.fall_limit_rad {
-        cmd.arg("--fall-limit").arg(f.to_string());
-    }
-}
-
 /// The child dies with the launcher: the kernel sends it SIGTERM when the
 /// launcher goes (killed with SIGKILL included), so a robot is never left
 /// running unsupervised, and its clean stop disables the drives.
@@ -134,43 +118,64 @@ pub fn dies_with_launcher(cmd: &mut Command) {
     }
 }
 
+/// The plant's options for session `n`, running `duration_s` (None: the
+/// scenario's): typed, so an option renamed in the plant fails to build
+/// here; `PlantArgs::to_argv` turns them into its arguments.
+pub fn plant_args(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> PlantArgs {
+    let mut a = PlantArgs::defaults(&spec.scenario);
+    a.instance = spec.instance.clone();
+    a.wait = spec.wait;
+    a.out = session_dir(&spec.out, Role::Plant, n);
+    a.rt.priority = spec.priority;
+    a.rt.cpu = spec.plant_cpu;
+    a.deadline_frac = spec.deadline_frac;
+    a.rate = spec.rate_hz;
+    a.duration = duration_s;
+    a.apply = spec.apply;
+    a.lockstep = spec.lockstep;
+    // The launcher starts (and restarts) the controller: only its children pair.
+    a.pair = PairRule::Siblings;
+    if let Some(f) = spec.safety.fall_limit_rad {
+        a.fall_limit = f;
+    }
+    if let Some(w) = spec.safety.watchdog_periods {
+        a.watchdog_periods = w;
+    }
+    if let Some(r) = spec.safety.resume_after {
+        a.resume_after = r;
+    }
+    a
+}
+
+/// The controller's options for session `n`.
+pub fn controller_args(spec: &LaunchSpec, n: u32) -> ControllerArgs {
+    let mut a = ControllerArgs::defaults(&spec.scenario);
+    a.instance = spec.instance.clone();
+    a.wait = spec.wait;
+    a.out = session_dir(&spec.out, Role::Controller, n);
+    a.rt.priority = spec.priority;
+    a.rt.cpu = spec.controller_cpu;
+    // The launcher starts (and restarts) the plant: only its children are served.
+    a.pair = PairRule::Siblings;
+    if let Some(f) = spec.safety.fall_limit_rad {
+        a.fall_limit = f;
+    }
+    a
+}
+
 /// The plant of session `n`, running `duration_s` (None: the scenario's).
 pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(spec.plant_program.binary)?);
-    cmd.args(&spec.plant_program.extra_args);
+    cmd.args(&spec.plant_program.extra_args).args(plant_args(spec, n, duration_s).to_argv());
     dies_with_launcher(&mut cmd);
-    common_args(spec, &mut cmd, spec.plant_cpu, &session_dir(&spec.out, Role::Plant, n));
-    cmd.arg("--deadline-frac").arg(spec.deadline_frac.to_string());
-    if let Some(r) = spec.rate_hz {
-        cmd.arg("--rate").arg(r.to_string());
-    }
-    if let Some(d) = duration_s {
-        cmd.arg("--duration").arg(d.to_string());
-    }
-    if let Some(a) = spec.apply {
-        cmd.arg("--apply").arg(a.name());
-    }
-    if spec.lockstep {
-        cmd.arg("--lockstep");
-    }
-    // The launcher starts (and restarts) the controller: only its children pair.
-    cmd.arg("--pair").arg("siblings");
-    if let Some(w) = spec.safety.watchdog_periods {
-        cmd.arg("--watchdog-periods").arg(w.to_string());
-    }
-    if let Some(r) = spec.safety.resume_after {
-        cmd.arg("--resume-after").arg(r.to_string());
-    }
     Ok(cmd)
 }
 
 /// The controller of session `n`.
 pub fn controller_command(spec: &LaunchSpec, n: u32) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(Role::Controller.binary())?);
+    cmd.args(controller_args(spec, n).to_argv());
     dies_with_launcher(&mut cmd);
-    common_args(spec, &mut cmd, spec.controller_cpu, &session_dir(&spec.out, Role::Controller, n));
-    // The launcher starts (and restarts) the plant: only its children are served.
-    cmd.arg("--pair").arg("siblings");
     Ok(cmd)
 }
 

@@ -329,7 +329,7 @@ use balbot_harness::exit::Exit;
 
 /// The exit status and its reason for a run whose processes all did their
 /// job, from what the plant counted; None: the run went well.
-fn run_verdict(stats: &balbot_hardware::process::PlantStats, intruder_states: u64) -> Option<(Exit, String)> {
+fn run_verdict(stats: &balbot_plant::process::PlantStats, intruder_states: u64) -> Option<(Exit, String)> {
     let c = &stats.counters;
     if c.intruder_torques > 0 {
         let n = c.intruder_torques;

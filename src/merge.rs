@@ -60,7 +60,7 @@ pub fn merge(out: &Path, plant_sessions: u32, controller_sessions: u32) -> Resul
         w.serialize(e)?;
     }
     w.flush()?;
-    merge_stats::<balbot_hardware::process::PlantStats>(
+    merge_stats::<balbot_plant::process::PlantStats>(
         out,
         Role::Plant,
         plant_sessions,

@@ -7,10 +7,10 @@ use crate::merge::{read_stats, Merged};
 use crate::supervisor::Outcome;
 use anyhow::{Context, Result};
 use balbot_model::Scenario;
-use balbot_plant::Summary;
 use balbot_records::files as plant_out;
 use balbot_records::trajectory;
 use balbot_runtime::latency::{table, Percentiles};
+use balbot_simulator::Summary;
 use std::fmt::Write as _;
 use std::path::Path;
 

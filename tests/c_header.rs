@@ -1,5 +1,5 @@
-//! docs/balbot_wire.h describes the same bytes as wire/src/samples.rs and
-//! wire/src/command.rs: a C program compiled against the header prints every
+//! docs/balbot_wire.h describes the same bytes as interfaces/wire/src/samples.rs and
+//! interfaces/wire/src/command.rs: a C program compiled against the header prints every
 //! field's offset and size, every struct's size and alignment, every type
 //! name and every constant, and each must equal Rust's. The comparison is shown to catch a changed field width
 //! that keeps every offset (a `float alpha_dot`, padded) by its own negative case.

@@ -52,8 +52,13 @@ fn plant(name: &str, extra: &[&str]) -> Vec<String> {
     v
 }
 
+/// An example beside the binaries (cargo test builds them).
+fn example(name: &str) -> PathBuf {
+    binary("balbot-plant").parent().unwrap().join("examples").join(name)
+}
+
 fn faulty(fault: &str) -> Vec<String> {
-    let exe: PathBuf = binary("balbot-plant").parent().unwrap().join("examples/faulty_plant");
+    let exe = example("faulty_plant");
     vec![exe.to_str().unwrap().into(), fault.into(), "balance-body".into(), "--duration".into(), "60".into()]
 }
 
@@ -77,7 +82,9 @@ fn the_simulator_plant_conforms() {
 
 #[test]
 fn the_adapter_template_conforms() {
-    assert_passes("the template", &check_with("template", &[], plant("balbot-adapter-template", &[])));
+    let template = example("adapter_template").to_str().unwrap().to_string();
+    let command = [template.as_str(), "balance-body", "--duration", "60"].map(String::from).to_vec();
+    assert_passes("the template", &check_with("template", &[], command));
 }
 
 #[test]

@@ -5,7 +5,7 @@
 
 mod common;
 
-use balbot_hardware::timeline::Cue;
+use balbot_plant::timeline::Cue;
 use balbot_wire::{state_flags, StateSample};
 use common::*;
 use std::process::{Command, Stdio};

@@ -199,7 +199,7 @@ fn the_lqr_baseline_balances_the_full_model_from_a_tilt() {
     use balbot_core::control::lqr::{design, LqrLaw, LqrReference};
     use balbot_model::lqr_weights::Weight;
     use balbot_model::{Actuation, LqrWeights, Model, RobotParams, RobotState};
-    use balbot_plant::{Drive, Simulator};
+    use balbot_simulator::{Drive, Simulator};
     let weights = LqrWeights {
         q_forward: Weight::Diagonal(vec![1.0, 1e4, 1.0, 1.0]),
         r_forward: 1e3,

@@ -36,33 +36,36 @@ fn balbot_wire_depends_on_iceoryx2_and_what_the_types_need_only() {
 
 /// An adapter built on the hardware-facing interface links none of the
 /// simulator, the CSV records or the random numbers the simulator's sensor
-/// noise draws: the loopback adapter is one.
+/// noise draws: the loopback adapter is one (on the plant runtime alone).
 #[test]
-fn an_adapter_on_balbot_hardware_links_no_simulator_csv_or_rand() {
+fn an_adapter_on_the_plant_runtime_links_no_simulator_csv_or_rand() {
     let mut sizes = Vec::new();
     for adapter in ["balbot-loopback", "balbot-odrive"] {
         let tree = cargo_tree(adapter, &[]);
         let mut crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
         crates.sort();
         crates.dedup();
-        for forbidden in ["balbot-plant", "balbot-records", "csv", "rand", "rand_chacha", "rand_distr", "plotters"] {
+        for forbidden in ["balbot-simulator", "balbot-records", "csv", "rand", "rand_chacha", "rand_distr", "plotters"]
+        {
             assert!(!crates.contains(&forbidden), "{adapter} pulls in {forbidden}:\n{tree}");
         }
-        assert!(crates.contains(&"balbot-hardware") && crates.contains(&"balbot-wire"), "{crates:?}");
+        for needed in ["balbot-plant", "balbot-hardware", "balbot-wire"] {
+            assert!(crates.contains(&needed), "{adapter} lacks {needed}: {crates:?}");
+        }
         sizes.push((adapter, crates.len()));
     }
-    let plant = cargo_tree("balbot-plant", &[]);
+    let plant = cargo_tree("balbot-simulator", &[]);
     let mut with_sim: Vec<&str> = plant.lines().filter_map(|l| l.split_whitespace().next()).collect();
     with_sim.sort();
     with_sim.dedup();
     assert!(with_sim.contains(&"csv") && with_sim.contains(&"rand"), "the check would not see them: {with_sim:?}");
-    println!("crates in each normal tree: {sizes:?}; balbot-plant (the simulator): {}", with_sim.len());
+    println!("crates in each normal tree: {sizes:?}; balbot-simulator: {}", with_sim.len());
 }
 
 /// The real-time binaries never link the network stack (Zenoh lives in the bridge).
 #[test]
 fn the_real_time_binaries_do_not_link_zenoh() {
-    for package in ["balbot-plant", "balbot-controller", "balbot-loopback", "balbot-odrive"] {
+    for package in ["balbot-simulator", "balbot-plant", "balbot-controller", "balbot-loopback", "balbot-odrive"] {
         let tree = cargo_tree(package, &[]);
         assert!(!tree.lines().any(|l| l.starts_with("zenoh")), "{package} links Zenoh");
     }
@@ -119,4 +122,18 @@ fn the_core_crate_links_no_ipc_os_or_command_line() {
     unique.sort();
     unique.dedup();
     println!("balbot-core's normal tree: {} packages", unique.len());
+}
+
+/// The hardware interface is the contract alone: what an adapter
+/// implements, with no IPC, no OS and no runtime in its tree.
+#[test]
+fn the_hardware_interface_links_no_ipc_os_or_runtime() {
+    let tree = cargo_tree("balbot-hardware", &[]);
+    let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    assert!(crates.contains(&"balbot-model"), "the check would not see the tree: {crates:?}");
+    for forbidden in
+        ["iceoryx2", "libc", "clap", "anyhow", "balbot-wire", "balbot-plant", "balbot-runtime", "balbot-core"]
+    {
+        assert!(!crates.contains(&forbidden), "balbot-hardware pulls in {forbidden}:\n{tree}");
+    }
 }

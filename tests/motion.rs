@@ -7,14 +7,14 @@
 mod common;
 
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_hardware::estimator::specific_force_m_s2;
 use balbot_model::motion::wrap_angle;
 use balbot_model::Scenario;
 use balbot_offline::offline::simulate;
-use balbot_plant::summary::motion_scale;
-use balbot_plant::Summary;
+use balbot_plant::estimator::specific_force_m_s2;
 use balbot_records::files as pout;
 use balbot_records::{trajectory, TrajectoryRow};
+use balbot_simulator::summary::motion_scale;
+use balbot_simulator::Summary;
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
@@ -116,7 +116,7 @@ fn cyberpod_twins_meet_the_bounds_scaled_to_its_size() {
 }
 
 fn accelerometer_tilt_rad_of(fx: f64, fz: f64) -> f64 {
-    balbot_hardware::estimator::accelerometer_tilt_rad(&balbot_hardware::estimator::ImuReading {
+    balbot_plant::estimator::accelerometer_tilt_rad(&balbot_plant::estimator::ImuReading {
         gyro_rad_s: 0.0,
         accel_x_m_s2: fx,
         accel_z_m_s2: fz,

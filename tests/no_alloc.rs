@@ -18,14 +18,14 @@ use balbot_controller::output::event_sink;
 use balbot_controller::process::{ControllerConfig, ControllerLoop, Step};
 use balbot_core::control::Controller;
 use balbot_core::plant::tick::TickConfig;
-use balbot_hardware::process::{PlantConfig, PlantLoop};
-use balbot_hardware::recorder::{Recorder, RunInfo};
 use balbot_hardware::{Applied, Backend, BackendError};
 use balbot_model::{ApplyMode, RobotState, Scenario};
-use balbot_plant::{SimBackend, Simulator};
+use balbot_plant::process::{PlantConfig, PlantLoop};
+use balbot_plant::recorder::{Recorder, RunInfo};
 use balbot_records::CsvRecorder;
 use balbot_runtime::alloc_audit::{audit, Counting};
 use balbot_runtime::WaitMode;
+use balbot_simulator::{SimBackend, Simulator};
 use balbot_wire::services::ServiceNames;
 use nalgebra::Vector2;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -106,7 +106,7 @@ struct Audit {
     controller_own: u64,
     controller_upstream: u64,
     controller_answers: u64,
-    plant: balbot_hardware::process::PlantStats,
+    plant: balbot_plant::process::PlantStats,
     controller: balbot_controller::process::ControllerStats,
 }
 
@@ -217,7 +217,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
     let run_info = RunInfo {
         program: "no-alloc plant",
         scenario: &scenario,
-        timeline: balbot_hardware::timeline::Header {
+        timeline: balbot_plant::timeline::Header {
             scenario: scenario.spec.name.clone(),
             period_ns: cfg.tick.period_ns,
             tick: cfg.tick,

@@ -5,7 +5,7 @@
 
 use balbot_model::Scenario;
 use balbot_offline::offline::simulate;
-use balbot_plant::Summary;
+use balbot_simulator::Summary;
 
 fn run(name: &str) -> Summary {
     let s = Scenario::builtin(name).unwrap().unwrap();

@@ -4,7 +4,7 @@
 
 use balbot_core::control::Controller;
 use balbot_model::Scenario;
-use balbot_plant::Simulator;
+use balbot_simulator::Simulator;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use nalgebra::Vector2;
 

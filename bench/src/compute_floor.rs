@@ -4,8 +4,8 @@
 
 use balbot_core::control::Controller;
 use balbot_model::Scenario;
-use balbot_plant::Simulator;
 use balbot_runtime::latency::Latency;
+use balbot_simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
 
 pub struct ComputeFloor {

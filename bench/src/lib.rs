@@ -3,7 +3,6 @@
 //! peer loop, and the report. The criterion benchmarks of the compute floor
 //! are in `benches/step.rs`.
 
-pub mod bridge;
 pub mod bus;
 pub mod compute_floor;
 pub mod deadline_floor;

@@ -50,7 +50,7 @@ impl PeerArgs {
     /// the default apply margin.
     pub fn next_tick_deadline_ns(&self) -> u64 {
         let p = self.period_ns();
-        p - balbot_hardware::process::DEFAULT_APPLY_MARGIN_NS.min(p / 20)
+        p - balbot_plant::process::DEFAULT_APPLY_MARGIN_NS.min(p / 20)
     }
 
     pub fn realtime(&self) -> RtStatus {
@@ -125,7 +125,7 @@ pub fn sleep_to_tick(scheduled_ns: u64, wait: WaitMode, period_ns: u64) -> u64 {
     match wait {
         WaitMode::Event => sleep_until_ns(scheduled_ns),
         WaitMode::Spin => {
-            let margin = balbot_hardware::process::DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4);
+            let margin = balbot_plant::process::DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4);
             sleep_until_ns(scheduled_ns.saturating_sub(margin));
             while monotonic_ns() < scheduled_ns {
                 core::hint::spin_loop();

@@ -602,7 +602,7 @@ fn misses_section(out: &mut String, results: &[CellResult]) {
              under RT throttling); the timer floor in that cell wakes {} µs late at p90 and {} µs at p99 against a \
              {:.0} µs same-tick deadline, so late wake-ups, not the loop, cost those ticks. A larger spin margin or \
              `kernel.sched_rt_runtime_us = -1` trades CPU for them.",
-            (r.cell.period_ns() / 4).min(balbot_hardware::process::DEFAULT_SPIN_MARGIN_NS) as f64 / 1e3,
+            (r.cell.period_ns() / 4).min(balbot_plant::process::DEFAULT_SPIN_MARGIN_NS) as f64 / 1e3,
             us(t.p90_ns),
             us(t.p99_ns),
             r.cell.period_ns() as f64 / 2e3

@@ -309,8 +309,7 @@ pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
             .context("CAN bus budget")?;
     bar.inc(1);
     bar.set_message("the Zenoh bridge (A/B, a remote command's latency)");
-    let bridge = crate::bridge::bench(spec.bridge_rounds, spec.bridge_run_s, &spec.out.join("zenoh-bridge"))
-        .context("the Zenoh bridge")?;
+    let bridge = bridge_section(spec).context("the Zenoh bridge")?;
     bar.inc(1);
     bar.finish_with_message("done");
     let path = spec.out.join("report.md");
@@ -319,4 +318,26 @@ pub fn run(spec: &SuiteSpec) -> Result<PathBuf> {
     text.push_str(&format!("\n#{bridge}"));
     std::fs::write(&path, text)?;
     Ok(path)
+}
+
+/// The Zenoh bridge's A/B, measured by `balbot bench-bridge` (the bridge's
+/// own tool: this crate links no network stack), its report as it printed it.
+fn bridge_section(spec: &SuiteSpec) -> Result<String> {
+    let out = spec.out.join("zenoh-bridge");
+    let o = Command::new(sibling("balbot")?)
+        .arg("bench-bridge")
+        .args(["--rounds", &spec.bridge_rounds.to_string(), "--duration", &spec.bridge_run_s.to_string()])
+        .arg("--out")
+        .arg(&out)
+        .stdin(Stdio::null())
+        .output()
+        .context("running balbot bench-bridge")?;
+    if !o.status.success() {
+        bail!(
+            "balbot bench-bridge failed ({}): {}",
+            balbot_harness::child::describe(&o.status),
+            String::from_utf8_lossy(&o.stderr).trim()
+        );
+    }
+    Ok(String::from_utf8_lossy(&o.stdout).into_owned())
 }

@@ -8,7 +8,7 @@ use balbot_wire::services::DEFAULT_INSTANCE;
 use clap::Parser;
 use std::path::PathBuf;
 
-#[derive(Debug, Clone, Parser)]
+#[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "balbot-controller", version, about = "balbot's controller: the Mazur-Kędzierski law as a process")]
 pub struct ControllerArgs {
     /// Built-in scenario name or TOML file (robot, gains, reference, row).
@@ -54,4 +54,73 @@ pub struct ControllerArgs {
     pub pair: balbot_runtime::pairing::PairRule,
     #[command(flatten)]
     pub rt: RtArgs,
+}
+
+impl ControllerArgs {
+    /// Every option at its default, for `scenario`.
+    pub fn defaults(scenario: &str) -> Self {
+        ControllerArgs::parse_from(["balbot-controller", scenario])
+    }
+
+    /// These options as the controller's arguments: the one place a field
+    /// becomes a flag (the destructuring names every field;
+    /// `the_arguments_parse_back_to_the_same_options` checks the spelling).
+    pub fn to_argv(&self) -> Vec<String> {
+        let ControllerArgs {
+            scenario,
+            instance,
+            wait,
+            spin_guard,
+            keep_running,
+            state_timeout_periods,
+            state_timeout_min_ms,
+            fall_limit,
+            command_timeout,
+            out,
+            pair,
+            rt,
+        } = self;
+        let mut v = vec![scenario.clone()];
+        let mut opt = |flag: &str, value: String| v.extend([flag.to_string(), value]);
+        opt("--instance", instance.clone());
+        opt("--wait", wait.name().to_string());
+        if let Some(g) = spin_guard {
+            opt("--spin-guard", g.to_string());
+        }
+        opt("--state-timeout-periods", state_timeout_periods.to_string());
+        opt("--state-timeout-min-ms", state_timeout_min_ms.to_string());
+        opt("--fall-limit", fall_limit.to_string());
+        opt("--command-timeout", command_timeout.to_string());
+        opt("--out", out.display().to_string());
+        opt("--pair", arg::value_name(*pair));
+        if *keep_running {
+            v.push("--keep-running".to_string());
+        }
+        v.extend(rt.to_argv());
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_arguments_parse_back_to_the_same_options() {
+        let mut a = ControllerArgs::defaults("balance-body");
+        a.instance = "robot-7".into();
+        a.wait = WaitMode::Spin;
+        a.spin_guard = Some(0.5);
+        a.keep_running = true;
+        a.state_timeout_periods = 11;
+        a.state_timeout_min_ms = 0.1 + 0.2;
+        a.fall_limit = 1.0;
+        a.command_timeout = 0.75;
+        a.out = "out/x y".into();
+        a.pair = balbot_runtime::pairing::PairRule::Siblings;
+        a.rt = RtArgs { priority: Some(80), cpu: Some(1), no_mlock: true };
+        let argv = a.to_argv();
+        let back = ControllerArgs::parse_from(std::iter::once("balbot-controller".to_string()).chain(argv.clone()));
+        assert_eq!(back, a, "{argv:?}");
+    }
 }

@@ -101,7 +101,7 @@ pub struct SensorModel {
     #[serde(default)]
     pub seed: u64,
     /// A raw IMU instead of a pitch estimate: the plant reports α, α̇ from
-    /// its estimator (`balbot_hardware::estimator`) fed with the gyro, the
+    /// its estimator (`balbot_plant::estimator`) fed with the gyro, the
     /// accelerometer and the encoders; the `alpha_*`/`rate_*` fields must then be 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub imu: Option<RawImu>,

@@ -1,18 +1,26 @@
-//! balbot's plant: the simulated robot (full nonholonomic model, zero-order
-//! hold per control period, its drives, sensors and estimator) as a
-//! [`balbot_hardware::Backend`], so the simulator runs in the same process
-//! loop and tick core as any hardware adapter; and the summaries of what a
-//! run did.
+//! The plant runtime: what every plant process is, whatever sits behind
+//! it — the simulator (balbot-simulator) or a real drive's adapter. Around the
+//! core's tick ([`balbot_core::plant::tick::PlantTick`]: pairing,
+//! deadlines, watchdog, screening, every counter) it runs the process loop
+//! (clock, iceoryx2 ports, [`process`]), its command line ([`cli`]) and
+//! shell ([`app::main_with`]), and what the run leaves behind
+//! ([`recorder`], [`output`], [`timeline`]); [`estimator`] is the tilt
+//! estimator an adapter with a raw IMU uses.
+//!
+//! No simulator, no file formats: an adapter on this crate links neither
+//! the robot's physics integrator, nor csv, nor rand. It re-exports the
+//! hardware interface, so an adapter depends on this crate alone.
 
-pub mod drive;
-pub mod integrator;
-pub mod motion_summary;
-pub mod sensors;
-pub mod sim_backend;
-pub mod simulator;
-pub mod summary;
+pub mod app;
+pub mod cli;
+pub mod estimator;
+pub mod output;
+pub mod process;
+pub mod recorder;
+pub mod timeline;
 
-pub use drive::Drive;
-pub use sim_backend::SimBackend;
-pub use simulator::Simulator;
-pub use summary::Summary;
+pub use balbot_hardware::{nalgebra, Applied, Backend, BackendError, RobotState, Scenario};
+pub use recorder::{LogRecorder, Recorder};
+
+/// The wire, from the version this crate was built with.
+pub use balbot_wire as wire;

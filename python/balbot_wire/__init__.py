@@ -1,7 +1,7 @@
 """balbot's wire contract for Python plants and hardware adapters.
 
 The same bytes, names and rules as the Rust crate ``balbot-wire``
-(``wire/src``; layout in ``docs/wire.md``, behaviour in ``docs/adapters.md``),
+(``interfaces/wire/src``; layout in ``docs/wire.md``, behaviour in ``docs/adapters.md``),
 on iceoryx2 0.10's Python bindings (``pip install iceoryx2==0.10.0``).
 Import it with ``PYTHONPATH=python``.
 
@@ -45,7 +45,7 @@ NO_COMMAND = (1 << 64) - 1
 #: A time stamp this far past the receiver's clock is from the future [ns].
 FUTURE_TOLERANCE_NS = 1_000_000
 
-#: The attribute every balbot sample service carries (wire/src/services.rs):
+#: The attribute every balbot sample service carries (interfaces/wire/src/services.rs):
 #: a service without it was created by another program and is refused.
 WIRE_ATTRIBUTE_KEY = "balbot.wire"
 WIRE_ATTRIBUTE_VALUE = "1"

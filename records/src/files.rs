@@ -4,9 +4,9 @@
 use crate::timeline::{TimelineWriter, TIMELINE_CSV};
 use crate::trajectory;
 use balbot_core::plant::records::{PlantEvent, TickRecord};
-use balbot_hardware::process::{PlantSinks, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
-use balbot_hardware::recorder::{EventTeller, Recorder, RunInfo};
 use balbot_model::{Actuation, Model, Push};
+use balbot_plant::process::{PlantSinks, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
+use balbot_plant::recorder::{EventTeller, Recorder, RunInfo};
 use balbot_runtime::record::{RecordSink, RecordWriter};
 use std::fs::File;
 use std::io::{self, BufWriter};
@@ -105,6 +105,6 @@ pub fn read_events(path: &Path) -> Result<Vec<balbot_core::plant::records::Event
 
 // The files every plant writes after its loop (balbot-hardware's), so a
 // tool that reads a plant's directory finds all its names here.
-pub use balbot_hardware::output::{
+pub use balbot_plant::output::{
     PlantStatsFile, HISTOGRAM_FILES, JITTER_HGRM, OVERSHOOT_HGRM, REPORT_TXT, ROUND_TRIP_HGRM, STATS_TOML,
 };

@@ -1,8 +1,8 @@
 //! `plant-timeline.csv`, a run's timeline on disk (the cues of
-//! [`balbot_hardware::timeline`]): `#` header lines (format, scenario, the
+//! [`balbot_plant::timeline`]): `#` header lines (format, scenario, the
 //! rules as JSON), then one row per cue, closed by an `end` row.
 
-use balbot_hardware::timeline::{Cue, Header};
+use balbot_plant::timeline::{Cue, Header};
 use balbot_runtime::record::RecordWriter;
 use serde::{Deserialize, Serialize};
 use std::fs::File;

@@ -79,6 +79,11 @@ pub fn at_least_one(s: &str) -> Result<u32, String> {
     }
 }
 
+/// A value enum's name on the command line (to hand an option on).
+pub fn value_name(v: impl clap::ValueEnum) -> String {
+    v.to_possible_value().map_or_else(String::new, |p| p.get_name().to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,6 +25,22 @@ pub struct RtArgs {
 }
 
 impl RtArgs {
+    /// These options as arguments again (what a launcher hands a child).
+    pub fn to_argv(&self) -> Vec<String> {
+        let RtArgs { priority, cpu, no_mlock } = *self;
+        let mut v = Vec::new();
+        if let Some(p) = priority {
+            v.extend(["--priority".to_string(), p.to_string()]);
+        }
+        if let Some(c) = cpu {
+            v.extend(["--cpu".to_string(), c.to_string()]);
+        }
+        if no_mlock {
+            v.push("--no-mlock".to_string());
+        }
+        v
+    }
+
     /// Apply to the calling thread, printing each warning as `program: warning: …`.
     pub fn apply(&self, program: &str, busy_poll: bool) -> RtStatus {
         let status = setup_current_thread(&RtRequest {

@@ -5,14 +5,14 @@
 //! torque delivered. Everything else a plant owes — the clock, publishing,
 //! deadlines, the watchdog and safe mode, clamping to the peak torque,
 //! SATURATED, FALLEN, skipped ticks, refusing a second instance, the clean
-//! stop — comes from the shared plant shell (`balbot_hardware::app`), so
+//! stop — comes from the shared plant shell (`balbot_plant::app`), so
 //! this file is only the [`Backend`]: replace `read` and `write` with your
-//! device's I/O. The crate depends on balbot-hardware alone (no simulator,
-//! no csv, no rand); its events go to stderr ([`LogRecorder`]). Record a run
+//! device's I/O. The crate depends on balbot-plant alone, the plant runtime
+//! with the hardware interface (no simulator, no csv, no rand); its events go to stderr ([`LogRecorder`]). Record a run
 //! whole with `balbot record`, or add balbot-records and pass its
 //! `CsvRecorder` for the simulator's CSV files.
 //!
-//! `balbot-adapter-template` is the other starting point: a simulated
+//! The `adapter_template` example (`examples/`) is the other starting point: a simulated
 //! device behind raw units (encoder counts, IMU degrees, motor currents),
 //! for the conversions a real driver needs.
 //!
@@ -20,8 +20,8 @@
 //! balbot check-plant -- target/release/balbot-loopback balance-body --duration 60
 //! ```
 
-use balbot_hardware::nalgebra::Vector2;
-use balbot_hardware::{app, Applied, Backend, BackendError, LogRecorder, RobotState};
+use balbot_plant::nalgebra::Vector2;
+use balbot_plant::{app, Applied, Backend, BackendError, LogRecorder, RobotState};
 
 #[derive(Default)]
 struct Loopback {

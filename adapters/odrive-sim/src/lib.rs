@@ -1,6 +1,6 @@
 //! # balbot-odrive-sim: the robot `balbot-odrive` drives, simulated
 //!
-//! balbot's robot physics ([`balbot_plant::simulator`]) behind two
+//! balbot's robot physics ([`balbot_simulator::simulator`]) behind two
 //! simulated ODrive axes on a CAN bus with its timing ([`rig`]), reached
 //! the way a real USB–CAN dongle is — slcan over a serial line, here one
 //! end of a pseudo-terminal ([`serve`]) — and the IMU as a fake IIO tree

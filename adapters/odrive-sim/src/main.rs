@@ -12,7 +12,7 @@ use balbot_odrive::transport::Pty;
 use balbot_odrive_sim::rig::{Rig, RigConfig};
 use balbot_odrive_sim::serve::{run_detached, serve, Dongle, Served};
 use balbot_odrive_sim::summary::{BusSummary, RobotSummary};
-use balbot_plant::simulator::Simulator;
+use balbot_simulator::simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
 use clap::Parser;
 use std::path::PathBuf;

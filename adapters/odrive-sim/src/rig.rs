@@ -14,7 +14,7 @@ use balbot_odrive::frame::CanFrame;
 use balbot_odrive::iio::ImuSample;
 use balbot_odrive::sim_axis::{SimAxis, SimAxisConfig};
 use balbot_odrive::sim_bus::{Side, SimBus};
-use balbot_plant::simulator::Simulator;
+use balbot_simulator::simulator::Simulator;
 use std::f64::consts::TAU;
 
 /// How the rig is built (what a real robot's ODrives would be set to).

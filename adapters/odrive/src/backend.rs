@@ -15,11 +15,11 @@ use crate::config::{AdapterConfig, AxisConfig};
 use crate::fault::FaultCause;
 use crate::iio::{ImuSample, ImuSource};
 use crate::transport::CanTransport;
-use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_hardware::nalgebra::Vector2;
 use balbot_hardware::{Applied, Backend, BackendError, RobotState};
 use balbot_model::state::q_index;
 use balbot_model::RobotParams;
+use balbot_plant::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::drive_status;
 use std::f64::consts::TAU;
@@ -89,7 +89,7 @@ pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
 }
 
 fn err(reason: String) -> BackendError {
-    BackendError { backend: NAME, reason }
+    BackendError::failed(NAME, reason)
 }
 
 impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
@@ -175,13 +175,16 @@ impl<T: CanTransport, I: ImuSource> OdriveBackend<T, I> {
                 )));
             }
             let step = (monotonic_ns() + 10_000_000).min(deadline);
-            while let Some(frame) = self.bus.recv(step).map_err(|e| err(e.to_string()))? {
+            while let Some(frame) =
+                self.bus.recv(step).map_err(|e| BackendError::device(NAME, "receiving from the CAN bus", e))?
+            {
                 self.take(&frame, monotonic_ns());
                 if self.axes.iter().all(&done) {
                     return Ok(());
                 }
             }
-            self.send_all(|n| cansimple::set_input_torque(n, 0.0)).map_err(|e| err(e.to_string()))?;
+            self.send_all(|n| cansimple::set_input_torque(n, 0.0))
+                .map_err(|e| BackendError::device(NAME, "zeroing the torque", e))?;
         }
         Ok(())
     }
@@ -260,7 +263,7 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
                 a.node, a.axis_error
             )));
         }
-        let bus = |e: crate::transport::TransportError| err(e.to_string());
+        let bus = |e: crate::transport::TransportError| BackendError::device(NAME, "setting the drives up", e);
         self.send_all(cansimple::set_torque_mode).map_err(bus)?;
         self.send_all(|n| cansimple::set_input_torque(n, 0.0)).map_err(bus)?;
         self.await_axes("send encoder estimates", |a| a.encoder_ns.is_some())?;
@@ -278,7 +281,7 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
     }
 
     fn activate(&mut self) -> Result<(), BackendError> {
-        let bus = |e: crate::transport::TransportError| err(e.to_string());
+        let bus = |e: crate::transport::TransportError| BackendError::device(NAME, "arming the drives", e);
         self.send_all(|n| cansimple::set_axis_state(n, axis_state::CLOSED_LOOP_CONTROL)).map_err(bus)?;
         self.await_axes("enter closed-loop control", |a| {
             a.state == axis_state::CLOSED_LOOP_CONTROL && a.heartbeat_ns.is_some()
@@ -293,7 +296,7 @@ impl<T: CanTransport, I: ImuSource> Backend for OdriveBackend<T, I> {
             if errors.is_empty() {
                 e
             } else {
-                err(format!("{}; axis errors {}", e.reason, errors.join(", ")))
+                BackendError::device(NAME, format!("axis errors {}", errors.join(", ")), e)
             }
         })?;
         self.active = true;
@@ -519,11 +522,11 @@ device = "none"
     fn a_drive_in_error_is_not_armed_and_a_lost_one_faults_to_zero_torque() {
         let mut bus = LocalBus::new([3, 4]);
         bus.axes[1].error = 0x40;
-        let e = backend(bus).configure(1_000_000).unwrap_err().reason;
+        let e = backend(bus).configure(1_000_000).unwrap_err().to_string();
         assert!(e.contains("node 4") && e.contains("0x40") && e.contains("arms no drive in error"), "{e}");
 
         let mut b = backend(LocalBus::new([3, 5]));
-        let e = b.configure(1_000_000).unwrap_err().reason;
+        let e = b.configure(1_000_000).unwrap_err().to_string();
         assert!(e.contains("node(s) 4") && e.contains("heartbeat"), "the missing node is named: {e}");
 
         let mut b = backend(LocalBus::new([3, 4]));

@@ -8,12 +8,5 @@ pub mod tick;
 pub mod trace;
 pub mod watchdog;
 
-use nalgebra::Vector2;
-
-/// Torque a drive actually delivers.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Applied {
-    pub tau_nm: Vector2<f64>,
-    /// A limit changed the command.
-    pub saturated: bool,
-}
+/// What the drives delivered, as the hardware interface's backend returns it.
+pub use balbot_hardware::Applied;

@@ -8,6 +8,7 @@
 //! command is Zenoh's own authentication and access control ([`link`]), and
 //! what may be commanded is screened before it is forwarded ([`screen`]).
 
+pub mod bench;
 pub mod bridge;
 pub mod cli;
 pub mod codec;

@@ -20,9 +20,9 @@ use balbot_hardware::Backend;
 use balbot_model::scenario::OpenLoopSpec;
 use balbot_model::state::STATE_DIM;
 use balbot_model::{ControlMode, Model, RobotState, Scenario};
-use balbot_plant::integrator::rk4_span;
-use balbot_plant::{Drive, SimBackend, Simulator};
 use balbot_records::TrajectoryRow;
+use balbot_simulator::integrator::rk4_span;
+use balbot_simulator::{Drive, SimBackend, Simulator};
 use balbot_wire::{StateSample, TorqueCommand};
 use nalgebra::{SVector, Vector2};
 

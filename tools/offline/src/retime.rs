@@ -18,11 +18,11 @@ use balbot_controller::timeline::ControllerCue;
 use balbot_core::control::tick::{ControllerRules, ControllerTick};
 use balbot_core::control::Controller;
 use balbot_core::plant::tick::{Output, PlantTick};
-use balbot_hardware::timeline::Cue;
 use balbot_hardware::Backend;
 use balbot_model::{Model, Scenario};
-use balbot_plant::{SimBackend, Simulator};
+use balbot_plant::timeline::Cue;
 use balbot_records::timeline::Timeline;
+use balbot_simulator::{SimBackend, Simulator};
 use balbot_wire::{torque_flags, StateSample, TorqueCommand};
 use std::collections::HashMap;
 

@@ -14,7 +14,7 @@ use balbot_odrive::iio::{IioConfig, IioImu};
 use balbot_odrive::iio_fake::FakeIio;
 use balbot_odrive::transport::{CanTransport, Device, TransportError};
 use balbot_odrive_sim::rig::{Rig, RigConfig};
-use balbot_plant::simulator::Simulator;
+use balbot_simulator::simulator::Simulator;
 use balbot_wire::clock::monotonic_ns;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;

@@ -7,12 +7,12 @@
 //! ```
 
 use anyhow::{Context, Result};
-use balbot_hardware::cli::PlantArgs;
-use balbot_hardware::{app, LogRecorder};
 use balbot_odrive::backend::OdriveBackend;
 use balbot_odrive::config::{AdapterConfig, TransportKind};
 use balbot_odrive::iio::open_imu;
 use balbot_odrive::transport::{CanTransport, SlcanSerial, SocketCan};
+use balbot_plant::cli::PlantArgs;
+use balbot_plant::{app, LogRecorder};
 use clap::Parser;
 use std::path::PathBuf;
 

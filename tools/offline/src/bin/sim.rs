@@ -4,8 +4,8 @@
 use anyhow::{Context, Result};
 use balbot_model::{ApplyMode, Scenario};
 use balbot_offline::{offline, plot, retime};
-use balbot_plant::Summary;
 use balbot_records::trajectory;
+use balbot_simulator::Summary;
 use clap::Parser;
 use std::path::{Path, PathBuf};
 

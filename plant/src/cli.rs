@@ -8,7 +8,7 @@ use balbot_wire::services::DEFAULT_INSTANCE;
 use clap::Parser;
 use std::path::PathBuf;
 
-#[derive(Debug, Clone, Parser)]
+#[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "balbot-plant", version, about = "balbot's plant: the simulated robot on a fixed-rate clock")]
 pub struct PlantArgs {
     /// Built-in scenario name or TOML file (robot, initial state, duration, rate).
@@ -96,4 +96,116 @@ pub enum SafeActionArg {
 pub enum ResumeArg {
     Auto,
     Latched,
+}
+
+impl PlantArgs {
+    /// Every option at its default, for `scenario` (a launcher sets the
+    /// fields it wants, typed, then hands [`PlantArgs::to_argv`] on).
+    pub fn defaults(scenario: &str) -> Self {
+        let mut a = PlantArgs::parse_from(["balbot-plant", scenario]);
+        a.instance = DEFAULT_INSTANCE.to_string();
+        a
+    }
+
+    /// These options as the plant's arguments: the one place a field
+    /// becomes a flag (the destructuring names every field, so a new one
+    /// cannot be forgotten; `the_arguments_parse_back_to_the_same_options`
+    /// checks each flag's spelling).
+    pub fn to_argv(&self) -> Vec<String> {
+        let PlantArgs {
+            scenario,
+            instance,
+            rate,
+            duration,
+            apply,
+            deadline_frac,
+            apply_margin_us,
+            wait,
+            spin_margin_us,
+            lockstep,
+            pair,
+            out,
+            no_trajectory,
+            rt,
+            startup_timeout,
+            fall_limit,
+            watchdog_periods,
+            safe_action,
+            damping_gain,
+            resume,
+            resume_after,
+        } = self;
+        let mut v = vec![scenario.clone()];
+        let mut opt = |flag: &str, value: String| v.extend([flag.to_string(), value]);
+        opt("--instance", instance.clone());
+        if let Some(r) = rate {
+            opt("--rate", r.to_string());
+        }
+        if let Some(d) = duration {
+            opt("--duration", d.to_string());
+        }
+        if let Some(a) = apply {
+            opt("--apply", a.name().to_string());
+        }
+        opt("--deadline-frac", deadline_frac.to_string());
+        if let Some(m) = apply_margin_us {
+            opt("--apply-margin-us", m.to_string());
+        }
+        opt("--wait", wait.name().to_string());
+        if let Some(m) = spin_margin_us {
+            opt("--spin-margin-us", m.to_string());
+        }
+        opt("--pair", arg::value_name(*pair));
+        opt("--out", out.display().to_string());
+        opt("--startup-timeout", startup_timeout.to_string());
+        opt("--fall-limit", fall_limit.to_string());
+        opt("--watchdog-periods", watchdog_periods.to_string());
+        opt("--safe-action", arg::value_name(*safe_action));
+        opt("--damping-gain", damping_gain.to_string());
+        opt("--resume", arg::value_name(*resume));
+        opt("--resume-after", resume_after.to_string());
+        if *lockstep {
+            v.push("--lockstep".to_string());
+        }
+        if *no_trajectory {
+            v.push("--no-trajectory".to_string());
+        }
+        v.extend(rt.to_argv());
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_arguments_parse_back_to_the_same_options() {
+        let mut a = PlantArgs::defaults("balance-body");
+        a.instance = "robot-7".into();
+        a.rate = Some(1234.5);
+        a.duration = Some(0.1 + 0.2);
+        a.apply = Some(ApplyMode::NextTick);
+        a.deadline_frac = 0.25;
+        a.apply_margin_us = Some(15.0);
+        a.wait = WaitMode::Spin;
+        a.spin_margin_us = Some(50.0);
+        a.lockstep = true;
+        a.pair = balbot_runtime::pairing::PairRule::Siblings;
+        a.out = "out/x y".into();
+        a.no_trajectory = true;
+        a.rt = RtArgs { priority: Some(80), cpu: Some(1), no_mlock: true };
+        a.startup_timeout = 2.5;
+        a.fall_limit = 1.0;
+        a.watchdog_periods = 7;
+        a.safe_action = SafeActionArg::Damping;
+        a.damping_gain = 0.02;
+        a.resume = ResumeArg::Latched;
+        a.resume_after = 9;
+        let argv = a.to_argv();
+        let back = PlantArgs::parse_from(std::iter::once("balbot-plant".to_string()).chain(argv.clone()));
+        assert_eq!(back, a, "{argv:?}");
+        let d = PlantArgs::defaults("balance-body");
+        assert_eq!(PlantArgs::parse_from(std::iter::once("balbot-plant".to_string()).chain(d.to_argv())), d);
+    }
 }

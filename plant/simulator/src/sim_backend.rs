@@ -32,10 +32,10 @@ impl Backend for SimBackend {
 
     fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
         if period_ns != self.sim.period_ns() {
-            return Err(BackendError {
-                backend: "simulator",
-                reason: format!("loop period {period_ns} ns differs from the simulator's {} ns", self.sim.period_ns()),
-            });
+            return Err(BackendError::failed(
+                "simulator",
+                format!("loop period {period_ns} ns differs from the simulator's {} ns", self.sim.period_ns()),
+            ));
         }
         Ok(())
     }

@@ -7,16 +7,56 @@
 use balbot_model::nalgebra::Vector2;
 use balbot_model::RobotState;
 
-/// What the drives delivered: the tick core's word for it, which a
-/// backend returns.
-pub use balbot_core::plant::Applied;
+/// Torque a drive actually delivers.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Applied {
+    pub tau_nm: Vector2<f64>,
+    /// A limit changed the command.
+    pub saturated: bool,
+}
 
-/// A backend failure, named by the backend.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("backend {backend}: {reason}")]
-pub struct BackendError {
-    pub backend: &'static str,
-    pub reason: String,
+/// A backend failure, named by the backend: in words, or with the
+/// adapter's own error as its source (its chain kept, for the message and
+/// for a caller that downcasts it). Set-up and fault paths only: a tick's
+/// hot path reports a fault as data (`drive_status`), not as an error.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BackendError {
+    /// What went wrong, said by the backend.
+    #[error("backend {backend}: {reason}")]
+    Failed { backend: &'static str, reason: String },
+    /// `what` failed, because of `source` (the device's, the bus's, the
+    /// OS's own error).
+    #[error("backend {backend}: {what}")]
+    Device {
+        backend: &'static str,
+        what: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync + 'static>,
+    },
+}
+
+impl BackendError {
+    /// A failure in words.
+    pub fn failed(backend: &'static str, reason: impl Into<String>) -> Self {
+        BackendError::Failed { backend, reason: reason.into() }
+    }
+
+    /// `what` failed because of `source`.
+    pub fn device(
+        backend: &'static str,
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> Self {
+        BackendError::Device { backend, what: what.into(), source: Box::new(source) }
+    }
+
+    /// The backend that failed.
+    pub fn backend(&self) -> &'static str {
+        match self {
+            BackendError::Failed { backend, .. } | BackendError::Device { backend, .. } => backend,
+        }
+    }
 }
 
 pub trait Backend {

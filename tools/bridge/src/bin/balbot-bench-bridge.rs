@@ -23,7 +23,7 @@ struct Cli {
 fn main() -> std::process::ExitCode {
     let c = Cli::parse();
     balbot_runtime::say::tool_main("balbot bench-bridge", || {
-        balbot_runtime::say!("{}", balbot_bench::bridge::bench(c.rounds.max(1), c.duration, &c.out)?);
+        balbot_runtime::say!("{}", balbot_bridge::bench::bench(c.rounds.max(1), c.duration, &c.out)?);
         anyhow::Ok(())
     })
 }

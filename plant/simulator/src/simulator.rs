@@ -5,9 +5,9 @@
 use crate::drive::Drive;
 use crate::integrator::rk4_span;
 use crate::sensors::{BodyAccel, Sensors};
-use balbot_hardware::estimator::{specific_force_m_s2, ImuReading};
 use balbot_hardware::Applied;
 use balbot_model::{Actuation, Model, Push, RobotState, Scenario};
+use balbot_plant::estimator::{specific_force_m_s2, ImuReading};
 use balbot_wire::{ns_to_s, plant_time_ns};
 use nalgebra::Vector2;
 

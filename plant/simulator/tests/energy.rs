@@ -4,7 +4,7 @@
 
 use balbot_model::scenario::DEFAULT_SUBSTEPS;
 use balbot_model::{Actuation, Model, RobotParams, RobotState};
-use balbot_plant::{Drive, Simulator};
+use balbot_simulator::{Drive, Simulator};
 use nalgebra::{Vector2, Vector6};
 
 /// The scenarios' default sub-steps per period keep the drift below 1e-8 on

@@ -6,10 +6,10 @@
 //! scenario gives the same readings. Fixed-size buffers: no heap after
 //! construction.
 
-use balbot_hardware::estimator::{specific_force_m_s2, EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_model::params::MAX_DELAY_PERIODS;
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, SensorModel};
+use balbot_plant::estimator::{specific_force_m_s2, EstimatorConfig, ImuReading, TiltEstimator};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};

@@ -12,9 +12,9 @@
 //! Each command is told apart by its yaw rate (k × 1e-9 rad/s: the robot
 //! does not turn).
 
-use crate::observers::{median, within_noise};
+use crate::remote::{Received, Remote};
 use anyhow::{bail, Context, Result};
-use balbot_bridge::remote::{Received, Remote};
+use balbot_bench::observers::{median, within_noise};
 use balbot_records::files::{PlantStatsFile, STATS_TOML};
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::ports::ReaderPorts;

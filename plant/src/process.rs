@@ -17,11 +17,11 @@
 //! [`PlantLoop::new`]; a tick only touches preallocated memory, the IPC and
 //! the clock, and hands its record to a ring.
 
-use crate::backend::{Backend, BackendError};
 use crate::timeline::Cue;
 use balbot_core::plant::counters::PlantCounters;
 use balbot_core::plant::records::{PlantEvent, TickRecord};
 use balbot_core::plant::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
+use balbot_hardware::{Backend, BackendError};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;

@@ -2,8 +2,8 @@
 //! integrator stage, and the contact forces a row reports include it.
 
 use balbot_model::{Actuation, Model, Push, RobotParams, RobotState};
-use balbot_plant::{Drive, Simulator};
 use balbot_records::TrajectoryRow;
+use balbot_simulator::{Drive, Simulator};
 use nalgebra::Vector2;
 
 /// Edges at 10.42 ms and 20.55 ms: inside 1 ms periods and off their

@@ -23,17 +23,19 @@
 //! 5. `deactivate` — zero current and disable, on every exit path
 //!    (end of run, SIGINT/SIGTERM, error).
 //!
-//! Check it before it touches a robot:
-//! `balbot check-plant -- target/release/balbot-adapter-template balance-body --duration 30`
+//! An example (a starting point, not a shipped binary):
+//! `cargo build --release --example adapter_template`. Check it before it
+//! touches a robot:
+//! `balbot check-plant -- target/release/examples/adapter_template balance-body --duration 30`
 
 use anyhow::Result;
-use balbot_hardware::backend::{Backend, BackendError};
-use balbot_hardware::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
-use balbot_hardware::{app, Applied};
+use balbot_hardware::{Backend, BackendError};
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, Scenario};
-use balbot_plant::Simulator;
+use balbot_plant::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
+use balbot_plant::{app, Applied};
 use balbot_records::CsvRecorder;
+use balbot_simulator::Simulator;
 use nalgebra::Vector2;
 use std::f64::consts::PI;
 
@@ -120,7 +122,7 @@ struct AdapterBackend {
 
 impl AdapterBackend {
     fn device(&mut self) -> Result<&mut LoopbackDevice, BackendError> {
-        self.device.as_mut().ok_or(BackendError { backend: "adapter-template", reason: "not configured".into() })
+        self.device.as_mut().ok_or(BackendError::failed("adapter-template", "not configured"))
     }
 }
 
@@ -130,10 +132,9 @@ impl Backend for AdapterBackend {
     }
 
     fn configure(&mut self, period_ns: u64) -> Result<(), BackendError> {
-        let sim =
-            self.sim.take().ok_or(BackendError { backend: "adapter-template", reason: "configured twice".into() })?;
+        let sim = self.sim.take().ok_or(BackendError::failed("adapter-template", "configured twice"))?;
         if sim.period_ns() != period_ns {
-            return Err(BackendError { backend: "adapter-template", reason: "device period mismatch".into() });
+            return Err(BackendError::failed("adapter-template", "device period mismatch"));
         }
         let mut device = LoopbackDevice::open(sim)?;
         device.enable(false); // drives stay off until the controller answers
@@ -174,10 +175,7 @@ impl Backend for AdapterBackend {
             accel_x_m_s2: raw.accel_g[0] * G_M_S2,
             accel_z_m_s2: raw.accel_g[1] * G_M_S2,
         };
-        let estimator = self
-            .estimator
-            .as_mut()
-            .ok_or(BackendError { backend: "adapter-template", reason: "not configured".into() })?;
+        let estimator = self.estimator.as_mut().ok_or(BackendError::failed("adapter-template", "not configured"))?;
         let tilt = estimator.update(distance_m, &imu);
         s.q[q_index::ALPHA] = tilt.alpha_rad;
         s.alpha_dot = tilt.alpha_dot_rad_s;
@@ -201,7 +199,7 @@ impl Backend for AdapterBackend {
 }
 
 fn main() -> std::process::ExitCode {
-    app::main_with("balbot-adapter-template", &CsvRecorder, |scenario: &Scenario| {
+    app::main_with("adapter_template", &CsvRecorder, |scenario: &Scenario| {
         Ok(AdapterBackend {
             device: None,
             sim: Some(Simulator::for_scenario(scenario)),

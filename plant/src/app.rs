@@ -4,7 +4,6 @@
 //! recorded (through the given [`Recorder`]). An adapter's `main` is one
 //! call to [`main_with`].
 
-use crate::backend::Backend;
 use crate::cli::{PlantArgs, ResumeArg, SafeActionArg};
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
@@ -13,6 +12,7 @@ use crate::timeline::Header;
 use anyhow::{bail, Context, Result};
 use balbot_core::plant::tick::TickConfig;
 use balbot_core::plant::watchdog::{Resume, SafeAction, WatchdogConfig};
+use balbot_hardware::Backend;
 use balbot_model::Scenario;
 use balbot_runtime::realtime::{rss_kb, termination_flag};
 use balbot_runtime::WaitMode;
