@@ -36,7 +36,7 @@ const STEADY_FROM_NS: u64 = 2_000_000_000;
 const TAG_RAD_S: f64 = 1e-9;
 
 fn config(name: &str) -> String {
-    format!("{}/../deploy/zenoh/{name}", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/../../deploy/zenoh/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 fn balbot() -> Result<PathBuf> {
