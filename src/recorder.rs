@@ -15,10 +15,7 @@ const FINISH_GRACE: Duration = Duration::from_secs(5);
 /// A recording must not overwrite a file unless told, and is refused
 /// before any process or shared memory exists.
 pub fn refuse_overwrite(file: &Path, force: bool) -> Result<()> {
-    if file.exists() && !force {
-        bail!("{} exists: give --force to overwrite it", file.display());
-    }
-    Ok(())
+    balbot_harness::output::refuse_overwrite(file, force).map_err(anyhow::Error::msg)
 }
 
 /// The running recorder.

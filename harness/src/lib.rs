@@ -7,5 +7,6 @@
 pub mod binaries;
 pub mod child;
 pub mod exit;
+pub mod output;
 pub mod probe;
 pub mod zenoh_args;

@@ -45,7 +45,7 @@ fn main() -> std::process::ExitCode {
 }
 
 fn record(cli: &Cli) -> Result<()> {
-    recorder::refuse_overwrite(&cli.file, cli.force)?;
+    balbot_harness::output::refuse_overwrite(&cli.file, cli.force).map_err(anyhow::Error::msg)?;
     let loaded = cli.scenario.as_deref().map(|n| Scenario::load(n)?.with_overrides(cli.rate, None)).transpose()?;
     let stop = balbot_runtime::realtime::termination_flag()?;
     let mut meta = recorder::run_metadata(loaded.as_ref(), cli.scenario.as_deref(), &cli.instance);

@@ -152,11 +152,3 @@ pub fn record(
     w.finish()?;
     Ok(stats)
 }
-
-/// A recording is a run's only copy: an existing file is kept unless told.
-pub fn refuse_overwrite(file: &Path, force: bool) -> anyhow::Result<()> {
-    if file.exists() && !force {
-        anyhow::bail!("{} exists: give --force to overwrite it", file.display());
-    }
-    Ok(())
-}
