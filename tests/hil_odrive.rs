@@ -53,6 +53,9 @@ fn hil_run(scenario: &str, extra: &[&str], tag: &str, out: &std::path::Path) -> 
         .unwrap()
 }
 
+/// The run's length (s).
+const RUN_S: f64 = 6.0;
+
 #[test]
 fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
     let _serial = one_at_a_time();
@@ -63,17 +66,25 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
         // --rt: the loops and the simulated drives SCHED_FIFO, as on a robot,
         // so a busy machine's other work cannot starve them (its outages
         // would drop the robot: that verdict is the benchmark's, not this).
-        let o =
-            hil_run(file.to_str().unwrap(), &["--rate", rate, "--duration", "6", "--rt"], &format!("hil{rate}"), &out);
+        let o = hil_run(
+            file.to_str().unwrap(),
+            &["--rate", rate, "--duration", &RUN_S.to_string(), "--rt"],
+            &format!("hil{rate}"),
+            &out,
+        );
         let said = common::stderr(&o);
         println!("--- {rate} Hz ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
         common::assert_success(&format!("balbot run --hil odrive at {rate} Hz"), &o);
         assert!(said.contains("balbot-odrive-sim: the robot:"), "the simulator reported the robot: {said}");
         let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         assert!(rows.len() > 5000, "the simulated robot's trajectory: {} rows", rows.len());
-        let last = rows.last().unwrap();
+        // The simulator's physics runs on until the launcher stops it, the
+        // drives idle once the run is over: on a busy machine the robot has
+        // time to tip in that tail. The verdict is on the controlled run.
+        let controlled: Vec<_> = rows.iter().filter(|r| r.t <= RUN_S).collect();
+        let last = controlled.last().unwrap();
         let drift_m = last.x.hypot(last.y);
-        let max_alpha = rows.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
+        let max_alpha = controlled.iter().map(|r| r.alpha.abs()).fold(0.0, f64::max);
         println!(
             "{rate} Hz: final drift {drift_m:.4} m, max |alpha| {max_alpha:.4} rad, final alpha {:.4}",
             last.alpha
