@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use balbot_controller::cli::ControllerArgs;
 use balbot_model::ApplyMode;
 use balbot_plant::cli::PlantArgs;
-use balbot_runtime::pairing::PairRule;
+use balbot_runtime::arg::PairArg;
 use balbot_runtime::WaitMode;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
@@ -134,7 +134,7 @@ pub fn plant_args(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> PlantAr
     a.apply = spec.apply;
     a.lockstep = spec.lockstep;
     // The launcher starts (and restarts) the controller: only its children pair.
-    a.pair = PairRule::Siblings;
+    a.pair = PairArg::Siblings;
     if let Some(f) = spec.safety.fall_limit_rad {
         a.fall_limit = f;
     }
@@ -156,7 +156,7 @@ pub fn controller_args(spec: &LaunchSpec, n: u32) -> ControllerArgs {
     a.rt.priority = spec.priority;
     a.rt.cpu = spec.controller_cpu;
     // The launcher starts (and restarts) the plant: only its children are served.
-    a.pair = PairRule::Siblings;
+    a.pair = PairArg::Siblings;
     if let Some(f) = spec.safety.fall_limit_rad {
         a.fall_limit = f;
     }

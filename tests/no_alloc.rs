@@ -140,7 +140,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
     let (wait, pause) = (run.wait, run.controller_pause);
     let controller = std::thread::spawn(move || {
         let cfg = ControllerConfig {
-            pair: balbot_runtime::pairing::PairRule::Operator,
+            pair: balbot_core::pairing::PairRule::Operator,
             names: controller_names,
             wait,
             spin_guard_frac: 0.0,
@@ -206,7 +206,7 @@ fn audited_run(run: &Run, tag: &str) -> Audit {
         spin_margin_ns: 0,
         startup_timeout_ns: 5_000_000_000,
         // The controller is a thread of this process: the first publisher pairs.
-        pair: balbot_runtime::pairing::PairRule::Operator,
+        pair: balbot_core::pairing::PairRule::Operator,
     };
     let backend = Audited {
         inner: SimBackend::new(Simulator::for_scenario(&scenario)),

@@ -121,7 +121,8 @@ fn a_run_driven_live_and_stopped_by_its_operator_replays_bit_for_bit() {
     let empty = dir.path().join("empty.csv");
     let text = std::fs::read_to_string(out.join("sessions/controller-0/controller-timeline.csv")).unwrap();
     let mut lines = text.lines();
-    std::fs::write(&empty, format!("{}\n{}\nend,,,,,,,,,,,,\n", lines.next().unwrap(), lines.next().unwrap())).unwrap();
+    std::fs::write(&empty, format!("{}\n{}\nend,,,,,,,,,,,,,,\n", lines.next().unwrap(), lines.next().unwrap()))
+        .unwrap();
     let (code, said) = replay(&["--controller-timeline", empty.to_str().unwrap()]);
     assert_eq!(code, Some(1), "without the commands the replay must differ: {said}");
 }

@@ -50,8 +50,8 @@ pub struct ControllerArgs {
     /// it is gone, the next only on SIGUSR1) or `siblings` (only processes
     /// with this controller's parent: its launcher's; what `balbot run`
     /// passes). States from any other publisher are never answered.
-    #[arg(long, value_enum, default_value_t = balbot_runtime::pairing::PairRule::Operator)]
-    pub pair: balbot_runtime::pairing::PairRule,
+    #[arg(long, value_enum, default_value_t = balbot_runtime::arg::PairArg::Operator)]
+    pub pair: balbot_runtime::arg::PairArg,
     #[command(flatten)]
     pub rt: RtArgs,
 }
@@ -117,7 +117,7 @@ mod tests {
         a.fall_limit = 1.0;
         a.command_timeout = 0.75;
         a.out = "out/x y".into();
-        a.pair = balbot_runtime::pairing::PairRule::Siblings;
+        a.pair = balbot_runtime::arg::PairArg::Siblings;
         a.rt = RtArgs { priority: Some(80), cpu: Some(1), no_mlock: true };
         let argv = a.to_argv();
         let back = ControllerArgs::parse_from(std::iter::once("balbot-controller".to_string()).chain(argv.clone()));

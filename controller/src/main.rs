@@ -62,7 +62,7 @@ fn run(args: ControllerArgs) -> Result<()> {
         min_outage_ns: (args.state_timeout_min_ms * 1e6) as u64,
         fall_limit_rad: args.fall_limit,
         command_timeout_s: args.command_timeout,
-        pair: args.pair,
+        pair: args.pair.into(),
     };
     let stats = balbot_runtime::stats::stats_sink(&cfg.names, balbot_wire::stats_role::CONTROLLER)
         .context("starting the stats writer")?;

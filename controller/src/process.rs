@@ -16,10 +16,11 @@ use balbot_core::control::counters::ControllerCounters;
 use balbot_core::control::screen::spin_resume_ns;
 pub use balbot_core::control::tick::ControllerEvent;
 use balbot_core::control::tick::{ControllerRules, ControllerTick};
+use balbot_core::pairing::{PairRule, Verdict as PairVerdict};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
-use balbot_runtime::pairing::{PairRule, Peer, Verdict as PairVerdict};
+use balbot_runtime::peer::Peer;
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
@@ -170,8 +171,9 @@ pub struct ControllerLoop {
     peer: Peer,
     /// The operator's word (SIGUSR1) to pair with the next plant.
     consent: Option<std::sync::Arc<AtomicBool>>,
-    /// An intrusion is going on (told once, on its first state).
-    intrusion: bool,
+    /// Intruder states since the last paired one, for the timeline: the
+    /// first one's process and how many.
+    intruders: Option<(i32, u64)>,
     /// The operator's stop: its event, and a flag (SIGUSR2) for when no
     /// notifier slot is free.
     stop_listener: Listener<ipc::Service>,
@@ -277,7 +279,7 @@ impl ControllerLoop {
             timeline: RecordSink::discard(64)?,
             peer: Peer::new(pair),
             consent: None,
-            intrusion: false,
+            intruders: None,
             stop_listener,
             _stop_service: stop_service,
             _operator_node: node,
@@ -336,6 +338,9 @@ impl ControllerLoop {
     pub fn finish_records(&mut self) -> Option<String> {
         self.core.on_records_dropped(self.events.dropped());
         self.stats.revoked_commands = self.core.revoked_commands();
+        self.stats.intruder_states = self.core.intruder_states();
+        // Intruders after the last state: no state for them to come before.
+        self.give_intruders(u64::MAX);
         self.stats.counters = self.core.counters().clone();
         // A timeline that lost cues cannot replay the run: it gets no end row.
         if self.timeline.dropped() == 0 {
@@ -382,15 +387,13 @@ impl ControllerLoop {
         let receive_ns = monotonic_ns();
         if self.peer.judge(origin.value()) == PairVerdict::Intruder {
             if let Err(pid) = self.offer_pairing(origin.value(), receive_ns, sample.period_ns) {
-                self.stats.intruder_states += 1;
-                if !self.intrusion {
-                    self.intrusion = true;
-                    self.events.push(ControllerEvent::Intruder { pid });
-                }
+                self.core.on_intruder(pid);
+                self.intruders.get_or_insert((pid, 0)).1 += 1;
+                self.forward_events();
                 return Ok(Some(Served::Ignored));
             }
         }
-        self.intrusion = false;
+        self.give_intruders(sample.seq);
         self.flood.sample_arrived();
         self.period_ns = sample.period_ns.clamp(MIN_PERIOD_NS, MAX_EVENT_WAIT_NS);
         // The plant's next state, a slice after its tick: flooded, the wait wakes once for it.
@@ -446,6 +449,14 @@ impl ControllerLoop {
             let commander = commander.map(|p| p.id);
             self.core.request_stop(commander);
             self.timeline.push(ControllerCue::Stop { before_seq, commander });
+        }
+    }
+
+    /// The intruder states since the last paired one, to the timeline
+    /// (the core was told of each as it came).
+    fn give_intruders(&mut self, before_seq: u64) {
+        if let Some((pid, count)) = self.intruders.take() {
+            self.timeline.push(ControllerCue::Intruders { before_seq, pid, count });
         }
     }
 

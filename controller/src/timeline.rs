@@ -1,7 +1,7 @@
 //! The controller's own inputs, beside the plant's timeline: each motion
-//! command and each operator's stop its driver gave the tick core, with
-//! the state it came before. The plant's timeline holds the states and
-//! their times; this holds what only the controller saw, so `balbot sim
+//! command, each operator's stop and each intrusion its driver gave the
+//! tick core, with the state it came before. The plant's timeline holds
+//! the states and their times; this holds what only the controller saw, so `balbot sim
 //! --timeline` re-runs a run that was driven live and stopped by an
 //! operator exactly. Written as `controller-timeline.csv` by a writer
 //! thread (the loop only pushes to a ring), closed by an `end` row.
@@ -14,9 +14,9 @@ use std::path::Path;
 
 pub const TIMELINE_CSV: &str = "controller-timeline.csv";
 /// The first line: the format and its version.
-const FORMAT: &str = "# balbot controller timeline v1";
+const FORMAT: &str = "# balbot controller timeline v2";
 const COLUMNS: &str =
-    "cue,before_seq,origin,seq,publish_time_ns,start_plant_time_ns,mode,flags,v_m_s,omega_rad_s,x_m,y_m,theta_rad";
+    "cue,before_seq,origin,seq,publish_time_ns,start_plant_time_ns,mode,flags,v_m_s,omega_rad_s,x_m,y_m,theta_rad,pid,count";
 
 /// One input to the controller's tick core, given before it took the
 /// state `before_seq`.
@@ -28,6 +28,10 @@ pub enum ControllerCue {
     Command { before_seq: u64, origin: u128, command: MotionCommand },
     /// The operator's stop; `commander` the command publisher it revoked.
     Stop { before_seq: u64, commander: Option<u128> },
+    /// `count` states from publishers the pairing rule refused, the first
+    /// from process `pid` (0 unknown); `before_seq` u64::MAX: after the
+    /// last state.
+    Intruders { before_seq: u64, pid: i32, count: u64 },
     /// The run ended and every cue before it was written.
     End,
 }
@@ -36,7 +40,9 @@ impl ControllerCue {
     /// The state this cue came before (None for `Nothing` and `End`).
     pub fn before_seq(&self) -> Option<u64> {
         match *self {
-            ControllerCue::Command { before_seq, .. } | ControllerCue::Stop { before_seq, .. } => Some(before_seq),
+            ControllerCue::Command { before_seq, .. }
+            | ControllerCue::Stop { before_seq, .. }
+            | ControllerCue::Intruders { before_seq, .. } => Some(before_seq),
             ControllerCue::Nothing | ControllerCue::End => None,
         }
     }
@@ -75,7 +81,7 @@ impl RecordWriter<ControllerCue> for TimelineWriter {
             ControllerCue::Nothing => Ok(()),
             ControllerCue::Command { before_seq, origin, command: c } => writeln!(
                 self.file,
-                "command,{before_seq},{origin},{},{},{},{},{},{},{},{},{},{}",
+                "command,{before_seq},{origin},{},{},{},{},{},{},{},{},{},{},,",
                 c.seq,
                 c.publish_time_ns,
                 c.start_plant_time_ns,
@@ -89,9 +95,12 @@ impl RecordWriter<ControllerCue> for TimelineWriter {
             ),
             ControllerCue::Stop { before_seq, commander } => {
                 let commander = commander.map_or(String::new(), |c| c.to_string());
-                writeln!(self.file, "stop,{before_seq},{commander},,,,,,,,,,")
+                writeln!(self.file, "stop,{before_seq},{commander},,,,,,,,,,,,")
             }
-            ControllerCue::End => writeln!(self.file, "end,,,,,,,,,,,,"),
+            ControllerCue::Intruders { before_seq, pid, count } => {
+                writeln!(self.file, "intruders,{before_seq},,,,,,,,,,,,{pid},{count}")
+            }
+            ControllerCue::End => writeln!(self.file, "end,,,,,,,,,,,,,,"),
         }
     }
 
@@ -165,6 +174,7 @@ fn parse(line: &str) -> Result<ControllerCue, String> {
             before_seq: num(&f, 1)?,
             commander: if f[2].is_empty() { None } else { Some(num(&f, 2)?) },
         }),
+        "intruders" => Ok(ControllerCue::Intruders { before_seq: num(&f, 1)?, pid: num(&f, 13)?, count: num(&f, 14)? }),
         "end" => Ok(ControllerCue::End),
         other => Err(format!("unknown cue `{other}`")),
     }
@@ -195,6 +205,8 @@ mod tests {
             ControllerCue::Command { before_seq: 10, origin: u128::MAX - 1, command },
             ControllerCue::Stop { before_seq: 11, commander: Some(42) },
             ControllerCue::Stop { before_seq: 12, commander: None },
+            ControllerCue::Intruders { before_seq: 13, pid: 4321, count: 60 },
+            ControllerCue::Intruders { before_seq: u64::MAX, pid: 0, count: 1 },
         ];
         let mut w = TimelineWriter::create(&path).unwrap();
         for c in cues.iter().chain([&ControllerCue::End]) {

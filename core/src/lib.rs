@@ -4,11 +4,12 @@
 //! lockstep, a recorded timeline's replay) do the IO; the same core runs
 //! in each, which is why a timeline re-runs a real-time run exactly.
 //!
+//! - [`pairing`]: whom each process obeys — the rule both drivers ask.
 //! - [`plant`]: the plant's tick core — pairing, deadlines, overruns, the
 //!   watchdog and resume, the per-command rules, its counters — and what a
 //!   tick leaves behind (records, the control trace).
 //! - [`control`]: the controller's tick core — screening, sessions,
-//!   outages, command intake, its counters — and what it runs: the
+//!   outages, command intake, intruders' states, its counters — and what it runs: the
 //!   Mazur–Kędzierski law, the LQR baseline, the sampled controller, the
 //!   outer loops.
 //!
@@ -19,4 +20,5 @@
 pub mod control;
 pub mod counters;
 pub mod outbox;
+pub mod pairing;
 pub mod plant;

@@ -252,3 +252,27 @@ fn c15_a_command_waits_through_a_rejected_state_for_an_accepted_one() {
     c.on_state(PERIOD + 10_000, PLANT, &state(1)).unwrap();
     assert_eq!(c.counters().commands_taken, 1, "taken at the next accepted one");
 }
+
+#[test]
+fn c16_an_intruders_states_are_counted_told_once_per_intrusion_and_change_nothing() {
+    let mut c = core("balance-body");
+    let first = serve(&mut c, &state(0)).unwrap();
+    events(&mut c);
+    for _ in 0..60 {
+        c.on_intruder(4321);
+    }
+    let told: Vec<_> = events(&mut c);
+    assert_eq!(told, [ControllerEvent::Intruder { pid: 4321 }], "told once for 60 states");
+    assert_eq!(c.intruder_states(), 60);
+    assert_eq!(c.counters().states_received, 1, "an intruder's state is no state of the session");
+    // The paired plant again: the law goes on as if nothing came between.
+    let mut clean = core("balance-body");
+    serve(&mut clean, &state(0)).unwrap();
+    let (a, b) = (serve(&mut c, &state(1)).unwrap(), serve(&mut clean, &state(1)).unwrap());
+    assert_eq!(a.command.tau_nm, b.command.tau_nm);
+    assert!(first.command.tau_nm.iter().all(|t| t.is_finite()));
+    // A second intrusion is told again.
+    events(&mut c);
+    c.on_intruder(99);
+    assert_eq!(events(&mut c), [ControllerEvent::Intruder { pid: 99 }]);
+}

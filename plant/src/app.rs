@@ -89,7 +89,7 @@ pub fn config(args: &PlantArgs, scenario: &Scenario) -> Result<PlantConfig> {
             None => DEFAULT_SPIN_MARGIN_NS.min(period_ns / 4),
         },
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
-        pair: args.pair,
+        pair: args.pair.into(),
     })
 }
 

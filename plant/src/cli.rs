@@ -49,8 +49,8 @@ pub struct PlantArgs {
     /// `siblings` (only processes with this plant's parent: its launcher's;
     /// what `balbot run` passes). Samples from any other torque publisher
     /// are counted and never applied.
-    #[arg(long, value_enum, default_value_t = balbot_runtime::pairing::PairRule::Operator)]
-    pub pair: balbot_runtime::pairing::PairRule,
+    #[arg(long, value_enum, default_value_t = balbot_runtime::arg::PairArg::Operator)]
+    pub pair: balbot_runtime::arg::PairArg,
     /// Where to write trajectory.csv, plant-*.hgrm, plant-stats.toml.
     #[arg(long, default_value = "out/plant")]
     pub out: PathBuf,
@@ -191,7 +191,7 @@ mod tests {
         a.wait = WaitMode::Spin;
         a.spin_margin_us = Some(50.0);
         a.lockstep = true;
-        a.pair = balbot_runtime::pairing::PairRule::Siblings;
+        a.pair = balbot_runtime::arg::PairArg::Siblings;
         a.out = "out/x y".into();
         a.no_trajectory = true;
         a.rt = RtArgs { priority: Some(80), cpu: Some(1), no_mlock: true };

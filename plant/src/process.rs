@@ -18,6 +18,7 @@
 //! the clock, and hands its record to a ring.
 
 use crate::timeline::Cue;
+use balbot_core::pairing::{PairRule, Verdict as PairVerdict};
 use balbot_core::plant::counters::PlantCounters;
 use balbot_core::plant::records::{PlantEvent, TickRecord};
 use balbot_core::plant::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
@@ -25,7 +26,7 @@ use balbot_hardware::{Backend, BackendError};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
-use balbot_runtime::pairing::{PairRule, Peer, Verdict as PairVerdict};
+use balbot_runtime::peer::Peer;
 use balbot_runtime::record::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;

@@ -79,6 +79,24 @@ pub fn at_least_one(s: &str) -> Result<u32, String> {
     }
 }
 
+/// Who may pair with the process (`--pair`; [`balbot_core::pairing::PairRule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PairArg {
+    /// Only a process with this one's own parent (the launcher's children).
+    Siblings,
+    /// The first peer; later ones on the operator's word (SIGUSR1).
+    Operator,
+}
+
+impl From<PairArg> for balbot_core::pairing::PairRule {
+    fn from(a: PairArg) -> Self {
+        match a {
+            PairArg::Siblings => Self::Siblings,
+            PairArg::Operator => Self::Operator,
+        }
+    }
+}
+
 /// A value enum's name on the command line (to hand an option on).
 pub fn value_name(v: impl clap::ValueEnum) -> String {
     v.to_possible_value().map_or_else(String::new, |p| p.get_name().to_string())

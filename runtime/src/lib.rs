@@ -9,7 +9,7 @@ pub mod alloc_audit;
 pub mod arg;
 pub mod cpu;
 pub mod latency;
-pub mod pairing;
+pub mod peer;
 pub mod process_tree;
 pub mod realtime;
 #[macro_use]

@@ -160,6 +160,9 @@ pub struct ControllerTick {
     revoked: Option<u128>,
     /// Commands from it, dropped since the start.
     revoked_commands: u64,
+    /// Intruder states came since the last paired one.
+    intrusion: bool,
+    intruder_states: u64,
     /// Commands given and not yet taken (they are taken at an accepted
     /// state), oldest first; full, the oldest goes — as the command
     /// service's own buffer of as many drops its oldest.
@@ -217,6 +220,8 @@ impl ControllerTick {
             stop_requested: false,
             revoked: None,
             revoked_commands: 0,
+            intrusion: false,
+            intruder_states: 0,
             pending: Pending::new(),
             outbox: Outbox::default(),
         }
@@ -265,6 +270,23 @@ impl ControllerTick {
         self.revoked_commands
     }
 
+    /// A state from a publisher the pairing rule refused (its process
+    /// `pid`, 0 unknown): counted, never answered; told once per
+    /// intrusion (until a paired state comes again).
+    pub fn on_intruder(&mut self, pid: i32) {
+        self.intruder_states += 1;
+        if !self.intrusion {
+            self.intrusion = true;
+            self.emit(ControllerEvent::Intruder { pid });
+        }
+    }
+
+    /// States from publishers the pairing rule refused. Outside the
+    /// counters, which the plant's timeline replays without them.
+    pub fn intruder_states(&self) -> u64 {
+        self.intruder_states
+    }
+
     /// The outer loops run: motion commands are taken.
     pub fn takes_commands(&self) -> bool {
         self.intake.is_some()
@@ -304,6 +326,7 @@ impl ControllerTick {
     /// screened, the commands given since taken (accepted states only),
     /// the law run. None for a stale state (not answered).
     pub fn on_state(&mut self, receive_ns: u64, origin: u128, sample: &StateSample) -> Option<Answer> {
+        self.intrusion = false;
         self.counters.states_received += 1;
         let screening = self.admit(sample, origin, receive_ns)?;
         let (out, flags) = self.evaluate(sample, screening, receive_ns);

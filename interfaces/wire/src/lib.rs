@@ -78,6 +78,7 @@ pub mod exit;
 pub mod iceoryx;
 #[cfg(feature = "ipc")]
 pub mod ports;
+mod publisher;
 pub mod refusal;
 mod samples;
 #[cfg(feature = "ipc")]
@@ -87,6 +88,7 @@ mod stats;
 pub mod wait;
 
 pub use command::{command_flags, motion_mode, MotionCommand, COMMAND_BUFFER, COMMAND_TYPE_NAME};
+pub use publisher::PublisherInfo;
 pub use samples::{
     drive_status, ns_to_s, plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand, FUTURE_TOLERANCE_NS,
     NO_COMMAND, STATE_TYPE_NAME, TORQUE_TYPE_NAME, WIRE_VERSION,

@@ -122,16 +122,7 @@ impl Services {
     }
 }
 
-/// A publisher on a sample service: its iceoryx2 id (every sample carries
-/// it as its origin) and the process that created its node, where
-/// iceoryx2 can tell.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PublisherInfo {
-    /// `UniquePublisherId::value()`.
-    pub id: u128,
-    /// The publisher's process.
-    pub pid: Option<i32>,
-}
+pub use crate::publisher::PublisherInfo;
 
 /// The first publisher a service lists (balbot's have at most one); walks
 /// the service's shared memory, no allocation.

@@ -137,6 +137,7 @@ fn give(ctl: &mut ControllerTick, cue: &ControllerCue) {
     match *cue {
         ControllerCue::Command { origin, command, .. } => ctl.on_command(origin, &command),
         ControllerCue::Stop { commander, .. } => ctl.request_stop(commander),
+        ControllerCue::Intruders { pid, count, .. } => (0..count).for_each(|_| ctl.on_intruder(pid)),
         ControllerCue::Nothing | ControllerCue::End => {}
     }
 }
