@@ -6,9 +6,9 @@
 use anyhow::{Context, Result};
 use balbot_model::Scenario;
 use balbot_odrive::cansimple::Firmware;
-use balbot_odrive::iio_fake::FakeIio;
 use balbot_odrive::slcan;
 use balbot_odrive::transport::Pty;
+use balbot_odrive_sim::iio::FakeIio;
 use balbot_odrive_sim::rig::{Rig, RigConfig};
 use balbot_odrive_sim::serve::{run_detached, serve, Dongle, Served};
 use balbot_odrive_sim::summary::{BusSummary, RobotSummary};

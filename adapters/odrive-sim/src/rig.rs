@@ -6,14 +6,14 @@
 //! angle less the body's pitch, through the gear). The robot stands still
 //! (held, as on its stand) until both drives are first armed.
 
+use crate::axis::{SimAxis, SimAxisConfig};
+use crate::bus::{Side, SimBus};
 use balbot_model::nalgebra::Vector2;
 use balbot_model::state::q_index;
 use balbot_model::RobotState;
 use balbot_odrive::cansimple::Firmware;
 use balbot_odrive::frame::CanFrame;
 use balbot_odrive::iio::ImuSample;
-use balbot_odrive::sim_axis::{SimAxis, SimAxisConfig};
-use balbot_odrive::sim_bus::{Side, SimBus};
 use balbot_simulator::simulator::Simulator;
 use std::f64::consts::TAU;
 

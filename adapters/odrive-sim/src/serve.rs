@@ -5,10 +5,10 @@
 //! waits end at the rig's next event, so each frame reaches the other side
 //! when its last bit would have passed on a real bus.
 
+use crate::bus::BusCounts;
+use crate::iio::FakeIio;
 use crate::rig::Rig;
 use balbot_odrive::frame::CanFrame;
-use balbot_odrive::iio_fake::FakeIio;
-use balbot_odrive::sim_bus::BusCounts;
 use balbot_odrive::slcan::{self, Line};
 use balbot_wire::clock::monotonic_ns;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -6,9 +6,8 @@
 //! frames for firmware 0.5.x and 0.6.x ([`cansimple`]); the Lawicel/slcan
 //! ASCII protocol of USB–CAN dongles ([`slcan`]); and the bus behind one
 //! trait, SocketCAN or slcan over a serial device ([`transport`]); the IMU
-//! through Linux IIO ([`iio`]), and the IIO tree a test or the simulator
-//! serves ([`iio_fake`]); one ODrive axis as the simulator plays it
-//! ([`sim_axis`]) and the bus with its timing ([`sim_bus`]).
+//! through Linux IIO ([`iio`], [`iio_buffer`]). The simulated axes, bus
+//! and IIO tree it is tested against are `balbot-odrive-sim`'s.
 
 pub mod backend;
 pub mod bus_timing;
@@ -18,10 +17,7 @@ pub mod fault;
 pub mod frame;
 pub mod iio;
 pub mod iio_buffer;
-pub mod iio_fake;
 pub mod os_error;
-pub mod sim_axis;
-pub mod sim_bus;
 pub mod slcan;
 pub mod snippet;
 pub mod transport;

@@ -1,12 +1,12 @@
 //! The CAN bus between the host's dongle and the simulated ODrives, with
 //! the bus's own timing: a frame occupies the wire for its bits at the
-//! bitrate ([`crate::bus_timing`]); frames wait while the bus is busy; when
+//! bitrate ([`balbot_odrive::bus_timing`]); frames wait while the bus is busy; when
 //! it frees, the waiting frame with the lowest identifier wins arbitration
 //! (as on a real bus, where a dominant bit overrides); a frame is delivered
 //! to the other side when its last bit has passed. Pure: time is an argument.
 
-use crate::bus_timing::frame_time_ns;
-use crate::frame::CanFrame;
+use balbot_odrive::bus_timing::frame_time_ns;
+use balbot_odrive::frame::CanFrame;
 
 /// Which end put a frame on the bus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,8 +157,8 @@ impl SimBus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bus_timing::frame_bits;
-    use crate::cansimple;
+    use balbot_odrive::bus_timing::frame_bits;
+    use balbot_odrive::cansimple;
 
     #[test]
     fn frames_take_their_time_and_wait_for_a_busy_bus() {

@@ -9,7 +9,7 @@
 //! in for `/dev/iio:device0`, into which each reading goes as one scan of
 //! the channels enabled when the buffer was (as the kernel latches them).
 
-use crate::iio::ImuSample;
+use balbot_odrive::iio::ImuSample;
 use std::fs::File;
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};

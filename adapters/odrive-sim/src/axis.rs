@@ -6,8 +6,8 @@
 //! and encoder estimates at their configured periods. The physics behind
 //! the encoder (position and speed) is the caller's.
 
-use crate::cansimple::{self, axis_state, cmd, Command, Firmware};
-use crate::frame::CanFrame;
+use balbot_odrive::cansimple::{self, axis_state, cmd, Command, Firmware};
+use balbot_odrive::frame::CanFrame;
 
 /// The simulator's e-stop error bit (reported as an axis error; the
 /// adapter treats every axis error alike).
@@ -145,7 +145,7 @@ impl SimAxis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cansimple::{decode, Message};
+    use balbot_odrive::cansimple::{decode, Message};
 
     const MS: u64 = 1_000_000;
 
