@@ -95,29 +95,6 @@ pub fn sibling_binary(name: &str) -> Result<PathBuf> {
     balbot_harness::binaries::sibling(name).map_err(anyhow::Error::msg)
 }
 
-/// The child dies with the launcher: the kernel sends it SIGTERM when the
-/// launcher goes (killed with SIGKILL included), so a robot is never left
-/// running unsupervised, and its clean stop disables the drives.
-pub fn dies_with_launcher(cmd: &mut Command) {
-    use std::os::unix::process::CommandExt;
-    // SAFETY: getpid cannot fail.
-    let launcher = unsafe { libc::getpid() };
-    // SAFETY: between fork and exec the closure calls only prctl and
-    // getppid, both async-signal-safe, and allocates nothing.
-    unsafe {
-        cmd.pre_exec(move || {
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                return Err(std::io::Error::last_os_error());
-            }
-            // The launcher died before the prctl took effect: do not start.
-            if libc::getppid() != launcher {
-                return Err(std::io::Error::other("the launcher is gone"));
-            }
-            Ok(())
-        });
-    }
-}
-
 /// The plant's options for session `n`, running `duration_s` (None: the
 /// scenario's): typed, so an option renamed in the plant fails to build
 /// here; `PlantArgs::to_argv` turns them into its arguments.
@@ -167,7 +144,7 @@ pub fn controller_args(spec: &LaunchSpec, n: u32) -> ControllerArgs {
 pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(spec.plant_program.binary)?);
     cmd.args(&spec.plant_program.extra_args).args(plant_args(spec, n, duration_s).to_argv());
-    dies_with_launcher(&mut cmd);
+    balbot_harness::child::dies_with_parent(&mut cmd);
     Ok(cmd)
 }
 
@@ -175,7 +152,7 @@ pub fn plant_command(spec: &LaunchSpec, n: u32, duration_s: Option<f64>) -> Resu
 pub fn controller_command(spec: &LaunchSpec, n: u32) -> Result<Command> {
     let mut cmd = Command::new(sibling_binary(Role::Controller.binary())?);
     cmd.args(controller_args(spec, n).to_argv());
-    dies_with_launcher(&mut cmd);
+    balbot_harness::child::dies_with_parent(&mut cmd);
     Ok(cmd)
 }
 

@@ -1,10 +1,8 @@
 //! `balbot`, the robot-side launcher, as a library: what `balbot run`
-//! starts and watches, `balbot stop`, `balbot check-plant` and
-//! `balbot scenarios --show`. The tools (sim, evaluate, plot, monitor,
-//! record, replay, drive, bridge, the benchmarks) are crates of their own.
+//! starts and watches, `balbot stop` and `balbot scenarios --show`. The
+//! tools (sim, evaluate, check-plant, plot, monitor, record, replay, drive,
+//! bridge, the benchmarks) are crates of their own.
 
-pub mod check_plant;
-pub mod hil;
 pub mod launch;
 pub mod merge;
 pub mod observer;

@@ -1,12 +1,11 @@
 //! `balbot`: the user's command line. On the robot it runs the loop
-//! (`run`), stops it (`stop`), checks a plant (`check-plant`) and lists the
-//! scenarios; every other command is a tool of its own, the binary
+//! (`run`), stops it (`stop`) and lists the scenarios; every other command is a tool of its own, the binary
 //! `balbot-<command>` beside this one, which it runs with the arguments
 //! given (git's way) — so this launcher links none of the tools' stacks
 //! (plots, terminal UI, Foxglove, MCAP, Zenoh).
 
 use anyhow::{Context, Result};
-use balbot::launch::LaunchSpec;
+use balbot::launch::{LaunchSpec, PlantProgram};
 use balbot::report;
 use balbot_harness::zenoh_args::ZenohArgs;
 use balbot_model::{builtin, ApplyMode, Scenario};
@@ -37,8 +36,9 @@ enum Command {
         #[command(flatten)]
         zenoh: ZenohArgs,
     },
-    /// Check that a plant-replacing process (a hardware adapter) keeps the contract.
-    CheckPlant(balbot::check_plant::CheckPlantArgs),
+    /// Check that a plant-replacing process (a hardware adapter) keeps the contract (balbot-check-plant).
+    #[command(disable_help_flag = true)]
+    CheckPlant(Tool),
     /// List the built-in scenarios, or show one's robot and drive limits.
     Scenarios {
         /// A built-in scenario name or a TOML file: print its robot's
@@ -122,7 +122,7 @@ struct RunArgs {
     /// bus with its timing, over slcan on a pty); the trajectory is the
     /// simulated robot's.
     #[arg(long)]
-    hil: Option<balbot::hil::HilKind>,
+    hil: Option<balbot_harness::hil::HilKind>,
     /// The simulated CAN bus's bitrate with --hil [bit/s].
     #[arg(long, default_value_t = 1_000_000, requires = "hil")]
     bitrate: u32,
@@ -199,7 +199,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::CheckPlant(args) => balbot::check_plant::run(&args),
+        Command::CheckPlant(t) => tool("check-plant", t.args),
         Command::Scenarios { show: Some(name) } => {
             let s = Scenario::load(&name)?;
             balbot_runtime::say_raw!("{}", balbot::show::describe_scenario(&s)?);
@@ -264,12 +264,15 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         .hil
         .map(|kind| {
             let priority = args.priority.or(args.rt.then_some(RT_PRIORITY));
-            balbot::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate, &args.hil_fault, priority)
+            balbot_harness::hil::Hil::start(kind, &args.scenario, &args.out, args.bitrate, &args.hil_fault, priority)
         })
         .transpose()
         .context("--hil")?;
     let spec = LaunchSpec {
-        plant_program: hil.as_ref().map(|h| h.plant_program()).unwrap_or_default(),
+        plant_program: hil.as_ref().map_or_else(PlantProgram::default, |h| PlantProgram {
+            binary: balbot_harness::hil::ADAPTER,
+            extra_args: h.adapter_args(),
+        }),
         scenario: args.scenario.clone(),
         instance: args.instance,
         rate_hz: args.rate,

@@ -29,7 +29,7 @@ impl Recorder {
     pub fn start(file: &Path, scenario: &str, rate_hz: Option<f64>, instance: &str) -> Result<Self> {
         let binary = balbot_harness::binaries::sibling("balbot-record").map_err(anyhow::Error::msg)?;
         let mut cmd = Command::new(&binary);
-        crate::launch::dies_with_launcher(&mut cmd);
+        balbot_harness::child::dies_with_parent(&mut cmd);
         cmd.arg(file)
             .args(["--instance", instance, "--scenario", scenario, "--force", "--ready-line"])
             .stdin(Stdio::null())

@@ -68,7 +68,7 @@ fn assert_passes(what: &str, o: &Outcome) {
 }
 
 fn assert_fails_on(what: &str, o: &Outcome, point: &str, figure: &str) {
-    assert_ne!(o.code, Some(0), "{what} must not conform:\n{}", o.out);
+    assert_eq!(o.code, Some(1), "{what} must not conform (exit 1, a point missed):\n{}\n{}", o.out, o.err);
     let line = o.out.lines().find(|l| l.starts_with("FAIL") && l.contains(point));
     assert!(line.is_some(), "{what}: no FAIL on `{point}`:\n{}", o.out);
     assert!(o.out.contains(figure), "{what}: the report lacks `{figure}`:\n{}", o.out);
@@ -198,4 +198,12 @@ fn concurrent_checks_do_not_collide_on_a_default_instance() {
         let out = Outcome::of(&child.wait_with_output().unwrap(), Duration::ZERO);
         assert_passes(&format!("check {n} of two at once"), &out);
     }
+}
+
+/// What cannot be checked is no verdict on the plant: exit 2, the reason named.
+#[test]
+fn options_it_cannot_check_with_exit_2_and_say_why() {
+    let o = check_with("short", &["--duration", "0.1"], vec!["true".into()]);
+    assert_eq!(o.code, Some(2), "{}", o.err);
+    assert!(o.err.contains("--duration must be at least 0.5 s, got 0.1"), "{}", o.err);
 }

@@ -7,7 +7,8 @@
 
 use anyhow::{Context, Result};
 use balbot_harness::exit::run_completed;
-use balbot_odrive_sim::summary::{BusSummary, SUMMARY_FILE};
+use balbot_harness::hil::SUMMARY_FILE;
+use balbot_odrive_sim::summary::BusSummary;
 use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_runtime::latency::Percentiles;
 use serde::{Deserialize, Serialize};

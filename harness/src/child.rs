@@ -89,6 +89,29 @@ fn signal_name(sig: i32) -> &'static str {
     }
 }
 
+/// The child dies with its parent (the launcher): the kernel sends it
+/// SIGTERM when the launcher goes (killed with SIGKILL included), so a robot is never left
+/// running unsupervised, and its clean stop disables the drives.
+pub fn dies_with_parent(cmd: &mut std::process::Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: getpid cannot fail.
+    let launcher = unsafe { libc::getpid() };
+    // SAFETY: between fork and exec the closure calls only prctl and
+    // getppid, both async-signal-safe, and allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher died before the prctl took effect: do not start.
+            if libc::getppid() != launcher {
+                return Err(std::io::Error::other("the launcher is gone"));
+            }
+            Ok(())
+        });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,9 +7,6 @@
 use crate::serve::ServeStats;
 use serde::{Deserialize, Serialize};
 
-/// Where `balbot run --hil odrive` has it written, under the run's `hil/`.
-pub const SUMMARY_FILE: &str = "bus.toml";
-
 /// One run's bus, as the simulator saw it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct BusSummary {

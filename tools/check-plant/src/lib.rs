@@ -8,7 +8,7 @@
 //! exit status and its last words.
 
 pub mod checks;
-mod cli;
+pub mod cli;
 pub mod peer;
 
 pub use cli::{run, CheckPlantArgs};

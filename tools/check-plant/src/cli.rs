@@ -39,14 +39,15 @@ pub struct CheckPlantArgs {
     /// simulator (`odrive`: balbot-odrive on balbot-odrive-sim), instead
     /// of a command.
     #[arg(long, conflicts_with = "command")]
-    pub hil: Option<crate::hil::HilKind>,
+    pub hil: Option<balbot_harness::hil::HilKind>,
     /// The plant command and its arguments (after --).
     #[arg(last = true, required_unless_present = "hil")]
     pub command: Vec<String>,
 }
 
-/// Check the plant; Err names the first point it missed (or why it could not start).
-pub fn run(args: &CheckPlantArgs) -> Result<()> {
+/// Check the plant and print the points: Ok(true) when it conforms,
+/// Ok(false) when it misses one; Err says why it could not be checked.
+pub fn run(args: &CheckPlantArgs) -> Result<bool> {
     if args.duration < 0.5 {
         anyhow::bail!("--duration must be at least 0.5 s, got {}", args.duration);
     }
@@ -56,7 +57,9 @@ pub fn run(args: &CheckPlantArgs) -> Result<()> {
     // With --hil, the adapter on its simulator (stopped when this ends).
     let hil = args
         .hil
-        .map(|kind| crate::hil::Hil::start(kind, &args.scenario, &args.log.with_extension("hil"), 1_000_000, &[], None))
+        .map(|kind| {
+            balbot_harness::hil::Hil::start(kind, &args.scenario, &args.log.with_extension("hil"), 1_000_000, &[], None)
+        })
         .transpose()
         .context("--hil")?;
     let command = match &hil {
@@ -79,8 +82,9 @@ pub fn run(args: &CheckPlantArgs) -> Result<()> {
         let _ = h.finish(&spec.log.with_extension("robot.csv"));
     }
     balbot_runtime::say_raw!("{}", render(&checks));
-    if checks.iter().any(|c| !c.passed) {
-        anyhow::bail!("the plant does not conform (its log: {})", spec.log.display());
+    let conforms = checks.iter().all(|c| c.passed);
+    if !conforms {
+        balbot_runtime::tell!("balbot check-plant: the plant does not conform (its log: {})", spec.log.display());
     }
-    Ok(())
+    Ok(conforms)
 }

@@ -1,12 +1,12 @@
-//! `balbot run --hil odrive`: the loop with a real drive protocol in it.
-//! The launcher starts `balbot-odrive-sim` (the robot behind two simulated
+//! `--hil odrive` (`balbot run`, `balbot check-plant`): the loop with a
+//! real drive protocol in it. The launcher starts `balbot-odrive-sim` (the robot behind two simulated
 //! ODrives, on a pty speaking slcan, its IMU a fake IIO tree), writes the
 //! adapter's configuration for it, and runs `balbot-odrive` as the plant;
 //! at the end it stops the simulator and takes its trajectory — the
 //! simulated robot's truth — as the run's.
 
-use crate::launch::{dies_with_launcher, sibling_binary, PlantProgram};
-use anyhow::{bail, Context, Result};
+use crate::binaries::sibling;
+use crate::child::dies_with_parent;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -22,6 +22,28 @@ pub enum HilKind {
 const READY_TIMEOUT: Duration = Duration::from_secs(10);
 /// The IIO device the simulator serves (its `IMU_NAME`).
 const SIM_IMU: &str = "balbot-sim-imu";
+/// What the simulator's bus carried (`--summary`), under `OUT/hil/`.
+pub const SUMMARY_FILE: &str = "bus.toml";
+/// The adapter that runs as the plant on the simulator.
+pub const ADAPTER: &str = "balbot-odrive";
+
+/// Why the simulated hardware did not start or stop.
+#[derive(Debug, thiserror::Error)]
+pub enum HilError {
+    #[error("{what}: {source}")]
+    Io { what: String, source: std::io::Error },
+    #[error("{0}")]
+    Binary(String),
+    #[error("balbot-odrive-sim exited ({status}) before it was ready: {log}")]
+    Exited { status: std::process::ExitStatus, log: String },
+    #[error("balbot-odrive-sim offered no pty within {} s", READY_TIMEOUT.as_secs())]
+    NotReady,
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> HilError {
+    let what = what.into();
+    move |source| HilError::Io { what, source }
+}
 
 /// A running simulator and what the adapter needs to reach it.
 pub struct Hil {
@@ -43,16 +65,16 @@ impl Hil {
         bitrate_bps: u32,
         faults: &[String],
         priority: Option<u8>,
-    ) -> Result<Self> {
+    ) -> Result<Self, HilError> {
         let HilKind::Odrive = kind;
         let dir = out.join("hil");
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        std::fs::create_dir_all(&dir).map_err(io(format!("creating {}", dir.display())))?;
         let (link, iio, trajectory) = (dir.join("bus"), dir.join("iio"), dir.join("robot-trajectory.csv"));
         let dev = dir.join("dev");
         let _ = std::fs::remove_file(&link);
         let _ = std::fs::remove_dir_all(&iio);
         let _ = std::fs::remove_dir_all(&dev);
-        let mut cmd = Command::new(sibling_binary("balbot-odrive-sim")?);
+        let mut cmd = Command::new(sibling("balbot-odrive-sim").map_err(HilError::Binary)?);
         cmd.arg(scenario)
             .arg("--link")
             .arg(&link)
@@ -65,56 +87,58 @@ impl Hil {
             .arg("--trajectory")
             .arg(&trajectory)
             .arg("--summary")
-            .arg(dir.join(balbot_odrive_sim::summary::SUMMARY_FILE))
+            .arg(dir.join(SUMMARY_FILE))
             .args(faults.iter().flat_map(|f| ["--fault", f.as_str()]))
             .stdout(Stdio::null())
-            .stderr(std::fs::File::create(dir.join("sim.log")).context("creating hil/sim.log")?);
-        dies_with_launcher(&mut cmd);
+            .stderr(std::fs::File::create(dir.join("sim.log")).map_err(io("creating hil/sim.log"))?);
+        dies_with_parent(&mut cmd);
         if let Some(p) = priority {
             real_time(&mut cmd, p);
         }
-        let mut child = cmd.spawn().context("starting balbot-odrive-sim")?;
+        let mut child = cmd.spawn().map_err(io("starting balbot-odrive-sim"))?;
         let started = Instant::now();
         while !(link.exists() && dev.join("iio:device0").exists()) {
-            if let Some(status) = child.try_wait()? {
+            if let Some(status) = child.try_wait().map_err(io("waiting for balbot-odrive-sim"))? {
                 let log = std::fs::read_to_string(dir.join("sim.log")).unwrap_or_default();
-                bail!("balbot-odrive-sim exited ({status}) before it was ready: {}", log.trim());
+                return Err(HilError::Exited { status, log: log.trim().to_string() });
             }
             if started.elapsed() > READY_TIMEOUT {
                 let _ = child.kill();
-                bail!("balbot-odrive-sim offered no pty within {} s", READY_TIMEOUT.as_secs());
+                return Err(HilError::NotReady);
             }
             std::thread::sleep(Duration::from_millis(5));
         }
         let config = dir.join("odrive.toml");
-        std::fs::write(&config, adapter_config(&link, &iio, &dev, bitrate_bps)).context("writing hil/odrive.toml")?;
+        std::fs::write(&config, adapter_config(&link, &iio, &dev, bitrate_bps))
+            .map_err(io("writing hil/odrive.toml"))?;
         Ok(Self { child, dir, config, trajectory })
     }
 
-    /// What runs as the plant: the adapter, on the simulator's bus.
-    pub fn plant_program(&self) -> PlantProgram {
-        PlantProgram { binary: "balbot-odrive", extra_args: vec!["--config".into(), self.config.display().to_string()] }
+    /// The adapter's arguments beside the plant's own ([`ADAPTER`] runs
+    /// as the plant, on the simulator's bus).
+    pub fn adapter_args(&self) -> Vec<String> {
+        vec!["--config".into(), self.config.display().to_string()]
     }
 
     /// The adapter's whole command line on the simulator (for `check-plant`):
     /// `scenario`, until stopped.
-    pub fn command(&self, scenario: &str) -> Result<Vec<String>> {
-        let binary = sibling_binary(self.plant_program().binary)?;
+    pub fn command(&self, scenario: &str) -> Result<Vec<String>, HilError> {
+        let binary = sibling(ADAPTER).map_err(HilError::Binary)?;
         let mut command = vec![binary.display().to_string(), scenario.to_string(), "--duration".into(), "0".into()];
-        command.extend(self.plant_program().extra_args);
+        command.extend(self.adapter_args());
         Ok(command)
     }
 
     /// Stop the simulator; put the simulated robot's trajectory at `target`;
     /// returns its closing lines (the bus's and the robot's figures).
-    pub fn finish(mut self, target: &Path) -> Result<String> {
-        balbot_harness::child::signal(&self.child, libc::SIGTERM);
-        let _ = balbot_harness::child::wait_for(&mut self.child, Duration::from_secs(10))?;
+    pub fn finish(mut self, target: &Path) -> Result<String, HilError> {
+        crate::child::signal(&self.child, libc::SIGTERM);
+        let _ = crate::child::wait_for(&mut self.child, Duration::from_secs(10))
+            .map_err(io("stopping balbot-odrive-sim"))?;
         let log = std::fs::read_to_string(self.dir.join("sim.log")).unwrap_or_default();
         if self.trajectory.exists() {
             let _ = std::fs::remove_file(target);
-            std::fs::copy(&self.trajectory, target)
-                .with_context(|| format!("copying {}", self.trajectory.display()))?;
+            std::fs::copy(&self.trajectory, target).map_err(io(format!("copying {}", self.trajectory.display())))?;
         }
         Ok(log)
     }
