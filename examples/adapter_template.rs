@@ -29,12 +29,12 @@
 //! `balbot check-plant -- target/release/examples/adapter_template balance-body --duration 30`
 
 use anyhow::Result;
+use balbot_files::CsvRecorder;
 use balbot_hardware::{Backend, BackendError};
 use balbot_model::state::q_index;
 use balbot_model::{RobotState, Scenario};
 use balbot_plant::estimator::{EstimatorConfig, ImuReading, TiltEstimator};
 use balbot_plant::{app, Applied};
-use balbot_records::CsvRecorder;
 use balbot_simulator::Simulator;
 use nalgebra::Vector2;
 use std::f64::consts::PI;

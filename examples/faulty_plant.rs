@@ -99,7 +99,7 @@ fn run() -> Result<()> {
         &args,
         &scenario,
         cfg,
-        &balbot_records::CsvRecorder,
+        &balbot_files::CsvRecorder,
         Faulty { fault, limit_nm, clamped: 0 },
     ) {
         Err(e) if fault == Fault::StaysWhenRefused && is_refusal(&e) => loop {

@@ -306,7 +306,7 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     let outcome = outcome?;
     let merged = balbot::merge::merge(&spec.out, outcome.plant_sessions, outcome.controller_sessions)?;
     if let Some(hil) = hil {
-        let said = hil.finish(&spec.out.join(balbot_records::files::TRAJECTORY_CSV))?;
+        let said = hil.finish(&spec.out.join(balbot_files::files::TRAJECTORY_CSV))?;
         balbot_runtime::tell!("{}", said.trim_end());
     }
     let text = report::build(&scenario, &args.out, &outcome, &merged)?;
@@ -317,7 +317,7 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
         balbot_runtime::tell!("balbot: error: {why}");
         std::process::exit(outcome.exit.code());
     }
-    let plant = balbot_records::files::PlantStatsFile::read(&args.out.join(balbot_records::files::STATS_TOML));
+    let plant = balbot_files::files::PlantStatsFile::read(&args.out.join(balbot_files::files::STATS_TOML));
     let controller =
         balbot_controller::output::ControllerStatsFile::read(&args.out.join(balbot_controller::output::STATS_TOML));
     let intruder_states = controller.map_or(0, |c| c.stats.intruder_states);

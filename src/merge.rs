@@ -12,9 +12,9 @@
 use crate::launch::{session_dir, Role};
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_core::plant::records::EventRow;
-use balbot_records::files::{self as pout, PlantStatsFile};
-use balbot_records::TrajectoryRow;
+use balbot_core::plant::log::EventRow;
+use balbot_files::files::{self as pout, PlantStatsFile};
+use balbot_files::TrajectoryRow;
 use balbot_runtime::latency::{Latency, StatsFile};
 use serde::de::DeserializeOwned;
 use serde::Serialize;

@@ -6,9 +6,9 @@
 use crate::merge::{read_stats, Merged};
 use crate::supervisor::Outcome;
 use anyhow::{Context, Result};
+use balbot_files::files as plant_out;
+use balbot_files::trajectory;
 use balbot_model::Scenario;
-use balbot_records::files as plant_out;
-use balbot_records::trajectory;
 use balbot_runtime::latency::{table, Percentiles};
 use balbot_simulator::Summary;
 use std::fmt::Write as _;

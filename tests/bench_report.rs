@@ -6,7 +6,7 @@
 use balbot_bench::mechanism::WakeMechanism;
 use balbot_bench::peer::PeerResult;
 use balbot_bench::suite::{cells, mechanism_dir, MECHANISM_RATES_HZ};
-use balbot_records::files::PlantStatsFile;
+use balbot_files::files::PlantStatsFile;
 use balbot_runtime::latency::Hgrm;
 use std::path::PathBuf;
 

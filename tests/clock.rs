@@ -52,7 +52,7 @@ fn a_frozen_controller_does_not_slow_the_plants_clock() {
     let expected = frozen_for.as_nanos() as u64 / PERIOD_NS;
     println!("controller frozen {:.3} s: the plant advanced {advanced} ticks of {expected}", frozen_for.as_secs_f64());
     assert!(advanced * 10 >= expected * 9, "the plant's clock slowed: {advanced} ticks in {expected} periods");
-    let stats = balbot_records::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap();
+    let stats = balbot_files::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap();
     let s = &stats.stats;
     println!(
         "safe mode {} / {} ticks; overshoot {:?}; jitter p99 {:.1} us",
@@ -90,7 +90,7 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
     // wake-ups (its timeline). It is the wake-up that judges lateness; a
     // freeze that lands between a wake-up and its publish delays that
     // tick's state, which was on time, and the tick after it is the late one.
-    let timeline = balbot_records::timeline::read(&out.join("sessions/plant-0/plant-timeline.csv")).unwrap();
+    let timeline = balbot_files::timeline::read(&out.join("sessions/plant-0/plant-timeline.csv")).unwrap();
     let start_ns = timeline.cues.iter().find_map(|c| match c {
         Cue::Start { now_ns } => Some(now_ns + PERIOD_NS),
         _ => None,
@@ -134,6 +134,6 @@ fn a_frozen_plant_skips_the_missed_ticks_instead_of_bursting() {
         states[i + 1..].windows(2).take(50).map(|w| w[1].publish_time_ns - w[0].publish_time_ns).collect();
     let short = intervals.windows(3).any(|w| w.iter().all(|d| *d < PERIOD_NS / 4));
     assert!(!short, "three consecutive ticks less than a quarter period apart after the freeze: {intervals:?}");
-    let stats = balbot_records::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
+    let stats = balbot_files::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
     assert!(stats.counters.skipped_ticks >= skipped && stats.counters.overruns >= 1, "{stats:?}");
 }

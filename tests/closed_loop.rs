@@ -2,9 +2,9 @@
 //! torque-free row and η_r(0) = η(0), e_α obeys ë + K_d ė + K_p e = 0.
 
 use balbot_core::control::analytic::tilt_error;
+use balbot_files::TrajectoryRow;
 use balbot_model::{ControlMode, Scenario};
 use balbot_offline::offline::simulate;
-use balbot_records::TrajectoryRow;
 
 fn builtin(name: &str) -> Scenario {
     Scenario::builtin(name).unwrap().unwrap()

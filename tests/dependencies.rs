@@ -45,8 +45,7 @@ fn an_adapter_on_the_plant_runtime_links_no_simulator_csv_or_rand() {
         let mut crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
         crates.sort();
         crates.dedup();
-        for forbidden in ["balbot-simulator", "balbot-records", "csv", "rand", "rand_chacha", "rand_distr", "plotters"]
-        {
+        for forbidden in ["balbot-simulator", "balbot-files", "csv", "rand", "rand_chacha", "rand_distr", "plotters"] {
             assert!(!crates.contains(&forbidden), "{adapter} pulls in {forbidden}:\n{tree}");
         }
         for needed in ["balbot-plant", "balbot-hardware", "balbot-wire"] {

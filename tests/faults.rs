@@ -7,8 +7,8 @@
 mod common;
 
 use balbot_controller::output::ControllerStatsFile;
-use balbot_records::files::PlantStatsFile;
-use balbot_records::trajectory;
+use balbot_files::files::PlantStatsFile;
+use balbot_files::trajectory;
 use balbot_wire::ports::{ControllerPorts, PlantPorts, Services};
 use balbot_wire::services::{self, ServiceNames};
 use balbot_wire::{plant_time_ns, state_flags, torque_flags, StateSample, TorqueCommand};
@@ -82,7 +82,7 @@ fn controller_killed_plant_enters_safe_mode_and_resumes_after_restart() {
     // The plant's own account, whatever the machine's load: safe mode came
     // after exactly three judged ticks without a valid answer (ticks it
     // skipped while stalled were never judged).
-    let events = balbot_records::files::read_events(&dir.path().join("p/plant-events.csv")).unwrap();
+    let events = balbot_files::files::read_events(&dir.path().join("p/plant-events.csv")).unwrap();
     let entered = events.iter().find(|e| e.event == "safe-mode-entered").expect("a safe-mode entry event");
     let last_valid = entered.related_tick.expect("a valid answer before the kill");
     let skipped: u64 = events

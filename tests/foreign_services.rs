@@ -160,7 +160,7 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
     assert_eq!(o.status.code(), Some(3), "balbot run exits 3 after an intrusion");
     assert!(report.contains("INTRUSION") && report.contains("foreign publisher"), "the report names it");
 
-    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
+    let plant = balbot_files::files::PlantStatsFile::read(&out.join(balbot_files::files::STATS_TOML)).unwrap();
     let c = &plant.stats.counters;
     println!(
         "intruder samples {}, sent {sent}; safe-mode entries {}, exits {}",
@@ -174,13 +174,13 @@ fn a_foreign_torque_publisher_after_the_controllers_death_is_never_obeyed() {
     assert_eq!(plant.stats.repairs, 1, "the plant paired once more: with the restarted controller");
     // Not one tick delivered the intruder's torque: from the safe-mode entry
     // to the restarted controller's resume the drives held zero.
-    let events = balbot_records::files::read_events(&out.join(balbot_records::files::EVENTS_CSV)).unwrap();
+    let events = balbot_files::files::read_events(&out.join(balbot_files::files::EVENTS_CSV)).unwrap();
     let intruder = events.iter().find(|e| e.event == "intruder").expect("an intruder event");
     // The safe-mode interval the intrusion fell in (a busy machine may add others).
     let entered = events.iter().rev().find(|e| e.event == "safe-mode-entered" && e.tick <= intruder.tick).unwrap().tick;
     let left = events.iter().find(|e| e.event == "safe-mode-left" && e.tick > intruder.tick).unwrap().tick;
     assert!(entered <= intruder.tick && intruder.tick < left, "the intrusion fell in safe mode: {events:?}");
-    let rows = balbot_records::trajectory::read_csv(&out.join(balbot_records::files::TRAJECTORY_CSV)).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join(balbot_files::files::TRAJECTORY_CSV)).unwrap();
     let period_s = 1e-3;
     let during: Vec<_> =
         rows.iter().filter(|r| r.t >= entered as f64 * period_s && r.t < (left as f64 - 0.5) * period_s).collect();
@@ -240,8 +240,8 @@ fn a_foreign_state_publisher_after_the_plants_death_is_never_answered() {
     let ctrl: balbot_controller::output::ControllerStatsFile =
         common::read_toml(&out.join(balbot_controller::output::STATS_TOML));
     assert!(ctrl.stats.intruder_states > 0 && ctrl.stats.intruder_states <= published, "{:?}", ctrl.stats);
-    let restarted = out.join("sessions/plant-1").join(balbot_records::files::STATS_TOML);
-    let plant = balbot_records::files::PlantStatsFile::read(&restarted).expect("the launcher restarted the plant");
+    let restarted = out.join("sessions/plant-1").join(balbot_files::files::STATS_TOML);
+    let plant = balbot_files::files::PlantStatsFile::read(&restarted).expect("the launcher restarted the plant");
     assert!(plant.stats.counters.answered_in_time > 100, "the restarted plant was served: {:?}", plant.stats.counters);
 }
 
@@ -301,7 +301,7 @@ fn a_held_torque_slot_is_retried_until_the_holder_is_gone() {
     assert!(said.contains(&format!("(pid {})", std::process::id())), "the controller named the holder: {said}");
     assert!(!said.contains("refused its configuration"), "a held slot is not a configuration error: {said}");
     assert!(balbot_harness::exit::run_completed(&status), "the run went on to its end: {status}");
-    let plant = balbot_records::files::PlantStatsFile::read(&out.join(balbot_records::files::STATS_TOML)).unwrap();
+    let plant = balbot_files::files::PlantStatsFile::read(&out.join(balbot_files::files::STATS_TOML)).unwrap();
     assert_eq!(plant.stats.repairs, 1, "the plant paired with the controller that finally started");
 }
 

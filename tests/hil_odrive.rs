@@ -76,7 +76,7 @@ fn a_tilted_pushed_robot_on_two_simulated_odrives_stands_and_holds_its_place() {
         println!("--- {rate} Hz ---\n{}\n{said}", String::from_utf8_lossy(&o.stdout));
         common::assert_success(&format!("balbot run --hil odrive at {rate} Hz"), &o);
         assert!(said.contains("balbot-odrive-sim: the robot:"), "the simulator reported the robot: {said}");
-        let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+        let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         assert!(rows.len() > 5000, "the simulated robot's trajectory: {} rows", rows.len());
         // The simulator's physics runs on until the launcher stops it, the
         // drives idle once the run is over: on a busy machine the robot has
@@ -139,7 +139,7 @@ fn a_killed_adapter_is_stopped_by_the_drives_own_watchdog_and_not_rearmed() {
     assert!(said.contains("arms no drive in error"), "the restarted adapter refused to arm: {said}");
     assert_eq!(o.status.code(), Some(2), "the run ends as a configuration error");
     // After the trip the wheels get no torque: the simulated robot's rows.
-    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     let tail: Vec<_> = rows.iter().rev().take(50).collect();
     assert!(tail.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "torque after the trip");
 }
@@ -163,7 +163,7 @@ fn injected_drive_faults_are_named_and_stop_the_wheels() {
         println!("--- {fault} ---\n{said}");
         assert!(balbot_harness::exit::run_completed(&o.status), "{fault}: the run went to its end: {said}");
         assert!(said.contains("drives in fault") && said.contains(expected), "{fault}: must say `{expected}`: {said}");
-        let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+        let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
         let after: Vec<_> = rows.iter().filter(|r| r.t > 1.6).collect();
         assert!(after.len() > 500, "{fault}: {} rows after the fault", after.len());
         assert!(after.iter().all(|r| r.tau1 == 0.0 && r.tau2 == 0.0), "{fault}: a wheel got torque after the fault");
@@ -230,7 +230,7 @@ fn holds_a_minute_and_obeys_balbot_drive(rate: &str) {
     common::assert_success(&format!("balbot run --hil odrive --duration 60 at {rate} Hz"), &o);
     let drove = common::finish(drive, std::time::Duration::from_secs(30));
     common::assert_success("balbot drive --script", &drove);
-    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     assert!(rows.last().is_some_and(|r| r.t > 59.0), "a minute of the simulated robot");
     let offset = |from: (f64, f64), lo: f64, hi: f64| {
         rows.iter().filter(|r| r.t >= lo && r.t < hi).map(|r| (r.x - from.0).hypot(r.y - from.1)).fold(0.0, f64::max)

@@ -147,7 +147,7 @@ fn foxglove_clients_receive_the_robots_states() {
     assert!(states.len() >= 200, "{} states over Foxglove", states.len());
     let o = common::finish(run, Duration::from_secs(60));
     assert!(o.status.success());
-    let rows = balbot_records::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
     let alpha: std::collections::HashMap<u64, f64> =
         rows.iter().map(|r| ((r.t * 1e3).round() as u64, r.alpha)).collect();
     let matched = states.iter().filter(|(seq, a)| alpha.get(seq) == Some(a)).count();

@@ -7,12 +7,12 @@
 mod common;
 
 use balbot_controller::output::{self as cout, ControllerStatsFile};
+use balbot_files::files as pout;
+use balbot_files::{trajectory, TrajectoryRow};
 use balbot_model::motion::wrap_angle;
 use balbot_model::Scenario;
 use balbot_offline::offline::simulate;
 use balbot_plant::estimator::specific_force_m_s2;
-use balbot_records::files as pout;
-use balbot_records::{trajectory, TrajectoryRow};
 use balbot_simulator::summary::motion_scale;
 use balbot_simulator::Summary;
 use std::path::Path;

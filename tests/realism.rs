@@ -58,7 +58,7 @@ fn processes_reproduce_the_realistic_offline_run() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let got = balbot_records::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
+    let got = balbot_files::trajectory::read_csv(&dir.path().join("trajectory.csv")).unwrap();
     let s = Scenario::builtin("paper-fig3-body-real").unwrap().unwrap().with_duration(2.0).unwrap();
     let want = simulate(&s).unwrap();
     assert_eq!(got.len(), want.len());

@@ -5,9 +5,9 @@
 
 mod common;
 
+use balbot_files::files as pout;
+use balbot_files::trajectory;
 use balbot_observe::record::reader;
-use balbot_records::files as pout;
-use balbot_records::trajectory;
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -87,7 +87,7 @@ fn a_recorded_run_reads_back_with_the_standard_reader_and_replays_to_the_bit() {
     // answer the plant applied (the next state's applied_seq says which).
     let rec = reader::read(&file, false).unwrap();
     let period = 1e-3;
-    let by_tick: HashMap<u64, &balbot_records::TrajectoryRow> =
+    let by_tick: HashMap<u64, &balbot_files::TrajectoryRow> =
         rows.iter().map(|r| ((r.t / period).round() as u64, r)).collect();
     let mut compared = (0, 0);
     for s in &rec.states {

@@ -46,7 +46,7 @@ fn sim_writes_trajectory_plots_and_summary() {
     for col in REQUIRED_COLUMNS {
         assert!(header.iter().any(|h| h == col), "missing column {col} in {header:?}");
     }
-    let rows: Vec<balbot_records::TrajectoryRow> = reader.deserialize().collect::<Result<_, _>>().unwrap();
+    let rows: Vec<balbot_files::TrajectoryRow> = reader.deserialize().collect::<Result<_, _>>().unwrap();
     assert_eq!(rows.len(), 60_001, "one row per 1 ms period over 60 s, both ends");
     assert!((rows[1].t - 0.001).abs() < 1e-15);
     let last = rows.last().unwrap();

@@ -59,7 +59,7 @@ fn a_killed_controller_is_restarted_and_the_run_completes() {
     ] {
         assert!(report.contains(needle), "the report lacks {needle:?}");
     }
-    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     assert_covers_the_run(&out, rows.len());
 }
 
@@ -67,9 +67,9 @@ fn a_killed_controller_is_restarted_and_the_run_completes() {
 /// by an overrun (a busy host), dropped by a full ring, or lost with a
 /// killed plant's last unflushed rows — at most a few tens of ms of them.
 fn assert_covers_the_run(out: &Path, rows: usize) {
-    let events = balbot_records::files::read_events(&out.join("plant-events.csv")).unwrap();
+    let events = balbot_files::files::read_events(&out.join("plant-events.csv")).unwrap();
     let skipped: u64 = events.iter().filter(|e| e.event == "overrun").filter_map(|e| e.count).sum();
-    let dropped = balbot_records::files::PlantStatsFile::read(&out.join("plant-stats.toml"))
+    let dropped = balbot_files::files::PlantStatsFile::read(&out.join("plant-stats.toml"))
         .map_or(0, |s| s.stats.counters.dropped_records);
     println!("trajectory.csv: {rows} rows, {skipped} ticks skipped by overruns, {dropped} rows dropped");
     assert!(rows as u64 + skipped + dropped >= 7900, "{rows} rows + {skipped} skipped + {dropped} dropped");
@@ -88,7 +88,7 @@ fn a_killed_plant_is_restarted_and_the_merged_trajectory_covers_the_run() {
     ] {
         assert!(report.contains(needle), "the report lacks {needle:?}");
     }
-    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     let sessions: Vec<u32> = rows.iter().map(|r| r.session).collect();
     let first_of_second = sessions.iter().position(|s| *s == 1).expect("rows of the restarted plant");
     println!("session 1 from row {first_of_second}");

@@ -6,7 +6,7 @@
 
 mod common;
 
-use balbot_records::files::PlantStatsFile;
+use balbot_files::files::PlantStatsFile;
 use common::*;
 use std::time::Duration;
 

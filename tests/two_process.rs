@@ -4,10 +4,10 @@
 //! or overrun; nothing is lost; the histograms parse and count every tick.
 
 use balbot_controller::output::{self as cout, ControllerStatsFile};
+use balbot_files::files::{self as pout, PlantStatsFile};
+use balbot_files::{trajectory, TrajectoryRow};
 use balbot_model::{ControlMode, Scenario};
 use balbot_offline::offline::simulate;
-use balbot_records::files::{self as pout, PlantStatsFile};
-use balbot_records::{trajectory, TrajectoryRow};
 use balbot_runtime::latency::Hgrm;
 use std::path::Path;
 use std::process::Command;

@@ -46,9 +46,9 @@ fn an_unbounded_run_holds_its_memory_and_stops_on_sigint_with_everything_written
 
     let report = std::fs::read_to_string(out.join("report.txt")).unwrap();
     assert!(report.contains("tracking summary: balance-body") && report.contains("timing budget"), "{report}");
-    let stats = balbot_records::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
+    let stats = balbot_files::files::PlantStatsFile::read(&out.join("plant-stats.toml")).unwrap().stats;
     assert!(stats.counters.stopped_by_signal);
-    let rows = balbot_records::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
+    let rows = balbot_files::trajectory::read_csv(&out.join("trajectory.csv")).unwrap();
     println!(
         "{} states published, {} rows, {} records dropped, {} skipped ticks",
         stats.counters.states_published,

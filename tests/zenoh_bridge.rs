@@ -7,8 +7,8 @@
 mod common;
 
 use balbot_controller::output::{self as cout, ControllerStatsFile};
-use balbot_records::files as pout;
-use balbot_records::{trajectory, TrajectoryRow};
+use balbot_files::files as pout;
+use balbot_files::{trajectory, TrajectoryRow};
 use balbot_wire::ports::ReaderPorts;
 use balbot_wire::services::ServiceNames;
 use common::HOLD_FOR_DRIVE;

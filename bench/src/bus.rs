@@ -6,10 +6,10 @@
 //! what a real bus leaves of a period, measured side by side in one run.
 
 use anyhow::{Context, Result};
+use balbot_files::files::{self as pout, PlantStatsFile};
 use balbot_harness::exit::run_completed;
 use balbot_harness::hil::SUMMARY_FILE;
 use balbot_odrive_sim::summary::BusSummary;
-use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_runtime::latency::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;

@@ -7,9 +7,9 @@
 
 use crate::peer::PeerResult;
 use anyhow::{anyhow, bail, Context, Result};
+use balbot_files::files::{self as pout, PlantStatsFile};
 use balbot_harness::child::{find_process, signal_pid};
 use balbot_harness::probe::Probe;
-use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_runtime::latency::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

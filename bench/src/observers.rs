@@ -10,7 +10,7 @@
 //! this machine is the only honest scale of noise it has).
 
 use anyhow::{bail, Context, Result};
-use balbot_records::files::{PlantStatsFile, STATS_TOML};
+use balbot_files::files::{PlantStatsFile, STATS_TOML};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 

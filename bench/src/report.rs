@@ -12,8 +12,8 @@ use crate::suite::{balbot_dir, mechanism_dir, Cell, SuiteSpec, MECHANISM_RATES_H
 use crate::timer_floor::Cyclictest;
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as cout, ControllerStatsFile};
+use balbot_files::files::{self as pout, PlantStatsFile};
 use balbot_model::ApplyMode;
-use balbot_records::files::{self as pout, PlantStatsFile};
 use balbot_runtime::latency::{Hgrm, Percentiles};
 use plotters::prelude::*;
 use std::fmt::Write as _;

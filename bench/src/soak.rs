@@ -4,7 +4,7 @@
 
 use anyhow::{Context, Result};
 use balbot_controller::output::{self as controller_out, ControllerStatsFile};
-use balbot_records::files::{self as plant_out, PlantStatsFile};
+use balbot_files::files::{self as plant_out, PlantStatsFile};
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 
 use crate::process::{ControllerEvent, ControllerLatency, ControllerStats, EVENT_RING_CAPACITY};
 use balbot_runtime::latency::{table, write_after_loop, Latency, RunFiles, StatsFile};
-use balbot_runtime::record::{RecordSink, RecordWriter};
+use balbot_runtime::sink::{RecordSink, RecordWriter};
 use std::io::{self, Write};
 use std::path::Path;
 

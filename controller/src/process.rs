@@ -21,7 +21,7 @@ use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
 use balbot_runtime::peer::Peer;
-use balbot_runtime::record::RecordSink;
+use balbot_runtime::sink::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};

@@ -6,7 +6,7 @@
 //! operator exactly. Written as `controller-timeline.csv` by a writer
 //! thread (the loop only pushes to a ring), closed by an `end` row.
 
-use balbot_runtime::record::{RecordSink, RecordWriter};
+use balbot_runtime::sink::{RecordSink, RecordWriter};
 use balbot_wire::MotionCommand;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Write};

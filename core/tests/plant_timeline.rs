@@ -4,7 +4,7 @@
 //! what the drives get and what is counted. Each test is one row of the
 //! behaviour table in docs/wire.md; the row's number is in the test's name.
 
-use balbot_core::plant::records::PlantEvent;
+use balbot_core::plant::log::PlantEvent;
 use balbot_core::plant::tick::{Output, PlantTick, StateHeader, TickConfig, Wait};
 use balbot_core::plant::watchdog::{Resume, WatchdogConfig};
 use balbot_core::plant::Applied;

@@ -7,8 +7,8 @@
 use crate::cli::{PlantArgs, ResumeArg, SafeActionArg};
 use crate::output;
 use crate::process::{PlantConfig, PlantLoop, DEFAULT_APPLY_MARGIN_NS, DEFAULT_SPIN_MARGIN_NS};
-use crate::recorder::{Recorder, RunInfo};
 use crate::timeline::Header;
+use crate::writers::{Recorder, RunInfo};
 use anyhow::{bail, Context, Result};
 use balbot_core::plant::tick::TickConfig;
 use balbot_core::plant::watchdog::{Resume, SafeAction, WatchdogConfig};

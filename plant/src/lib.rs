@@ -4,7 +4,7 @@
 //! deadlines, watchdog, screening, every counter) it runs the process loop
 //! (clock, iceoryx2 ports, [`process`]), its command line ([`cli`]) and
 //! shell ([`app::main_with`]), and what the run leaves behind
-//! ([`recorder`], [`output`], [`timeline`]); [`estimator`] is the tilt
+//! ([`writers`], [`output`], [`timeline`]); [`estimator`] is the tilt
 //! estimator an adapter with a raw IMU uses.
 //!
 //! No simulator, no file formats: an adapter on this crate links neither
@@ -16,11 +16,11 @@ pub mod cli;
 pub mod estimator;
 pub mod output;
 pub mod process;
-pub mod recorder;
 pub mod timeline;
+pub mod writers;
 
 pub use balbot_hardware::{nalgebra, Applied, Backend, BackendError, RobotState, Scenario};
-pub use recorder::{LogRecorder, Recorder};
+pub use writers::{LogRecorder, Recorder};
 
 /// The wire, from the version this crate was built with.
 pub use balbot_wire as wire;

@@ -1,7 +1,7 @@
 //! What every plant process leaves behind after its loop: its histograms
 //! (`.hgrm` to read, `.hdr` to merge), its counters as TOML and a latency
 //! table. The streamed records (trajectory, events, timeline) are the
-//! [`crate::recorder::Recorder`]'s.
+//! [`crate::writers::Recorder`]'s.
 
 use crate::process::{PlantLatency, PlantStats};
 use balbot_runtime::latency::{table, write_after_loop, Latency, RunFiles, StatsFile};

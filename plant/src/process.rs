@@ -20,14 +20,14 @@
 use crate::timeline::Cue;
 use balbot_core::pairing::{PairRule, Verdict as PairVerdict};
 use balbot_core::plant::counters::PlantCounters;
-use balbot_core::plant::records::{PlantEvent, TickRecord};
+use balbot_core::plant::log::{PlantEvent, TickRecord};
 use balbot_core::plant::tick::{Decision, Output, PlantTick, TickConfig, TickStart, Wait};
 use balbot_hardware::{Backend, BackendError};
 use balbot_runtime::alloc_audit;
 use balbot_runtime::cpu::CpuTime;
 use balbot_runtime::latency::Latency;
 use balbot_runtime::peer::Peer;
-use balbot_runtime::record::RecordSink;
+use balbot_runtime::sink::RecordSink;
 use balbot_runtime::stats::TickTiming;
 use balbot_runtime::WaitMode;
 use balbot_wire::clock::{monotonic_ns, sleep_until_ns};

@@ -4,7 +4,7 @@
 //! re-arm, the end. The core is a pure function of these, so the timeline
 //! re-runs a real-time run exactly (`balbot sim --timeline`): misses, skips
 //! and safe mode included. The process pushes cues to a record ring; how
-//! they are stored is the recorder's (balbot-records writes
+//! they are stored is the recorder's (balbot-files writes
 //! `plant-timeline.csv`).
 
 use balbot_core::plant::tick::TickConfig;

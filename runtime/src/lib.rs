@@ -14,7 +14,7 @@ pub mod process_tree;
 pub mod realtime;
 #[macro_use]
 pub mod say;
-pub mod record;
+pub mod sink;
 pub mod stats;
 pub mod wait_mode;
 

@@ -5,7 +5,7 @@
 //! tens of microseconds: here, not in the tick.
 
 use crate::latency::Latency;
-use crate::record::{RecordSink, RecordWriter};
+use crate::sink::{RecordSink, RecordWriter};
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::services::{self, ServiceNames};
 use balbot_wire::{LatencyStats, StatsSample};

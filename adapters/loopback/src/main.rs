@@ -9,7 +9,7 @@
 //! this file is only the [`Backend`]: replace `read` and `write` with your
 //! device's I/O. The crate depends on balbot-plant alone, the plant runtime
 //! with the hardware interface (no simulator, no csv, no rand); its events go to stderr ([`LogRecorder`]). Record a run
-//! whole with `balbot record`, or add balbot-records and pass its
+//! whole with `balbot record`, or add balbot-files and pass its
 //! `CsvRecorder` for the simulator's CSV files.
 //!
 //! The `adapter_template` example (`examples/`) is the other starting point: a simulated

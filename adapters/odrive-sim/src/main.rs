@@ -159,8 +159,7 @@ fn run(args: Args) -> Result<()> {
         s.q[1]
     );
     if let Some(path) = &args.trajectory {
-        balbot_records::trajectory::write_csv(path, &rig.rows)
-            .with_context(|| format!("writing {}", path.display()))?;
+        balbot_files::trajectory::write_csv(path, &rig.rows).with_context(|| format!("writing {}", path.display()))?;
     }
     let _ = std::fs::remove_file(&args.link);
     Ok(())

@@ -49,7 +49,7 @@ pub struct Rig {
     /// The true state after each step, with the torque that led to it
     /// (the run's trajectory: the simulated robot's, not the adapter's
     /// estimate of it).
-    pub rows: Vec<balbot_records::TrajectoryRow>,
+    pub rows: Vec<balbot_files::TrajectoryRow>,
     /// Each axis's error as last reported by [`Rig::new_errors`].
     reported_errors: [u32; 2],
     /// Axes cut off the bus (an injected fault): they neither hear nor speak.
@@ -177,7 +177,7 @@ impl Rig {
         self.max_abs_alpha_rad = self.max_abs_alpha_rad.max(self.sim.state().alpha().abs());
         // The push is the scenario's (a [push] table): the rig does not see it
         // apart from the physics, so the row's contact forces omit it.
-        let row = balbot_records::TrajectoryRow::new(self.sim.model(), self.sim.form(), t_s, &before, &tau, 0.0, None);
+        let row = balbot_files::TrajectoryRow::new(self.sim.model(), self.sim.form(), t_s, &before, &tau, 0.0, None);
         self.rows.push(row.with_alpha_est(before.q[q_index::ALPHA]));
         self.update_encoders();
     }

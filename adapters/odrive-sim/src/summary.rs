@@ -49,7 +49,7 @@ pub struct RobotSummary {
 
 impl RobotSummary {
     /// From the trajectory the rig kept.
-    pub fn of(rows: &[balbot_records::TrajectoryRow], physics_steps: u64, max_abs_alpha_rad: f64) -> Self {
+    pub fn of(rows: &[balbot_files::TrajectoryRow], physics_steps: u64, max_abs_alpha_rad: f64) -> Self {
         let start = rows.first().map_or((0.0, 0.0), |r| (r.x, r.y));
         let max_offset_m = rows.iter().map(|r| (r.x - start.0).hypot(r.y - start.1)).fold(0.0, f64::max);
         Self { physics_steps, max_abs_alpha_rad, max_offset_m }

@@ -85,7 +85,7 @@ pub struct OdriveBackend<T: CanTransport, I: ImuSource> {
     /// Frames the dongle refused in the current window, and when it began.
     refusals: (u32, u64),
     /// Tells each fault off the loop (started by `configure`).
-    fault_log: Option<balbot_runtime::record::RecordSink<FaultCause>>,
+    fault_log: Option<balbot_runtime::sink::RecordSink<FaultCause>>,
 }
 
 fn err(reason: String) -> BackendError {

@@ -6,7 +6,7 @@
 
 use crate::iio::ImuError;
 use crate::transport::{Device, TransportError};
-use balbot_runtime::record::{RecordSink, RecordWriter};
+use balbot_runtime::sink::{RecordSink, RecordWriter};
 
 /// The first cause of a fault.
 #[derive(Debug, Clone, Default)]

@@ -3,7 +3,7 @@
 
 pub mod command;
 pub mod counters;
-pub mod records;
+pub mod log;
 pub mod tick;
 pub mod trace;
 pub mod watchdog;

@@ -26,7 +26,7 @@
 use crate::outbox::Outbox;
 use crate::plant::command::{judge, Verdict};
 use crate::plant::counters::PlantCounters;
-use crate::plant::records::{PlantEvent, TickRecord};
+use crate::plant::log::{PlantEvent, TickRecord};
 use crate::plant::trace::ControlTrace;
 use crate::plant::watchdog::{Transition, Watchdog, WatchdogConfig};
 use crate::plant::Applied;

@@ -1,8 +1,8 @@
 //! How well the outer loops held, drove and turned: the summary keys of a
 //! run with a `[motion]` table, tallied in one pass over the rows.
 
+use balbot_files::TrajectoryRow;
 use balbot_model::{motion::wrap_angle, Push};
-use balbot_records::TrajectoryRow;
 
 /// Rows before this are the start-up transient, not a position error [s].
 pub const POSITION_GRACE_S: f64 = 2.0;

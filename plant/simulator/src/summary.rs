@@ -2,8 +2,8 @@
 //! motion was physically possible for the robot's drives and the ground.
 
 use crate::motion_summary::MotionTally;
+use balbot_files::TrajectoryRow;
 use balbot_model::Scenario;
-use balbot_records::TrajectoryRow;
 use serde::Serialize;
 use std::fmt;
 

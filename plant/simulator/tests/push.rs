@@ -1,8 +1,8 @@
 //! A push on the body: its edges fall where the scenario says, not at an
 //! integrator stage, and the contact forces a row reports include it.
 
+use balbot_files::TrajectoryRow;
 use balbot_model::{Actuation, Model, Push, RobotParams, RobotState};
-use balbot_records::TrajectoryRow;
 use balbot_simulator::{Drive, Simulator};
 use nalgebra::Vector2;
 

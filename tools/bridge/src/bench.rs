@@ -15,7 +15,7 @@
 use crate::remote::{Received, Remote};
 use anyhow::{bail, Context, Result};
 use balbot_bench::observers::{median, within_noise};
-use balbot_records::files::{PlantStatsFile, STATS_TOML};
+use balbot_files::files::{PlantStatsFile, STATS_TOML};
 use balbot_wire::clock::monotonic_ns;
 use balbot_wire::ports::ReaderPorts;
 use balbot_wire::services::ServiceNames;

@@ -13,14 +13,14 @@ use balbot_core::control::counters::ControllerCounters;
 use balbot_core::control::tick::{ControllerRules, ControllerTick};
 use balbot_core::control::{Controller, Law, LawOutput};
 use balbot_core::plant::counters::PlantCounters;
-use balbot_core::plant::records::TickRecord;
+use balbot_core::plant::log::TickRecord;
 use balbot_core::plant::tick::{Output, PlantTick, TickConfig};
 use balbot_core::plant::trace::ControlTrace;
+use balbot_files::TrajectoryRow;
 use balbot_hardware::Backend;
 use balbot_model::scenario::OpenLoopSpec;
 use balbot_model::state::STATE_DIM;
 use balbot_model::{ControlMode, Model, RobotState, Scenario};
-use balbot_records::TrajectoryRow;
 use balbot_simulator::integrator::rk4_span;
 use balbot_simulator::{Drive, SimBackend, Simulator};
 use balbot_wire::{StateSample, TorqueCommand};
@@ -121,7 +121,7 @@ fn sampled(scenario: &Scenario) -> Result<SimRun, OfflineError> {
         plant.drain(|o| {
             if let Output::Row(r) = o {
                 let r = TickRecord { trace: r.trace.filter(|_| traced), ..r };
-                rows.push(balbot_records::trajectory::row(&r, &model, form, push));
+                rows.push(balbot_files::trajectory::row(&r, &model, form, push));
             }
         })
     };

@@ -2,7 +2,7 @@
 //! and the path in the plane, drawn through one chart set-up.
 
 use anyhow::{Context, Result};
-use balbot_records::TrajectoryRow;
+use balbot_files::TrajectoryRow;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;

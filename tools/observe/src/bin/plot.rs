@@ -2,7 +2,7 @@
 //! trajectory.csv or an MCAP recording.
 
 use anyhow::{Context, Result};
-use balbot_records::trajectory;
+use balbot_files::trajectory;
 use clap::Parser;
 use std::path::{Path, PathBuf};
 

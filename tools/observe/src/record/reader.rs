@@ -267,7 +267,7 @@ impl Recording {
     /// The recording as trajectory rows (what the wire carried: the
     /// measured state, the controller's report of each state's answer), for
     /// plots. Contact forces are not recorded and stay zero.
-    pub fn rows(&self) -> Vec<balbot_records::TrajectoryRow> {
+    pub fn rows(&self) -> Vec<balbot_files::TrajectoryRow> {
         use balbot_wire::torque_flags;
         let answers: std::collections::HashMap<u64, &TorqueCommand> = self.torques.iter().map(|t| (t.seq, t)).collect();
         self.states
@@ -275,7 +275,7 @@ impl Recording {
             .map(|s| {
                 let t = answers.get(&s.seq);
                 let motion = t.filter(|t| t.has(torque_flags::MOTION));
-                balbot_records::TrajectoryRow {
+                balbot_files::TrajectoryRow {
                     t: s.plant_time_s(),
                     x: s.q[0],
                     y: s.q[1],

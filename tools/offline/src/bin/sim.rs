@@ -2,9 +2,9 @@
 //! than real time; or a recorded run re-run from its timeline.
 
 use anyhow::{Context, Result};
+use balbot_files::trajectory;
 use balbot_model::{ApplyMode, Scenario};
-use balbot_offline::{offline, plot, retime};
-use balbot_records::trajectory;
+use balbot_offline::{offline, plot, replay_timeline};
 use balbot_simulator::Summary;
 use clap::Parser;
 use std::path::{Path, PathBuf};
@@ -46,13 +46,13 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     balbot_runtime::say::guard_std_streams();
     let result = match &cli.timeline {
-        Some(timeline) => retime(&cli.scenario, timeline, cli.controller_timeline.as_deref(), &cli.out),
+        Some(timeline) => rerun(&cli.scenario, timeline, cli.controller_timeline.as_deref(), &cli.out),
         None => sim(&cli.scenario, cli.duration, cli.apply, &cli.out),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // The replay ran and differs from the run: the verdict, not an error.
-        Err(e) if e.downcast_ref::<retime::Differs>().is_some() => {
+        Err(e) if e.downcast_ref::<replay_timeline::Differs>().is_some() => {
             balbot_runtime::tell!("balbot: {e:#}");
             balbot_wire::exit::Exit::Failed.into()
         }
@@ -80,10 +80,10 @@ fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) 
 }
 
 /// `balbot sim --timeline`: replay, write, compare with the run beside it.
-fn retime(name: &str, file: &Path, controller: Option<&Path>, out: &Path) -> Result<()> {
+fn rerun(name: &str, file: &Path, controller: Option<&Path>, out: &Path) -> Result<()> {
     let shown = file.display().to_string();
-    let timeline = balbot_records::timeline::read(file)?;
-    let scenario = retime::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
+    let timeline = balbot_files::timeline::read(file)?;
+    let scenario = replay_timeline::scenario_of(Scenario::load(name)?, &timeline, &shown)?;
     let controller = controller.map(Path::to_path_buf).or_else(|| beside(file));
     let given = match &controller {
         Some(path) => {
@@ -93,7 +93,7 @@ fn retime(name: &str, file: &Path, controller: Option<&Path>, out: &Path) -> Res
         }
         None => Vec::new(),
     };
-    let run = retime::replay(&scenario, &timeline, &given, &shown)?;
+    let run = replay_timeline::replay(&scenario, &timeline, &given, &shown)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let replayed = out.join("trajectory.csv");
     trajectory::write_csv(&replayed, &run.rows).context("writing trajectory.csv")?;
@@ -108,7 +108,7 @@ fn retime(name: &str, file: &Path, controller: Option<&Path>, out: &Path) -> Res
         c.safe_mode_entries
     );
     let dir = file.parent().unwrap_or(Path::new("."));
-    let verdict = retime::compare(dir, &replayed, &run.plant)?;
+    let verdict = replay_timeline::compare(dir, &replayed, &run.plant)?;
     balbot_runtime::say!("{verdict}");
     balbot_runtime::say!("wrote {}", out.display());
     verdict.into_result()

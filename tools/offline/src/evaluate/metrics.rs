@@ -2,8 +2,8 @@
 //! succeeded, and how well it tracked. Everything up to a fall (the rows
 //! after it are a robot on the floor).
 
+use balbot_files::TrajectoryRow;
 use balbot_model::{RobotParams, DEFAULT_FALL_LIMIT_RAD};
-use balbot_records::TrajectoryRow;
 
 /// The window at the end of a run over which the final error is averaged [s].
 pub const SETTLED_S: f64 = 1.0;

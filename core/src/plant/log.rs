@@ -1,7 +1,7 @@
 //! What the plant loop hands to its record writers, per tick and per event.
 //! Plain `Copy` data: it travels through a lock-free ring, and the writer
 //! thread turns it into files (contact forces included) off the tick.
-//! A tick's `trajectory.csv` row is balbot-records'.
+//! A tick's `trajectory.csv` row is balbot-files'.
 
 use crate::plant::trace::ControlTrace;
 use balbot_model::RobotState;

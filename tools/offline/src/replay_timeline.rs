@@ -18,16 +18,16 @@ use balbot_controller::timeline::ControllerCue;
 use balbot_core::control::tick::{ControllerRules, ControllerTick};
 use balbot_core::control::Controller;
 use balbot_core::plant::tick::{Output, PlantTick};
+use balbot_files::timeline::Timeline;
 use balbot_hardware::Backend;
 use balbot_model::{Model, Scenario};
 use balbot_plant::timeline::Cue;
-use balbot_records::timeline::Timeline;
 use balbot_simulator::{SimBackend, Simulator};
 use balbot_wire::{torque_flags, StateSample, TorqueCommand};
 use std::collections::HashMap;
 
 #[derive(Debug, thiserror::Error)]
-pub enum RetimeError {
+pub enum TimelineReplayError {
     #[error("{file}: a timeline of scenario `{recorded}`, not of `{given}`")]
     OtherScenario { file: String, recorded: String, given: String },
     #[error("{file}: {0}", file = .1)]
@@ -41,10 +41,10 @@ pub enum RetimeError {
 }
 
 /// The scenario as the run had it: the timeline's period and length.
-pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<Scenario, RetimeError> {
+pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<Scenario, TimelineReplayError> {
     let h = &timeline.header;
     if h.scenario != given.spec.name {
-        return Err(RetimeError::OtherScenario {
+        return Err(TimelineReplayError::OtherScenario {
             file: file.into(),
             recorded: h.scenario.clone(),
             given: given.spec.name.clone(),
@@ -52,8 +52,9 @@ pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<S
     }
     let rate_hz = 1e9 / h.period_ns as f64;
     let duration_s = h.tick.ticks.map_or(0.0, |t| t as f64 * h.period_ns as f64 * 1e-9);
-    let mut s =
-        given.with_overrides(Some(rate_hz), Some(duration_s)).map_err(|e| RetimeError::Scenario(e, file.into()))?;
+    let mut s = given
+        .with_overrides(Some(rate_hz), Some(duration_s))
+        .map_err(|e| TimelineReplayError::Scenario(e, file.into()))?;
     s.spec.plant.apply = h.tick.apply;
     Ok(s)
 }
@@ -66,10 +67,10 @@ pub fn replay(
     timeline: &Timeline,
     given: &[ControllerCue],
     file: &str,
-) -> Result<SimRun, RetimeError> {
+) -> Result<SimRun, TimelineReplayError> {
     let controller = Controller::for_scenario(scenario)
-        .map_err(|e| RetimeError::Design(e, file.into()))?
-        .ok_or_else(|| RetimeError::OpenLoop(file.into()))?;
+        .map_err(|e| TimelineReplayError::Design(e, file.into()))?
+        .ok_or_else(|| TimelineReplayError::OpenLoop(file.into()))?;
     let mut ctl = ControllerTick::new(ControllerRules::DEFAULT, controller);
     let mut backend = SimBackend::new(Simulator::for_scenario(scenario));
     let _ = backend.activate();
@@ -82,7 +83,7 @@ pub fn replay(
     let mut seq = None;
     let mut given = given.iter().peekable();
     for (index, cue) in timeline.cues.iter().enumerate() {
-        let order = |why| RetimeError::Order { file: file.into(), index, cue: *cue, why };
+        let order = |why| TimelineReplayError::Order { file: file.into(), index, cue: *cue, why };
         match *cue {
             Cue::Nothing | Cue::End => {}
             Cue::Start { now_ns } => {
@@ -124,7 +125,7 @@ pub fn replay(
         }
         plant.drain(|o| {
             if let Output::Row(r) = o {
-                rows.push(balbot_records::trajectory::row(&r, &model, form, push));
+                rows.push(balbot_files::trajectory::row(&r, &model, form, push));
             }
         });
     }
@@ -218,8 +219,8 @@ pub fn compare(
     counters: &balbot_core::plant::counters::PlantCounters,
 ) -> anyhow::Result<Comparison> {
     use anyhow::Context as _;
-    let recorded_csv = dir.join(balbot_records::files::TRAJECTORY_CSV);
-    let stats = dir.join(balbot_records::files::STATS_TOML);
+    let recorded_csv = dir.join(balbot_files::files::TRAJECTORY_CSV);
+    let stats = dir.join(balbot_files::files::STATS_TOML);
     if !recorded_csv.exists() && !stats.exists() {
         return Ok(Comparison { rows: 0, rows_differ: 0, first_row: None, counters_differ: vec![], nothing: true });
     }
@@ -240,7 +241,7 @@ pub fn compare(
             cmp.first_row.get_or_insert_with(|| format!("row {i}: recorded `{x}`, replayed `{y}`"));
         }
     }
-    let recorded = balbot_records::files::PlantStatsFile::read(&stats)
+    let recorded = balbot_files::files::PlantStatsFile::read(&stats)
         .with_context(|| format!("reading {}", stats.display()))?
         .stats
         .counters;

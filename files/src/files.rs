@@ -3,11 +3,11 @@
 
 use crate::timeline::{TimelineWriter, TIMELINE_CSV};
 use crate::trajectory;
-use balbot_core::plant::records::{PlantEvent, TickRecord};
+use balbot_core::plant::log::{PlantEvent, TickRecord};
 use balbot_model::{Actuation, Model, Push};
 use balbot_plant::process::{PlantSinks, EVENT_RING_CAPACITY, TICK_RING_CAPACITY};
-use balbot_plant::recorder::{EventTeller, Recorder, RunInfo};
-use balbot_runtime::record::{RecordSink, RecordWriter};
+use balbot_plant::writers::{EventTeller, Recorder, RunInfo};
+use balbot_runtime::sink::{RecordSink, RecordWriter};
 use std::fs::File;
 use std::io::{self, BufWriter};
 use std::path::Path;
@@ -99,7 +99,7 @@ impl Recorder for CsvRecorder {
 }
 
 /// `plant-events.csv` read back.
-pub fn read_events(path: &Path) -> Result<Vec<balbot_core::plant::records::EventRow>, csv::Error> {
+pub fn read_events(path: &Path) -> Result<Vec<balbot_core::plant::log::EventRow>, csv::Error> {
     csv::Reader::from_path(path)?.deserialize().collect()
 }
 

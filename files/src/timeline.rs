@@ -3,7 +3,7 @@
 //! rules as JSON), then one row per cue, closed by an `end` row.
 
 use balbot_plant::timeline::{Cue, Header};
-use balbot_runtime::record::RecordWriter;
+use balbot_runtime::sink::RecordWriter;
 use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Write};

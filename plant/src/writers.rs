@@ -2,15 +2,15 @@
 //! lock-free rings ([`PlantSinks`]); a [`Recorder`] decides which writer
 //! threads empty them. That choice is the adapter's: this crate tells the
 //! events on stderr and keeps nothing else on disk ([`LogRecorder`]), so an
-//! adapter built on it alone needs no file formats; balbot-records'
+//! adapter built on it alone needs no file formats; balbot-files'
 //! `CsvRecorder` writes `trajectory.csv`, `plant-events.csv` and
 //! `plant-timeline.csv`, as the simulator does. Either way the wire can be
 //! recorded whole with `balbot record` (MCAP).
 
 use crate::process::{PlantSinks, EVENT_RING_CAPACITY};
 use crate::timeline::Header;
-use balbot_core::plant::records::PlantEvent;
-use balbot_runtime::record::{RecordSink, RecordWriter};
+use balbot_core::plant::log::PlantEvent;
+use balbot_runtime::sink::{RecordSink, RecordWriter};
 use std::io::{self, Write};
 use std::path::Path;
 

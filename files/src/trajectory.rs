@@ -1,7 +1,7 @@
 //! One row per control period of what the robot did, and its CSV form
 //! (`trajectory.csv`, SI units), shared by `balbot sim` and `balbot run`.
 
-use balbot_core::plant::records::TickRecord;
+use balbot_core::plant::log::TickRecord;
 use balbot_core::plant::trace::ControlTrace;
 use balbot_model::{contact_forces, Actuation, Model, Push, RobotState};
 use nalgebra::Vector2;
