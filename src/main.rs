@@ -244,6 +244,8 @@ fn run_two_processes(args: RunArgs) -> Result<()> {
     if scenario.spec.controller.is_none() {
         anyhow::bail!("{}: open-loop scenario: `balbot run` needs a controller (use `balbot sim`)", scenario.origin);
     }
+    // Two processes always run sampled (a continuous scenario's mode is
+    // balbot sim's), so any apply mode holds.
     if let Some(a) = args.apply {
         scenario.spec.plant.apply = a;
     }

@@ -163,9 +163,13 @@ fn unbounded_or_misshapen_inputs_are_refused_by_name() {
 fn a_bad_controller_kind_weight_or_model_factor_names_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let good = balbot_model::builtin::scenario_text("balance-body").unwrap();
+    // The LQR designs its own gains: its cases drop the paper law's.
+    let gains = "gains = { k_m = [50.0, 50.0], k_p = 100.0, k_d = 50.0 }\n";
+    assert!(good.contains(gains), "balance-body's gains line");
     let write = |name: &str, extra: &str| {
         let p = dir.path().join(name);
-        std::fs::write(&p, good.replace("[controller]\n", &format!("[controller]\n{extra}\n"))).unwrap();
+        let text = if extra.contains("lqr") { good.replace(gains, "") } else { good.to_string() };
+        std::fs::write(&p, text.replace("[controller]\n", &format!("[controller]\n{extra}\n"))).unwrap();
         p
     };
     let p = write("kind.toml", "kind = \"pid\"");
@@ -187,6 +191,11 @@ fn a_bad_controller_kind_weight_or_model_factor_names_file_and_key() {
     // The LQR runs sampled only.
     let p = dir.path().join("continuous.toml");
     let fig2 = balbot_model::builtin::scenario_text("paper-fig2").unwrap();
-    std::fs::write(&p, fig2.replace("[controller]\n", "[controller]\nkind = \"lqr\"\n")).unwrap();
+    let fig2_lqr = fig2.lines().filter(|l| !l.starts_with("gains = ")).collect::<Vec<_>>().join("\n");
+    std::fs::write(&p, fig2_lqr.replace("[controller]\n", "[controller]\nkind = \"lqr\"\n")).unwrap();
     expect_error(&p, &["continuous.toml", "controller.kind", "sampled"]);
+    // Both: the LQR's own gains cannot be given.
+    let p = dir.path().join("lqr-gains.toml");
+    std::fs::write(&p, good.replace("[controller]\n", "[controller]\nkind = \"lqr\"\n")).unwrap();
+    expect_error(&p, &["lqr-gains.toml", "controller.gains", "designs its own gains"]);
 }

@@ -86,7 +86,7 @@ pub struct ControllerConfig {
     pub fall_limit_rad: f64,
     /// Deadman: a commander silent this long (plant time) stops the robot [s].
     pub command_timeout_s: f64,
-    /// Which plant the controller serves ([`balbot_runtime::pairing`]).
+    /// Which plant the controller serves ([`balbot_core::pairing`]).
     pub pair: PairRule,
 }
 

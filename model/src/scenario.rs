@@ -74,16 +74,47 @@ pub enum RowChoice {
     Body,
 }
 
-/// Where the robot's parameters come from: exactly one of the two.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RobotSource {
+/// Where the robot's parameters come from: a built-in robot or a file,
+/// one of the two by its type. Written `{ preset = "nxtway-gs" }` or
+/// `{ file = "robot.toml" }`; both or neither is refused at the key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RobotSourceTable", into = "RobotSourceTable")]
+pub enum RobotSource {
     /// A built-in robot name.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub preset: Option<String>,
+    Preset(String),
     /// A robot TOML file, relative to the scenario file.
+    File(PathBuf),
+}
+
+/// The table as written, before it is one of the two.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotSourceTable {
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub file: Option<PathBuf>,
+    preset: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    file: Option<PathBuf>,
+}
+
+impl TryFrom<RobotSourceTable> for RobotSource {
+    type Error = &'static str;
+
+    fn try_from(t: RobotSourceTable) -> Result<Self, Self::Error> {
+        match (t.preset, t.file) {
+            (Some(name), None) => Ok(Self::Preset(name)),
+            (None, Some(file)) => Ok(Self::File(file)),
+            _ => Err("give exactly one of `preset` or `file`"),
+        }
+    }
+}
+
+impl From<RobotSource> for RobotSourceTable {
+    fn from(s: RobotSource) -> Self {
+        match s {
+            RobotSource::Preset(name) => Self { preset: Some(name), file: None },
+            RobotSource::File(file) => Self { preset: None, file: Some(file) },
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -406,19 +437,31 @@ impl Scenario {
         }
         match (&s.controller, &s.open_loop) {
             (Some(c), None) => {
-                match (c.kind, &c.gains) {
-                    (_, Some(g)) => g.validate(o, "controller.gains")?,
-                    (ControllerKind::Paper, None) => {
+                match (c.kind, &c.gains, &c.lqr) {
+                    (ControllerKind::Paper, Some(g), None) => g.validate(o, "controller.gains")?,
+                    (ControllerKind::Paper, None, _) => {
                         return Err(ConfigError::new(
                             o,
                             "controller.gains",
                             "missing: the paper law needs { k_m = [.., ..], k_p = .., k_d = .. }",
                         ))
                     }
-                    (ControllerKind::Lqr, None) => {}
-                }
-                if let Some(w) = &c.lqr {
-                    w.validate(o, "controller.lqr")?;
+                    (ControllerKind::Paper, Some(_), Some(_)) => {
+                        return Err(ConfigError::new(
+                            o,
+                            "controller.lqr",
+                            "LQR weights with the paper law (kind = \"paper\"): drop them, or kind = \"lqr\"",
+                        ))
+                    }
+                    (ControllerKind::Lqr, Some(_), _) => {
+                        return Err(ConfigError::new(
+                            o,
+                            "controller.gains",
+                            "the LQR baseline designs its own gains (kind = \"lqr\"): drop controller.gains",
+                        ))
+                    }
+                    (ControllerKind::Lqr, None, Some(w)) => w.validate(o, "controller.lqr")?,
+                    (ControllerKind::Lqr, None, None) => {}
                 }
                 if c.kind == ControllerKind::Lqr && s.mode == ControlMode::Continuous {
                     return Err(ConfigError::new(
@@ -456,6 +499,13 @@ impl Scenario {
                 }
             }
             (None, Some(ol)) => {
+                if s.motion.is_some() {
+                    return Err(ConfigError::new(
+                        o,
+                        "motion",
+                        "the outer loops need a [controller]: an [open_loop] scenario has none",
+                    ));
+                }
                 ol.tau1.validate(o, "open_loop.tau1")?;
                 ol.tau2.validate(o, "open_loop.tau2")?;
                 if s.mode == ControlMode::Continuous {
@@ -535,6 +585,15 @@ impl Scenario {
         Ok(self)
     }
 
+    /// The same scenario with its torque applied `apply` (`balbot sim
+    /// --apply`; validated again: offline, a one-period delay needs sampled
+    /// mode). Two processes run sampled whatever the mode, and set it as is.
+    pub fn with_apply(mut self, apply: ApplyMode) -> Result<Self, ConfigError> {
+        self.spec.plant.apply = apply;
+        self.validate().map_err(|e| ConfigError { origin: "--apply".into(), ..e })?;
+        Ok(self)
+    }
+
     /// The same scenario at another control period (validated again).
     pub fn with_period(mut self, control_period_s: f64) -> Result<Self, ConfigError> {
         self.spec.control_period_s = control_period_s;
@@ -560,22 +619,21 @@ impl Scenario {
 }
 
 fn resolve_robot(source: &RobotSource, origin: &str, base_dir: Option<&Path>) -> Result<RobotParams, ConfigError> {
-    match (&source.preset, &source.file) {
-        (Some(name), None) => RobotParams::preset(name).ok_or_else(|| {
+    match source {
+        RobotSource::Preset(name) => RobotParams::preset(name).ok_or_else(|| {
             ConfigError::new(
                 origin,
                 "robot.preset",
                 format!("unknown robot `{name}` (presets: {})", PRESET_NAMES.join(", ")),
             )
         }),
-        (None, Some(file)) => {
+        RobotSource::File(file) => {
             let path = match base_dir {
                 Some(dir) if file.is_relative() => dir.join(file),
                 _ => file.clone(),
             };
             RobotParams::from_file(&path)
         }
-        _ => Err(ConfigError::new(origin, "robot", "give exactly one of `preset` or `file`")),
     }
 }
 
@@ -604,6 +662,21 @@ reference = { kind = "constant", value = 0.0 }
         assert_eq!(s.apply(), ApplyMode::SameTick);
     }
 
+    const LQR_WEIGHTS: &str = "[controller.lqr]\nq_forward = [0.04, 100.0, 0.04, 1.0]\nr_forward = 692.52\nq_yaw = [11.111, 1.0]\nr_yaw = 692.52\n";
+    const OPEN_LOOP_WITH_MOTION: &str = "[open_loop]\ntau1 = { kind = \"constant\", value = 0.0 }\ntau2 = { kind = \"constant\", value = 0.0 }\n[motion]\ngains = { position = 0.8, velocity = 1.5, integral = 0.4, heading = 3.0, cross_track = 5.0, yaw_rate = 10.0, lean_filter_rad_s = 10.0 }\nlimits = { speed_m_s = 0.4, accel_m_s2 = 0.5, jerk_m_s3 = 2.0, yaw_rate_rad_s = 2.0, yaw_accel_rad_s2 = 3.0, lean_rad = 0.15 }\ncommands = []\n";
+
+    #[test]
+    fn an_apply_override_is_validated_again() {
+        let s = Scenario::from_toml_str(
+            &MINIMAL.replace("name = \"t\"", "name = \"t\"\nmode = \"continuous\""),
+            "t.toml",
+            None,
+        )
+        .unwrap();
+        let err = s.with_apply(ApplyMode::NextTick).unwrap_err();
+        assert_eq!((err.origin.as_str(), err.key.as_str()), ("--apply", "plant.apply"), "{err}");
+    }
+
     #[test]
     fn errors_name_the_key() {
         let cases = [
@@ -613,6 +686,12 @@ reference = { kind = "constant", value = 0.0 }
             (MINIMAL.replace("\"body\" }", "\"body\", apply = \"later\" }"), "plant.apply"),
             (MINIMAL.replace("\"nxtway-gs\"", "\"nope\""), "robot.preset"),
             (MINIMAL.replace("[controller]", "[open_loop]\ntau1 = { kind = \"constant\", value = 0.0 }\ntau2 = { kind = \"constant\", value = 0.0 }\n[controller]"), "open_loop"),
+            // Either/or states a scenario cannot be in.
+            (MINIMAL.replace("{ preset = \"nxtway-gs\" }", "{ preset = \"nxtway-gs\", file = \"r.toml\" }"), "robot"),
+            (MINIMAL.replace("{ preset = \"nxtway-gs\" }", "{}"), "robot"),
+            (MINIMAL.replace("[controller]", "[controller]\nkind = \"lqr\""), "controller.gains"),
+            (format!("{MINIMAL}{LQR_WEIGHTS}"), "controller.lqr"),
+            (MINIMAL.replace("[controller]\ngains = { k_m = [50.0, 50.0], k_p = 100.0, k_d = 50.0 }\nreference = { kind = \"constant\", value = 0.0 }", OPEN_LOOP_WITH_MOTION), "motion"),
         ];
         for (text, key) in cases {
             let err = Scenario::from_toml_str(&text, "s.toml", None).unwrap_err();

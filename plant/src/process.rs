@@ -95,7 +95,7 @@ pub struct PlantConfig {
     pub spin_margin_ns: u64,
     /// How long to wait for a controller before the first tick [ns].
     pub startup_timeout_ns: u64,
-    /// Who may pair with the plant ([`balbot_runtime::pairing`]).
+    /// Who may pair with the plant ([`balbot_core::pairing`]).
     pub pair: PairRule,
 }
 

@@ -55,13 +55,15 @@ pub fn scenario_of(given: Scenario, timeline: &Timeline, file: &str) -> Result<S
     let mut s = given
         .with_overrides(Some(rate_hz), Some(duration_s))
         .map_err(|e| TimelineReplayError::Scenario(e, file.into()))?;
+    // The recorded run was two processes, sampled whatever the scenario's
+    // mode: its apply mode holds as recorded.
     s.spec.plant.apply = h.tick.apply;
     Ok(s)
 }
 
 /// Re-run `timeline` on `scenario` (see [`scenario_of`]); `given`, the
-/// controller's own timeline, holds the commands and stops its driver gave
-/// it (empty: none were), each before the state it names.
+/// controller's own timeline, holds the commands, stops and intruders'
+/// states its driver gave it (empty: none were), each before the state it names.
 pub fn replay(
     scenario: &Scenario,
     timeline: &Timeline,

@@ -66,7 +66,7 @@ fn main() -> std::process::ExitCode {
 fn sim(name: &str, duration: Option<f64>, apply: Option<ApplyMode>, out: &Path) -> Result<()> {
     let mut scenario = Scenario::load(name)?.with_overrides(None, duration)?;
     if let Some(a) = apply {
-        scenario.spec.plant.apply = a;
+        scenario = scenario.with_apply(a)?;
     }
     let rows = offline::simulate(&scenario)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

@@ -207,7 +207,7 @@ impl Cell {
         };
         spec.name = format!("evaluate: {} / {} / {}", self.reference.name(), self.robot.name(), self.mismatch.name());
         spec.mode = ControlMode::Sampled;
-        spec.robot = RobotSource { preset: Some(self.robot.preset().into()), file: None };
+        spec.robot = RobotSource::Preset(self.robot.preset().into());
         spec.plant.realistic = self.robot.realistic();
         spec.plant.saturate = self.robot.realistic();
         match self.reference {
@@ -228,6 +228,10 @@ impl Cell {
         }
         if let Some(c) = spec.controller.as_mut() {
             c.kind = self.controller;
+            // The LQR designs its own gains: the built-in's paper gains go.
+            if c.kind == ControllerKind::Lqr {
+                c.gains = None;
+            }
             c.model = Some(ControllerModelSpec { robot: None, scale: self.mismatch.scale() });
         }
         let origin = spec.name.clone();
