@@ -47,6 +47,11 @@ const DEFAULT_PERIOD_NS: u64 = 1_000_000;
 const MIN_PERIOD_NS: u64 = 10_000;
 /// How often the loop looks for refused peers while it waits [ns].
 const REFUSAL_CHECK_NS: u64 = 100_000_000;
+/// How often the loop looks at the stop service [ns]: an empty look costs
+/// two system calls (iceoryx2's listener drains its socket twice), so not
+/// every state's. An operator's stop is taken within this and one state;
+/// the SIGUSR2 flag, a load, is looked at on every state.
+const STOP_CHECK_NS: u64 = 10_000_000;
 /// Events the ring holds.
 pub const EVENT_RING_CAPACITY: usize = 256;
 
@@ -183,6 +188,8 @@ pub struct ControllerLoop {
     stop_flag: Option<std::sync::Arc<AtomicBool>>,
     /// When the loop next looks for refused peers (CLOCK_MONOTONIC) [ns].
     next_refusal_check_ns: u64,
+    /// When the loop next looks at the stop service (CLOCK_MONOTONIC) [ns].
+    next_stop_check_ns: u64,
 }
 
 /// How long the end of the timeline may wait for room in its ring.
@@ -285,6 +292,7 @@ impl ControllerLoop {
             _operator_node: node,
             stop_flag: None,
             next_refusal_check_ns: 0,
+            next_stop_check_ns: 0,
         })
     }
 
@@ -399,11 +407,14 @@ impl ControllerLoop {
         // The plant's next state, a slice after its tick: flooded, the wait wakes once for it.
         let slice_ns = self.period_ns / FLOOD_SLICES_PER_PERIOD;
         self.next_state_ns = sample.publish_time_ns.saturating_add(self.period_ns + slice_ns);
-        self.take_stop_request(sample.seq);
+        self.take_stop_request(sample.seq, receive_ns);
         self.latency.transport.record_ns(receive_ns.saturating_sub(sample.publish_time_ns));
         self.take_commands(sample.seq);
+        // The step is the core's alone (screening, command intake, the
+        // law), not the driver's IPC around it: receive -> publish has that.
+        let step_start_ns = monotonic_ns();
         let answer = self.core.on_state(receive_ns, origin.value(), &sample);
-        let compute_ns = monotonic_ns().saturating_sub(receive_ns);
+        let compute_ns = monotonic_ns().saturating_sub(step_start_ns);
         self.forward_events();
         let Some(answer) = answer else { return Ok(Some(Served::Ignored)) };
         self.latency.compute.record_ns(compute_ns);
@@ -440,10 +451,13 @@ impl ControllerLoop {
     /// An operator's stop, by event or by signal: the core stops at this
     /// state; the commander driving now is no longer obeyed (a new one,
     /// once its process is gone and the slot free, may drive again).
-    fn take_stop_request(&mut self, before_seq: u64) {
+    fn take_stop_request(&mut self, before_seq: u64, now_ns: u64) {
         let mut asked = self.stop_flag.as_ref().is_some_and(|f| f.swap(false, Ordering::Relaxed));
-        // Drain every notification (a flood costs one call, not one per event).
-        let _ = self.stop_listener.try_wait(|_| asked = true);
+        if now_ns >= self.next_stop_check_ns {
+            self.next_stop_check_ns = now_ns + STOP_CHECK_NS;
+            // Drain every notification (a flood costs one call, not one per event).
+            let _ = self.stop_listener.try_wait(|_| asked = true);
+        }
         if asked {
             let commander = self.commands.as_ref().and_then(|c| balbot_wire::ports::first_publisher(&c._service));
             let commander = commander.map(|p| p.id);
