@@ -37,8 +37,12 @@ fn children_die_with_a_killed_launcher_and_the_next_run_starts_cleanly() {
     run.wait().unwrap();
     assert!(common::wait_until(Duration::from_secs(10), || alive(&inst).is_empty()), "orphans: {:?}", alive(&inst));
     println!("launcher SIGKILLed: its children gone {:.0} ms later", killed.elapsed().as_secs_f64() * 1e3);
+    // The verdict is that it starts and runs to its end (no slot held, no
+    // leftover refused); how the robot fared at default scheduling on a busy
+    // machine is the benchmark's.
     let o = balbot_run(&inst, &dir.path().join("b"), "1").output().unwrap();
-    assert!(o.status.success(), "the next run: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(balbot_harness::exit::run_completed(&o.status), "the next run: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("b").join("report.txt").exists(), "the next run wrote its report");
 }
 
 /// `balbot run | head -1`, and a launcher whose stderr nobody reads: it
