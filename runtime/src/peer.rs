@@ -33,7 +33,7 @@ impl Peer {
 
     /// The peer connects: pair with `listed`, the service's publisher, if the rule lets it.
     pub fn connect(&mut self, listed: PublisherInfo) -> bool {
-        self.pairing.connect(Newcomer { publisher: listed, sibling: self.is_sibling(listed) })
+        self.pairing.connect(Newcomer { publisher: listed, sibling: sibling_of(listed, self.parent_pid) })
     }
 
     /// See [`Pairing::offer`]; the sibling check reads `/proc` without allocating.
@@ -49,10 +49,6 @@ impl Peer {
         let parent_pid = self.parent_pid;
         let sibling = |p: PublisherInfo| sibling_of(p, parent_pid);
         self.pairing.offer(origin, listed, now_ns, interval_ns, pinned_present, sibling, consent)
-    }
-
-    fn is_sibling(&self, p: PublisherInfo) -> bool {
-        sibling_of(p, self.parent_pid)
     }
 }
 
